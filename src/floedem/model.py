@@ -1,0 +1,334 @@
+"""The model: particle state, physics, boundaries and forcing, and how to step it. Units: SI.
+
+A :class:`Model` knows *what* is simulated; a :class:`floedem.simulation.Simulation` knows *how
+long* and *what to record*. ``Model.step`` advances a batch of steps in compiled code.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import ValidationError
+
+from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
+from floedem.errors import FloedemWarning, InputError, StabilityError
+from floedem.integrate import REBUILD_OVERFLOW, accumulate_contact_forces, run_steps, work_arrays
+from floedem.neighbours import ContactLists, rebuild_lists
+from floedem.parameters import ModelParameters, kernel_constants
+from floedem.physics.forcing import Field, SurfaceTilt, UniformField
+from floedem.physics.timestep import (
+    CLOSE_PACKED_MODE_FACTOR,
+    COARSE_STEPS_PER_CONTACT,
+    DEFAULT_STEPS_PER_CONTACT,
+    binary_contact_time,
+    stability_limit,
+)
+from floedem.state import ParticleState
+
+DEFAULT_SKIN_FRACTION = 0.1
+"""Default Verlet skin as a fraction of the largest initial diameter."""
+
+
+@dataclass(frozen=True)
+class TimeStepLimits:
+    """Time scales of the stiffest contact the run can reach (s)."""
+
+    contact_time: float
+    """Binary contact time T_bc, Eq. (10)."""
+    automatic: float
+    """T_bc / 20, the default step."""
+    coarse: float
+    """T_bc / 10: coarser user steps get a warning."""
+    unstable: float
+    """A step at or above this makes a single contact unstable; it is refused."""
+    close_packed: float
+    """Stability limit of the fastest mode of a close-packed pack."""
+
+
+class Model:
+    """Particles, their physics, walls, open boundaries and forcing.
+
+    Args:
+        state: the particles; validated on construction.
+        parameters: physical parameters (defaults: the paper's Table 1).
+        walls: wall segments (banks, booms, boxes).
+        open_boundaries: segments through which particles may leave.
+        wind, current: velocity fields (m/s); default at rest.
+        tilt: sea-surface tilt term; default none.
+        coriolis: Coriolis parameter f (1/s), one value or one per particle; default 0 as in
+            both of the paper's cases.
+        search: "cells" (cell list, O(N)) or "direct" (the paper's O(N^2) search).
+        skin: Verlet skin (m); default 0.1 of the largest diameter.
+    """
+
+    def __init__(
+        self,
+        state: ParticleState,
+        parameters: ModelParameters | None = None,
+        walls: Walls | None = None,
+        open_boundaries: Sequence[OpenBoundary] = (),
+        wind: Field | None = None,
+        current: Field | None = None,
+        tilt: SurfaceTilt | None = None,
+        coriolis: float | np.ndarray = 0.0,
+        search: str = "cells",
+        skin: float | None = None,
+    ) -> None:
+        if parameters is None:
+            parameters = ModelParameters()
+        elif isinstance(parameters, dict):
+            try:
+                parameters = ModelParameters(**parameters)
+            except ValidationError as exc:
+                raise InputError(str(exc)) from None
+        self.parameters = parameters
+        self.constants = kernel_constants(parameters)
+        if state.size == 0:
+            raise InputError("state: the model needs at least one particle")
+        state.validate(parameters.ice.ice_density, parameters.ice.max_concentration)
+        self.state = state
+        self.walls = walls if walls is not None else Walls()
+        self.segments = self.walls.segments
+        self.vertices = self.walls.vertices()
+        self.open_boundaries = tuple(open_boundaries)
+        self._open_table = open_boundary_table(self.open_boundaries)
+        self.wind = wind if wind is not None else UniformField()
+        self.current = current if current is not None else UniformField()
+        self.tilt = tilt if tilt is not None else SurfaceTilt()
+        for name, value in (("wind", self.wind), ("current", self.current)):
+            if not isinstance(value, Field):
+                raise InputError(f"{name}: expected a floedem Field, got {type(value).__name__}")
+        coriolis = np.broadcast_to(np.asarray(coriolis, dtype=np.float64), (state.size,)).copy()
+        if not np.isfinite(coriolis).all():
+            raise InputError("coriolis: must be finite (1/s)")
+        self.coriolis = coriolis
+        if skin is None:
+            skin = DEFAULT_SKIN_FRACTION * float(state.diameter.max())
+        if search not in ("cells", "direct"):
+            raise InputError(f"search: {search!r}; allowed 'cells' or 'direct'")
+        if not (math.isfinite(skin) and skin > 0):
+            raise InputError(f"skin: {skin!r}; must be a finite length > 0 m")
+        self.contacts = ContactLists(state.size, skin, search)
+        self._work = work_arrays(state.size)
+        self._wind_samples = np.zeros((state.size, 2))
+        self._current_samples = np.zeros((state.size, 2))
+        self.rebuild()
+
+    # ------------------------------------------------------------------ kernels' arguments --
+    def _state_tuple(self) -> tuple:
+        s = self.state
+        return (
+            s.position,
+            s.velocity,
+            s.angular_velocity,
+            s.mass,
+            s.diameter,
+            s.concentration,
+            s.thickness,
+            s.active,
+        )
+
+    def _forcing_tuple(self, time: float) -> tuple:
+        if self.wind.refresh_interval is not None:
+            self._wind_samples[:] = self.wind.sample(*self.state.position.T, time)
+        if self.current.refresh_interval is not None:
+            self._current_samples[:] = self.current.sample(*self.state.position.T, time)
+        tilt_kind, tilt_p = self.tilt.kernel_arguments(self.parameters.ice.gravity)
+        return (
+            self.wind.kind,
+            self.wind.parameters(),
+            self._wind_samples,
+            self.current.kind,
+            self.current.parameters(),
+            self._current_samples,
+            tilt_kind,
+            tilt_p,
+            self.coriolis,
+        )
+
+    @property
+    def sampling_interval(self) -> float | None:
+        """Shortest refresh interval of the fields sampled from Python (s), or None."""
+        intervals = [f.refresh_interval for f in (self.wind, self.current)]
+        intervals = [i for i in intervals if i is not None]
+        return min(intervals) if intervals else None
+
+    # ----------------------------------------------------------------------- operations --
+    def rebuild(self) -> None:
+        """Rebuild the neighbour rows now (after changing the state by hand, for instance)."""
+        c = self.contacts
+        while True:
+            done, longest, longest_wall = rebuild_lists(
+                c.method_code,
+                self.state.position,
+                self.state.diameter,
+                self.state.active,
+                c.skin,
+                self.segments,
+                self.vertices,
+                c.lists,
+                c.scratch,
+                c.reference,
+            )
+            if done:
+                c.rebuilds += 1
+                return
+            c.grow(longest + longest // 2 + 1, longest_wall + 2)
+
+    def step(self, nsteps: int, dt: float, time: float = 0.0) -> None:
+        """Advance ``nsteps`` steps of ``dt`` seconds starting at ``time`` (see floedem.integrate)."""
+        c = self.contacts
+        forcing = self._forcing_tuple(time)
+        remaining = int(nsteps)
+        while remaining > 0:
+            done, status, rebuilds, longest, longest_wall = run_steps(
+                remaining,
+                float(dt),
+                self._state_tuple(),
+                forcing,
+                self.constants,
+                c.lists,
+                c.scratch,
+                c.reference,
+                c.method_code,
+                c.skin,
+                self.segments,
+                self.vertices,
+                self._open_table,
+                self._work,
+            )
+            c.rebuilds += rebuilds
+            remaining -= done
+            if status == REBUILD_OVERFLOW:
+                c.grow(longest + longest // 2 + 1, longest_wall + 2)
+                self.rebuild()
+
+    def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contact force (n, 2) (N), torque (n,) (N m) and plastic radius demand (n,) (m) now.
+
+        Evaluated without advancing anything (tangential springs are left as they are).
+        """
+        force, torque, shrink = (a.copy() for a in self._work)
+        springs = [a.copy() for a in self.contacts.lists]
+        accumulate_contact_forces(
+            self._state_tuple(),
+            tuple(springs),
+            self.segments,
+            self.vertices,
+            self.constants,
+            0.0,
+            force,
+            torque,
+            shrink,
+        )
+        return force, torque, shrink
+
+    # ---------------------------------------------------------------------- time step --
+    def time_step_limits(self) -> TimeStepLimits:
+        """Time scales of the stiffest contact reachable from the current state, Eq. (10).
+
+        The stiffest reachable contact joins the two lightest particles at the largest thickness,
+        with N at N_max if plasticity can raise it there (else at the largest current N).
+        """
+        s = self.state
+        p = self.parameters
+        active = s.active
+        if not active.any():
+            active = np.ones_like(active)
+        n_max = p.ice.max_concentration
+        j = p.contact.stiffness_exponent
+        if p.plasticity.enabled:
+            factor = s.thickness[active].max()
+        else:
+            factor = (s.thickness[active] * (s.concentration[active] / n_max) ** j).max()
+        stiffness = p.contact.elastic_modulus * factor
+        mass = 0.5 * s.mass[active].min()
+        zeta = self.constants.damping_ratio
+        t_bc = binary_contact_time(stiffness, mass, zeta)
+        return TimeStepLimits(
+            contact_time=t_bc,
+            automatic=t_bc / DEFAULT_STEPS_PER_CONTACT,
+            coarse=t_bc / COARSE_STEPS_PER_CONTACT,
+            unstable=stability_limit(stiffness, mass, zeta),
+            close_packed=stability_limit(stiffness, mass, zeta, CLOSE_PACKED_MODE_FACTOR),
+        )
+
+    def check_time_step(self, dt: float, warn: bool = True) -> TimeStepLimits:
+        """Refuse a user time step that is unstable; warn if it is coarser than T_bc/10."""
+        if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
+            raise InputError(f"time step: {dt!r}; must be a finite number of seconds > 0")
+        limits = self.time_step_limits()
+        if dt >= limits.unstable:
+            raise StabilityError(
+                f"time step dt = {dt:.4g} s is unstable: the explicit scheme needs "
+                f"dt < {limits.unstable:.4g} s for the stiffest contact this run can reach "
+                f"(binary contact time T_bc = {limits.contact_time:.4g} s, Eq. 10); leave dt unset "
+                f"for the automatic T_bc/20 = {limits.automatic:.4g} s"
+            )
+        if warn and dt > limits.coarse:
+            packed = (
+                f"; it is also above the {limits.close_packed:.4g} s limit of a close-packed pack"
+                if dt > limits.close_packed
+                else ""
+            )
+            warnings.warn(
+                f"time step dt = {dt:.4g} s is coarser than T_bc/10 = {limits.coarse:.4g} s "
+                f"(T_bc = {limits.contact_time:.4g} s, Eq. 10){packed}; contacts are resolved "
+                f"by fewer than 10 steps",
+                FloedemWarning,
+                stacklevel=3,
+            )
+        return limits
+
+    # --------------------------------------------------------------------- diagnostics --
+    def total_mass(self) -> float:
+        """Mass of the particles still in the model (kg)."""
+        return float(self.state.mass[self.state.active].sum())
+
+    def mass_left(self) -> float:
+        """Mass that has left through open boundaries (kg)."""
+        return float(self.state.mass[~self.state.active].sum())
+
+    def momentum(self) -> np.ndarray:
+        """Total linear momentum of the active particles (kg m/s)."""
+        s = self.state
+        return (s.mass[s.active, None] * s.velocity[s.active]).sum(axis=0)
+
+    def kinetic_energy(self) -> float:
+        """Translational plus rotational kinetic energy of the active particles (J)."""
+        s = self.state
+        a = s.active
+        translation = 0.5 * (s.mass[a] * (s.velocity[a] ** 2).sum(axis=1)).sum()
+        inertia = s.mass[a] * s.diameter[a] ** 2 / 8.0
+        return float(translation + 0.5 * (inertia * s.angular_velocity[a] ** 2).sum())
+
+    def contact_count(self) -> int:
+        """Number of touching particle pairs now."""
+        s = self.state
+        c = self.contacts
+        total = 0
+        for i in np.flatnonzero(s.active):
+            js = c.partners[i, : c.counts[i]]
+            js = js[(js > i) & s.active[js]]
+            d = np.hypot(*(s.position[js] - s.position[i]).T)
+            total += int(((0.5 * (s.diameter[i] + s.diameter[js])) - d > 0).sum())
+        return total
+
+    def describe(self) -> dict:
+        """JSON-serialisable description of the model, for output metadata."""
+        return {
+            "parameters": self.parameters.model_dump(),
+            "wind": self.wind.describe(),
+            "current": self.current.describe(),
+            "tilt": {"mode": self.tilt.mode, "gradient": list(self.tilt.gradient)},
+            "coriolis_range": [float(self.coriolis.min()), float(self.coriolis.max())],
+            "search": self.contacts.method,
+            "skin": self.contacts.skin,
+            "wall_segments": int(self.walls.count),
+            "open_boundaries": len(self.open_boundaries),
+            "particles": int(self.state.size),
+        }

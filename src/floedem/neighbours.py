@@ -1,0 +1,332 @@
+"""Neighbour search: Verlet lists built from a cell list, or by direct O(N^2) search. Units: m.
+
+Each particle keeps a row of *partners*: every particle whose surface lies within ``skin`` of its
+own, i.e. |r_ij| < (D_i + D_j)/2 + skin. The list stays valid until some particle has moved more
+than skin/2 since it was built (diameters only shrink, which never creates a contact). Rows are
+full (a pair appears in both particles' rows) so that the force loop is a race-free gather, and
+each row is sorted by partner index so that the cell list and the direct search give identical
+rows, hence bitwise identical forces.
+
+The same row holds the tangential spring of each contact (its history), carried over from the
+old list to the new one at every rebuild. Walls have rows of their own: nearby segments and
+segment ends (vertices), with their springs.
+
+The paper (Sec. 2.4) searched directly, believing a grid cannot cope with particles of changing
+size; a cell list whose cells are at least the largest diameter plus the skin can, since
+diameters only shrink. The direct search stays as ``method="direct"``, the test oracle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from floedem._jit import kernel, parallel_kernel
+
+MAX_CELLS_PER_PARTICLE = 4
+"""Cell grids are coarsened so that they hold at most this many cells per particle."""
+
+SEARCH_CELLS = 0
+SEARCH_DIRECT = 1
+
+
+@kernel
+def cell_grid(position, diameter, active, skin):
+    """Origin, cell size and shape of a grid covering the active particles (cells >= D_max + skin)."""
+    n = len(diameter)
+    x_min = math.inf
+    y_min = math.inf
+    x_max = -math.inf
+    y_max = -math.inf
+    d_max = 0.0
+    count = 0
+    for i in range(n):
+        if active[i]:
+            count += 1
+            x_min = min(x_min, position[i, 0])
+            x_max = max(x_max, position[i, 0])
+            y_min = min(y_min, position[i, 1])
+            y_max = max(y_max, position[i, 1])
+            d_max = max(d_max, diameter[i])
+    if count == 0:
+        return 0.0, 0.0, 1.0, 1, 1
+    size = d_max + skin
+    nx = int((x_max - x_min) / size) + 1
+    ny = int((y_max - y_min) / size) + 1
+    limit = MAX_CELLS_PER_PARTICLE * count + 16
+    while nx * ny > limit:
+        size *= 1.5
+        nx = int((x_max - x_min) / size) + 1
+        ny = int((y_max - y_min) / size) + 1
+    return x_min, y_min, size, nx, ny
+
+
+@kernel
+def sort_into_cells(position, active, x0, y0, size, nx, ny):
+    """Counting sort of active particles by cell: (cell_start, cell_members), stable in index."""
+    n = len(active)
+    cell_of = np.empty(n, dtype=np.int64)
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    for i in range(n):
+        if active[i]:
+            cx = min(int((position[i, 0] - x0) / size), nx - 1)
+            cy = min(int((position[i, 1] - y0) / size), ny - 1)
+            c = cy * nx + cx
+            cell_of[i] = c
+            start[c + 1] += 1
+        else:
+            cell_of[i] = -1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    members = np.empty(start[-1], dtype=np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        if c >= 0:
+            members[fill[c]] = i
+            fill[c] += 1
+    return start, members
+
+
+@kernel
+def _sort_row(row, count):
+    """Insertion sort of the first ``count`` entries (rows are short)."""
+    for a in range(1, count):
+        value = row[a]
+        b = a - 1
+        while b >= 0 and row[b] > value:
+            row[b + 1] = row[b]
+            b -= 1
+        row[b + 1] = value
+
+
+@kernel
+def _within_reach(position, diameter, i, j, skin):
+    dx = position[j, 0] - position[i, 0]
+    dy = position[j, 1] - position[i, 1]
+    reach = 0.5 * (diameter[i] + diameter[j]) + skin
+    return dx * dx + dy * dy < reach * reach
+
+
+@parallel_kernel
+def partners_by_cells(position, diameter, active, skin, partners, counts):
+    """Fill each active particle's partner row from a cell list; return the longest row length."""
+    n = len(diameter)
+    x0, y0, size, nx, ny = cell_grid(position, diameter, active, skin)
+    start, members = sort_into_cells(position, active, x0, y0, size, nx, ny)
+    capacity = partners.shape[1]
+    longest = 0
+    for i in numba.prange(n):
+        found = 0
+        if active[i]:
+            cx = min(int((position[i, 0] - x0) / size), nx - 1)
+            cy = min(int((position[i, 1] - y0) / size), ny - 1)
+            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                    c = gy * nx + gx
+                    for p in range(start[c], start[c + 1]):
+                        j = members[p]
+                        if j != i and _within_reach(position, diameter, i, j, skin):
+                            if found < capacity:
+                                partners[i, found] = j
+                            found += 1
+        counts[i] = min(found, capacity)
+        _sort_row(partners[i], counts[i])
+        longest = max(longest, found)
+    return longest
+
+
+@parallel_kernel
+def partners_by_direct_search(position, diameter, active, skin, partners, counts):
+    """Fill partner rows by testing every pair, O(N^2) (the paper's method, Sec. 2.4)."""
+    n = len(diameter)
+    capacity = partners.shape[1]
+    longest = 0
+    for i in numba.prange(n):
+        found = 0
+        if active[i]:
+            for j in range(n):
+                if j != i and active[j] and _within_reach(position, diameter, i, j, skin):
+                    if found < capacity:
+                        partners[i, found] = j
+                    found += 1
+        counts[i] = min(found, capacity)
+        longest = max(longest, found)
+    return longest
+
+
+@kernel
+def point_segment_distance(px, py, x0, y0, x1, y1):
+    """Distance from (px, py) to the segment, and the segment parameter t of the closest point."""
+    tx = x1 - x0
+    ty = y1 - y0
+    t = ((px - x0) * tx + (py - y0) * ty) / (tx * tx + ty * ty)
+    t = min(max(t, 0.0), 1.0)
+    dx = px - (x0 + t * tx)
+    dy = py - (y0 + t * ty)
+    return math.sqrt(dx * dx + dy * dy), t
+
+
+@parallel_kernel
+def wall_features_near(position, diameter, active, skin, segments, vertices, features, counts):
+    """Fill each particle's row of wall features (segments, then vertices) within reach."""
+    n = len(diameter)
+    n_seg = len(segments)
+    capacity = features.shape[1]
+    longest = 0
+    for i in numba.prange(n):
+        found = 0
+        if active[i]:
+            reach = 0.5 * diameter[i] + skin
+            px = position[i, 0]
+            py = position[i, 1]
+            for s in range(n_seg):
+                d, _ = point_segment_distance(
+                    px, py, segments[s, 0], segments[s, 1], segments[s, 2], segments[s, 3]
+                )
+                if d < reach:
+                    if found < capacity:
+                        features[i, found] = s
+                    found += 1
+            for v in range(len(vertices)):
+                dx = vertices[v, 0] - px
+                dy = vertices[v, 1] - py
+                if dx * dx + dy * dy < reach * reach:
+                    if found < capacity:
+                        features[i, found] = n_seg + v
+                    found += 1
+        counts[i] = min(found, capacity)
+        longest = max(longest, found)
+    return longest
+
+
+@parallel_kernel
+def carry_springs(old_rows, old_counts, old_springs, new_rows, new_counts, new_springs):
+    """Copy each contact's tangential spring from the old rows to the new ones (0 if new)."""
+    for i in numba.prange(len(new_counts)):
+        for a in range(new_counts[i]):
+            j = new_rows[i, a]
+            value = 0.0
+            for b in range(old_counts[i]):
+                if old_rows[i, b] == j:
+                    value = old_springs[i, b]
+                    break
+            new_springs[i, a] = value
+
+
+@kernel
+def rebuild_lists(
+    method,
+    position,
+    diameter,
+    active,
+    skin,
+    segments,
+    vertices,
+    lists,
+    scratch,
+    reference,
+):
+    """Rebuild partner and wall rows in place, carrying springs over.
+
+    ``lists`` and ``scratch`` are tuples (partners, counts, springs, wall_features, wall_counts,
+    wall_springs). Returns (done, longest partner row, longest wall row); on overflow nothing is
+    changed and done is False, so that the caller can grow the rows and try again.
+    """
+    partners, counts, springs, features, wall_counts, wall_springs = lists
+    s_partners, s_counts, s_springs, s_features, s_wall_counts, s_wall_springs = scratch
+    if method == SEARCH_DIRECT:
+        longest = partners_by_direct_search(position, diameter, active, skin, s_partners, s_counts)
+    else:
+        longest = partners_by_cells(position, diameter, active, skin, s_partners, s_counts)
+    longest_wall = wall_features_near(
+        position, diameter, active, skin, segments, vertices, s_features, s_wall_counts
+    )
+    if longest > partners.shape[1] or longest_wall > features.shape[1]:
+        return False, longest, longest_wall
+    carry_springs(partners, counts, springs, s_partners, s_counts, s_springs)
+    carry_springs(features, wall_counts, wall_springs, s_features, s_wall_counts, s_wall_springs)
+    partners[:] = s_partners
+    counts[:] = s_counts
+    springs[:] = s_springs
+    features[:] = s_features
+    wall_counts[:] = s_wall_counts
+    wall_springs[:] = s_wall_springs
+    reference[:] = position
+    return True, longest, longest_wall
+
+
+DEFAULT_CAPACITY = 12
+"""Initial partner slots per particle; grown automatically when a row overflows."""
+
+DEFAULT_WALL_CAPACITY = 4
+
+
+class ContactLists:
+    """Partner rows, wall rows and their tangential springs, with scratch space for rebuilds.
+
+    Attributes:
+        skin: extra reach of the lists beyond contact (m).
+        method: "cells" (default) or "direct" (the paper's O(N^2) search).
+        rebuilds: number of rebuilds so far.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        skin: float,
+        method: str = "cells",
+        capacity: int = DEFAULT_CAPACITY,
+        wall_capacity: int = DEFAULT_WALL_CAPACITY,
+    ) -> None:
+        if method not in ("cells", "direct"):
+            raise ValueError(f"neighbour search method: {method!r}; allowed 'cells', 'direct'")
+        if not (skin > 0 and math.isfinite(skin)):
+            raise ValueError(f"neighbour skin: {skin!r}; must be a finite length > 0 m")
+        self.n = n
+        self.skin = float(skin)
+        self.method = method
+        self.rebuilds = 0
+        self.reference = np.zeros((n, 2))
+        self._allocate(capacity, wall_capacity)
+
+    @property
+    def method_code(self) -> int:
+        return SEARCH_DIRECT if self.method == "direct" else SEARCH_CELLS
+
+    def _allocate(self, capacity: int, wall_capacity: int) -> None:
+        def rows(c: int) -> tuple:
+            return (
+                np.full((self.n, c), -1, dtype=np.int64),
+                np.zeros(self.n, dtype=np.int64),
+                np.zeros((self.n, c)),
+            )
+
+        self.lists = rows(capacity) + rows(wall_capacity)
+        self.scratch = rows(capacity) + rows(wall_capacity)
+
+    def grow(self, capacity: int, wall_capacity: int) -> None:
+        """Enlarge the rows (keeping contents) to hold at least the given lengths."""
+        old = self.lists
+        capacity = max(capacity, old[0].shape[1])
+        wall_capacity = max(wall_capacity, old[3].shape[1])
+        self._allocate(capacity, wall_capacity)
+        for new, prev in ((self.lists[:3], old[:3]), (self.lists[3:], old[3:])):
+            width = prev[0].shape[1]
+            new[0][:, :width] = prev[0]
+            new[1][:] = prev[1]
+            new[2][:, :width] = prev[2]
+
+    @property
+    def partners(self) -> np.ndarray:
+        return self.lists[0]
+
+    @property
+    def counts(self) -> np.ndarray:
+        return self.lists[1]
+
+    @property
+    def springs(self) -> np.ndarray:
+        return self.lists[2]

@@ -1,0 +1,155 @@
+"""Physical parameters of the model, with the defaults of Li et al. (2014), Table 1.
+
+Units are SI throughout: metres, seconds, kilograms, pascals, degrees for angles.
+
+Each physical process has its own settings object (ice, contact, plasticity, drag), validated
+on construction: a bad value raises :class:`pydantic.ValidationError` naming the field and the
+allowed range. :func:`kernel_constants` packs the resolved values into the flat tuple that the
+compiled kernels read.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal, NamedTuple
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+
+class _Settings(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class IceParameters(_Settings):
+    """Densities and gravity (Table 1; the air density is not in the paper)."""
+
+    ice_density: float = Field(917.0, gt=0, description="Ice density rho_i (kg/m^3).")
+    water_density: float = Field(1017.0, gt=0, description="Sea-water density rho_w (kg/m^3).")
+    air_density: float = Field(1.3, gt=0, description="Air density rho_a (kg/m^3); ours.")
+    gravity: float = Field(9.81, gt=0, description="Gravitational acceleration g (m/s^2).")
+    max_concentration: float = Field(
+        1.0, gt=0, le=1, description="Largest concentration N_max a particle can reach (-)."
+    )
+
+    @field_validator("water_density")
+    @classmethod
+    def _ice_floats(cls, value: float, info) -> float:
+        ice = info.data.get("ice_density")
+        if ice is not None and value <= ice:
+            raise ValueError(
+                f"water_density must exceed ice_density ({ice} kg/m^3) for ice to float"
+            )
+        return value
+
+
+class ContactParameters(_Settings):
+    """Viscous-elastic contact with a Mohr-Coulomb friction limit, Eqs. (4)-(8)."""
+
+    elastic_modulus: float = Field(1.0e7, gt=0, description="Young's modulus E (Pa), Eq. (5).")
+    stiffness_exponent: float = Field(
+        15.0, ge=0, description="Exponent j of the concentration factor (N/N_max)^j, Eq. (5)."
+    )
+    restitution: float = Field(
+        0.5, gt=0, le=1, description="Normal restitution coefficient e (-), Eq. (7); ours."
+    )
+    friction_coefficient: float = Field(
+        0.5, ge=0, description="Coulomb friction coefficient mu (-), Eq. (8)."
+    )
+    tangential_stiffness_ratio: float = Field(
+        1.0, ge=0, description="alpha = K_s / K_n (-), Eq. (8)."
+    )
+    tangential_damping_ratio: float = Field(
+        0.0, ge=0, description="beta = C_s / C_n (-), Eq. (8)."
+    )
+    no_tension: bool = Field(
+        True, description="Clamp the normal force at zero so that contacts never attract."
+    )
+
+
+class PlasticityParameters(_Settings):
+    """Plastic limit of the normal force and particle deformation, Eqs. (3), (9), Sec. 2.3."""
+
+    enabled: bool = Field(True, description="Cap F_n at F_p and deform particles (Sec. 2.3).")
+    friction_angle: float = Field(
+        46.0, ge=0, lt=90, description="Internal friction angle phi of the ice (degrees), Eq. (9)."
+    )
+
+
+class DragParameters(_Settings):
+    """Quadratic air and water drag relative to the ice, Eq. (1)."""
+
+    air_drag_coefficient: float = Field(0.015, ge=0, description="C_a (-), Table 1.")
+    water_drag_coefficient: float = Field(0.0045, ge=0, description="C_w (-), Table 1.")
+    drag_area: Literal["particle", "floes"] = Field(
+        "particle",
+        description="Area the stresses act on: the whole particle (the paper's) or the area "
+        "covered by floes, N times that (CICE's).",
+    )
+
+
+class ModelParameters(_Settings):
+    """All physical parameters of the model, one settings object per process."""
+
+    ice: IceParameters = Field(default_factory=IceParameters)
+    contact: ContactParameters = Field(default_factory=ContactParameters)
+    plasticity: PlasticityParameters = Field(default_factory=PlasticityParameters)
+    drag: DragParameters = Field(default_factory=DragParameters)
+
+
+def damping_ratio(restitution: float) -> float:
+    """Dimensionless normal damping zeta_n from the restitution coefficient, Eq. (7)."""
+    log_e = math.log(restitution)
+    return -log_e / math.sqrt(math.pi**2 + log_e**2)
+
+
+def passive_pressure_coefficient(friction_angle_degrees: float) -> float:
+    """K_p = tan^2(pi/4 + phi/2), the Mohr-Coulomb factor of Eq. (9)."""
+    return math.tan(math.pi / 4 + math.radians(friction_angle_degrees) / 2) ** 2
+
+
+def buoyant_weight_factor(ice: IceParameters) -> float:
+    """gamma_e = (1 - rho_i/rho_w) rho_i g / 2 (N/m^3), the weight factor of Eq. (9)."""
+    return (1.0 - ice.ice_density / ice.water_density) * ice.ice_density * ice.gravity / 2.0
+
+
+class KernelConstants(NamedTuple):
+    """Flat, resolved constants read by the compiled kernels (SI units)."""
+
+    elastic_modulus: float
+    stiffness_exponent: float
+    max_concentration: float
+    damping_ratio: float
+    friction_coefficient: float
+    tangential_stiffness_ratio: float
+    tangential_damping_ratio: float
+    no_tension: bool
+    plastic: bool
+    plastic_stress_factor: float  # K_p * gamma_e (N/m^3): sigma_p = factor * h * (N/N_max)^j
+    ice_density: float
+    gravity: float
+    air_drag: float  # rho_a * C_a (kg/m^3)
+    water_drag: float  # rho_w * C_w (kg/m^3)
+    drag_on_floes: bool
+
+
+def kernel_constants(parameters: ModelParameters) -> KernelConstants:
+    """Resolve a :class:`ModelParameters` into the constants the kernels use."""
+    p = parameters
+    return KernelConstants(
+        elastic_modulus=p.contact.elastic_modulus,
+        stiffness_exponent=p.contact.stiffness_exponent,
+        max_concentration=p.ice.max_concentration,
+        damping_ratio=damping_ratio(p.contact.restitution),
+        friction_coefficient=p.contact.friction_coefficient,
+        tangential_stiffness_ratio=p.contact.tangential_stiffness_ratio,
+        tangential_damping_ratio=p.contact.tangential_damping_ratio,
+        no_tension=p.contact.no_tension,
+        plastic=p.plasticity.enabled,
+        plastic_stress_factor=passive_pressure_coefficient(p.plasticity.friction_angle)
+        * buoyant_weight_factor(p.ice),
+        ice_density=p.ice.ice_density,
+        gravity=p.ice.gravity,
+        air_drag=p.ice.air_density * p.drag.air_drag_coefficient,
+        water_drag=p.ice.water_density * p.drag.water_drag_coefficient,
+        drag_on_floes=p.drag.drag_area == "floes",
+    )

@@ -1,0 +1,1 @@
+"""Physics of the modified DEM: contact law, plasticity, forcing and the time step."""

@@ -1,0 +1,121 @@
+"""Contact law between two particles, or a particle and a wall, Eqs. (2)-(9).
+
+Units: N, m, kg, s. Every function here is a compiled scalar kernel for one contact; the loops
+over particles that call them live in :mod:`floedem.integrate`.
+
+Pair values follow the reading in ``docs/model.md``: thickness and concentration are the means of
+the two particles, the contact length D~ is their mean diameter, and the mass in Eqs. (6) and
+(10) enters through the reduced mass m* = m_i m_j / (m_i + m_j). A wall is a particle of infinite
+mass with the touching particle's h, N and D.
+"""
+
+from __future__ import annotations
+
+import math
+
+from floedem._jit import kernel
+
+
+@kernel
+def reduced_mass(mass_i: float, mass_j: float) -> float:
+    """Reduced mass m* = m_i m_j / (m_i + m_j) of a pair, the mass in Eqs. (6) and (10)."""
+    return mass_i * mass_j / (mass_i + mass_j)
+
+
+@kernel
+def concentration_factor(concentration: float, max_concentration: float, exponent: float) -> float:
+    """Concentration factor (N/N_max)^j of Eqs. (5) and (9)."""
+    return (concentration / max_concentration) ** exponent
+
+
+@kernel
+def normal_stiffness(
+    elastic_modulus: float,
+    thickness: float,
+    concentration: float,
+    max_concentration: float,
+    exponent: float,
+) -> float:
+    """Normal stiffness K_n = E h (N/N_max)^j (N/m), Eq. (5)."""
+    return elastic_modulus * thickness * concentration_factor(
+        concentration, max_concentration, exponent
+    )
+
+
+@kernel
+def normal_damping(damping_ratio: float, mass: float, stiffness: float) -> float:
+    """Normal damping C_n = 2 zeta_n sqrt(m* K_n) (kg/s), Eq. (6) with m* = M/2."""
+    return 2.0 * damping_ratio * math.sqrt(mass * stiffness)
+
+
+@kernel
+def plastic_stress(
+    stress_factor: float,
+    thickness: float,
+    concentration: float,
+    max_concentration: float,
+    exponent: float,
+) -> float:
+    """Plastic stress sigma_p = K_p gamma_e h (N/N_max)^j (Pa), Eq. (9).
+
+    ``stress_factor`` is K_p gamma_e = tan^2(pi/4 + phi/2) (1 - rho_i/rho_w) rho_i g / 2.
+    """
+    return stress_factor * thickness * concentration_factor(
+        concentration, max_concentration, exponent
+    )
+
+
+@kernel
+def plastic_force(thickness: float, concentration: float, length: float, stress: float) -> float:
+    """Plastic limit of the normal force F_p = h N D~ sigma_p (N), Eq. (3)."""
+    return thickness * concentration * length * stress
+
+
+@kernel
+def normal_force(
+    stiffness: float,
+    damping: float,
+    overlap: float,
+    overlap_rate: float,
+    limit: float,
+    capped: bool,
+    no_tension: bool,
+) -> float:
+    """Normal force F_n = min(K_n x_n + C_n dx_n/dt, F_p), Eqs. (2) and (4), repulsive > 0."""
+    force = stiffness * overlap + damping * overlap_rate
+    if capped and force > limit:
+        force = limit
+    if no_tension and force < 0.0:
+        force = 0.0
+    return force
+
+
+@kernel
+def tangential_force(
+    stiffness: float,
+    damping: float,
+    displacement: float,
+    sliding_velocity: float,
+    normal: float,
+    friction: float,
+) -> tuple[float, float]:
+    """Tangential force F_t = -(K_s x_s + C_s v_s), capped at mu F_n, Eq. (8).
+
+    Returns the force along the contact tangent and the updated spring displacement: while the
+    contact slides, the stored spring is rescaled so that it holds exactly the Coulomb force
+    (Cundall-Strack).
+    """
+    force = -(stiffness * displacement + damping * sliding_velocity)
+    cap = friction * normal
+    if abs(force) > cap:
+        force = math.copysign(cap, force)
+        if stiffness > 0.0:
+            displacement = -(force + damping * sliding_velocity) / stiffness
+    return force, displacement
+
+
+@kernel
+def plastic_overlap(overlap: float, limit: float, stiffness: float) -> float:
+    """Plastic part of the overlap delta_p = delta - F_p / K_n (m), zero if negative, Sec. 2.3."""
+    excess = overlap - limit / stiffness
+    return excess if excess > 0.0 else 0.0
