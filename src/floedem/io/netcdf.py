@@ -1,0 +1,154 @@
+"""Particle snapshots in a CF-style NetCDF file, written and flushed as the run goes.
+
+Layout: dimensions ``time`` (unlimited) and ``particle``; variables x, y, u, v, diameter,
+concentration, thickness and mass over (time, particle), NaN once a particle has left the model.
+Global attributes carry the floedem version, the resolved parameters (JSON), the time steps used
+and the number of steps taken. Open with ``xarray.open_dataset``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import netCDF4
+import numpy as np
+
+import floedem
+
+if TYPE_CHECKING:
+    from floedem.simulation import Simulation
+
+PARTICLE_VARIABLES = {
+    # name: (long name, units, CF standard name or None)
+    "x": ("particle centre, x coordinate", "m", "projection_x_coordinate"),
+    "y": ("particle centre, y coordinate", "m", "projection_y_coordinate"),
+    "u": ("ice velocity, x component", "m s-1", "sea_ice_x_velocity"),
+    "v": ("ice velocity, y component", "m s-1", "sea_ice_y_velocity"),
+    "diameter": ("particle diameter", "m", None),
+    "concentration": ("ice concentration of the particle", "1", "sea_ice_area_fraction"),
+    "thickness": ("mean floe thickness of the particle", "m", "sea_ice_thickness"),
+    "mass": ("particle mass", "kg", None),
+}
+
+
+def _snapshot(simulation: Simulation) -> dict[str, np.ndarray]:
+    s = simulation.model.state
+    values = {
+        "x": s.position[:, 0],
+        "y": s.position[:, 1],
+        "u": s.velocity[:, 0],
+        "v": s.velocity[:, 1],
+        "diameter": s.diameter,
+        "concentration": s.concentration,
+        "thickness": s.thickness,
+        "mass": s.mass,
+    }
+    gone = ~s.active
+    if gone.any():
+        values = {k: np.where(gone, np.nan, v) for k, v in values.items()}
+    return values
+
+
+class NetCDFWriter:
+    """Append particle snapshots to ``path``; every snapshot is flushed to disk when written.
+
+    Args:
+        path: output file, overwritten if it exists.
+        metadata: extra global attributes (scenario name, command line, ...).
+    """
+
+    def __init__(self, path: str | Path, metadata: dict | None = None) -> None:
+        self.path = Path(path)
+        self.metadata = dict(metadata or {})
+        self._ds: netCDF4.Dataset | None = None
+        self._last_time = math.nan
+
+    def open(self, simulation: Simulation) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        n = simulation.model.state.size
+        ds.createDimension("time", None)
+        ds.createDimension("particle", n)
+        t = ds.createVariable("time", "f8", ("time",))
+        t.units = "s"
+        t.long_name = "simulated time since the start of the run"
+        t.axis = "T"
+        pid = ds.createVariable("particle", "i8", ("particle",))
+        pid.long_name = "particle index"
+        pid.cf_role = "trajectory_id"
+        pid[:] = np.arange(n)
+        for name, (long_name, units, standard) in PARTICLE_VARIABLES.items():
+            var = ds.createVariable(
+                name, "f8", ("time", "particle"), zlib=True, complevel=1, fill_value=np.nan,
+                chunksizes=(1, n),
+            )
+            var.long_name = long_name
+            var.units = units
+            if standard:
+                var.standard_name = standard
+        for name, long_name, units in (
+            ("step", "steps taken", "1"),
+            ("time_step", "time step of the batch that ended at this time", "s"),
+            ("mass_left", "mass that has left through open boundaries", "kg"),
+            ("kinetic_energy", "kinetic energy of the ice", "J"),
+        ):
+            var = ds.createVariable(name, "i8" if name == "step" else "f8", ("time",))
+            var.long_name = long_name
+            var.units = units
+        model = simulation.model
+        ds.Conventions = "CF-1.10"
+        ds.featureType = "trajectory"
+        ds.title = self.metadata.pop("title", "floedem particle output")
+        ds.source = f"floedem {floedem.__version__}"
+        ds.floedem_version = floedem.__version__
+        ds.history = f"{datetime.now(UTC).isoformat(timespec='seconds')} created by floedem"
+        ds.model = json.dumps(model.describe())
+        ds.parameters = json.dumps(model.parameters.model_dump())
+        ds.time_step_setting = "automatic (T_bc/20, Eq. 10)" if simulation.dt is None else (
+            f"{simulation.dt} s (user)"
+        )
+        for key, value in self.metadata.items():
+            ds.setncattr(key, value if isinstance(value, str | int | float) else json.dumps(value))
+        self._ds = ds
+        self._update_run_attributes(simulation)
+        ds.sync()
+
+    def _update_run_attributes(self, simulation: Simulation) -> None:
+        stats = simulation.statistics
+        ds = self._ds
+        ds.number_of_steps = int(simulation.clock.iteration)
+        ds.time_step = float(stats.dt_last if stats.steps else simulation.current_time_step())
+        ds.time_step_min = float(stats.dt_min if stats.steps else ds.time_step)
+        ds.time_step_max = float(stats.dt_max if stats.steps else ds.time_step)
+        ds.wall_seconds = float(stats.wall_seconds)
+
+    def write(self, simulation: Simulation) -> None:
+        ds = self._ds
+        if ds is None:
+            raise RuntimeError("NetCDFWriter.write called before open")
+        k = len(ds.dimensions["time"])
+        ds["time"][k] = simulation.clock.time
+        for name, values in _snapshot(simulation).items():
+            ds[name][k, :] = values
+        ds["step"][k] = simulation.clock.iteration
+        ds["time_step"][k] = simulation.statistics.dt_last
+        ds["mass_left"][k] = simulation.model.mass_left()
+        ds["kinetic_energy"][k] = simulation.model.kinetic_energy()
+        self._update_run_attributes(simulation)
+        ds.sync()
+        self._last_time = simulation.clock.time
+
+    def close(self, simulation: Simulation) -> None:
+        if self._ds is None:
+            return
+        try:
+            if simulation.clock.time != self._last_time:
+                self.write(simulation)
+            self._update_run_attributes(simulation)
+        finally:
+            self._ds.close()
+            self._ds = None

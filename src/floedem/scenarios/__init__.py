@@ -1,0 +1,14 @@
+"""Ready-made cases: each builds a Model and says how long to run it."""
+
+from collections.abc import Callable
+
+from floedem.scenarios.channel import channel
+from floedem.scenarios.common import Scenario
+from floedem.scenarios.vortex import vortex
+
+SCENARIOS: dict[str, tuple[Callable[..., Scenario], str]] = {
+    "channel": (channel, "Ice down a narrowing channel against a boom (paper Sec. 3.1, Table 1)"),
+    "vortex": (vortex, "Ice in Flato's vortex wind field, 500 km box (paper Sec. 3.2)"),
+}
+
+__all__ = ["SCENARIOS", "Scenario", "channel", "vortex"]

@@ -1,0 +1,271 @@
+"""A Simulation runs a Model: clock, time step, stop conditions, callbacks and output writers.
+
+Writers and callbacks are attached with a *schedule* (every so many seconds of simulated time,
+or every so many steps). The simulation advances the model in batches of steps in compiled code
+and stops at every scheduled time exactly, by shortening the steps of the batch that reaches it
+evenly, so output lands on round times (day 4.5, not day 4.50002).
+"""
+
+from __future__ import annotations
+
+import math
+import time as wallclock
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from floedem.errors import InputError, SimulationError
+from floedem.model import Model
+
+DEFAULT_BATCH_STEPS = 1000
+"""Longest batch of steps run in compiled code between two checks from Python."""
+
+LANDING_TOLERANCE = 1e-9
+"""Relative slack when counting how many steps reach the next scheduled time."""
+
+
+class Schedule(Protocol):
+    """When something happens: ``due`` after each batch, ``next_time`` to plan the next."""
+
+    def next_time(self, time: float) -> float: ...
+    def next_iteration(self, iteration: int) -> int: ...
+    def due(self, time: float, iteration: int) -> bool: ...
+
+
+@dataclass
+class TimeInterval:
+    """Every ``interval`` seconds of simulated time (first at ``start``)."""
+
+    interval: float
+    start: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.interval) and self.interval > 0):
+            raise InputError(f"TimeInterval.interval: {self.interval!r}; must be > 0 s")
+
+    def _index(self, time: float) -> float:
+        return (time - self.start) / self.interval
+
+    def next_time(self, time: float) -> float:
+        k = math.floor(self._index(time) + LANDING_TOLERANCE) + 1
+        return self.start + max(k, 0) * self.interval
+
+    def next_iteration(self, iteration: int) -> int:
+        return np.iinfo(np.int64).max
+
+    def due(self, time: float, iteration: int) -> bool:
+        x = self._index(time)
+        return x >= -LANDING_TOLERANCE and abs(x - round(x)) <= LANDING_TOLERANCE * max(1.0, x)
+
+
+@dataclass
+class IterationInterval:
+    """Every ``interval`` steps."""
+
+    interval: int
+
+    def __post_init__(self) -> None:
+        if int(self.interval) != self.interval or self.interval < 1:
+            raise InputError(f"IterationInterval.interval: {self.interval!r}; must be an integer >= 1")
+
+    def next_time(self, time: float) -> float:
+        return math.inf
+
+    def next_iteration(self, iteration: int) -> int:
+        return (iteration // self.interval + 1) * self.interval
+
+    def due(self, time: float, iteration: int) -> bool:
+        return iteration % self.interval == 0
+
+
+class Writer(Protocol):
+    """Output writer: opened once, written on its schedule, closed at the end (even on error)."""
+
+    def open(self, simulation: Simulation) -> None: ...
+    def write(self, simulation: Simulation) -> None: ...
+    def close(self, simulation: Simulation) -> None: ...
+
+
+@dataclass
+class Clock:
+    """Simulated time (s) and number of steps taken."""
+
+    time: float = 0.0
+    iteration: int = 0
+
+
+@dataclass
+class _Attached:
+    action: Callable[[Simulation], None]
+    schedule: Schedule
+    name: str
+
+
+@dataclass
+class RunStatistics:
+    """What a run did: steps, smallest and largest dt, wall time, neighbour rebuilds."""
+
+    steps: int = 0
+    dt_min: float = math.inf
+    dt_max: float = 0.0
+    dt_last: float = math.nan
+    wall_seconds: float = 0.0
+    rebuilds: int = 0
+    particle_steps: int = 0
+    extra: dict = field(default_factory=dict)
+
+    def record(self, nsteps: int, dt: float, active: int) -> None:
+        self.steps += nsteps
+        self.dt_min = min(self.dt_min, dt)
+        self.dt_max = max(self.dt_max, dt)
+        self.dt_last = dt
+        self.particle_steps += nsteps * active
+
+
+class Simulation:
+    """Advance a :class:`Model` to a stop time, calling writers and callbacks on schedules.
+
+    Args:
+        model: what to simulate.
+        dt: time step (s); None (default) for the automatic T_bc/20 of Eq. (10), recomputed
+            from the stiffest reachable contact before every batch, so it shrinks as ice thickens.
+            A given dt is checked against the stability limit before every batch too.
+        stop_time: simulated time to stop at (s).
+        stop_iteration: or a number of steps to stop after.
+        batch_steps: longest batch run in compiled code without returning to Python.
+
+    Each step follows the order in :mod:`floedem.integrate`. Around the steps, ``run`` does:
+
+    1. open the writers and call every writer and callback once at the start time;
+    2. repeat until a stop condition holds: choose dt, count the steps to the next scheduled time
+       (or ``batch_steps``), shorten them evenly to land on it, advance the model, check the state
+       for NaN, then call the writers and callbacks that are due;
+    3. close the writers, also when the run ends by an error or Ctrl-C, so that every finished
+       snapshot stays readable.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        dt: float | None = None,
+        stop_time: float | None = None,
+        stop_iteration: int | None = None,
+        batch_steps: int = DEFAULT_BATCH_STEPS,
+    ) -> None:
+        self.model = model
+        self.clock = Clock()
+        if dt is not None:
+            model.check_time_step(dt)
+        self.dt = dt
+        if stop_time is not None and not (math.isfinite(stop_time) and stop_time >= 0):
+            raise InputError(f"stop_time: {stop_time!r}; must be a finite time >= 0 s")
+        self.stop_time = stop_time
+        self.stop_iteration = stop_iteration
+        if int(batch_steps) < 1:
+            raise InputError(f"batch_steps: {batch_steps!r}; must be >= 1")
+        self.batch_steps = int(batch_steps)
+        self.writers: list[tuple[Writer, Schedule]] = []
+        self.callbacks: list[_Attached] = []
+        self.statistics = RunStatistics()
+
+    def add_writer(self, writer: Writer, schedule: Schedule) -> None:
+        """Attach an output writer called on ``schedule``."""
+        self.writers.append((writer, schedule))
+
+    def add_callback(
+        self, action: Callable[[Simulation], None], schedule: Schedule, name: str = ""
+    ) -> None:
+        """Attach ``action(simulation)``, called on ``schedule``."""
+        self.callbacks.append(_Attached(action, schedule, name or getattr(action, "__name__", "")))
+
+    # ---------------------------------------------------------------------------------------
+    def current_time_step(self) -> float:
+        """The dt the next batch will use (s)."""
+        if self.dt is None:
+            return self.model.time_step_limits().automatic
+        self.model.check_time_step(self.dt, warn=False)
+        return self.dt
+
+    def _schedules(self) -> list[Schedule]:
+        return [s for _, s in self.writers] + [c.schedule for c in self.callbacks]
+
+    def _finished(self) -> bool:
+        if self.stop_iteration is not None and self.clock.iteration >= self.stop_iteration:
+            return True
+        if self.stop_time is not None:
+            return self.clock.time >= self.stop_time * (1 - LANDING_TOLERANCE) - 1e-12
+        return self.stop_iteration is None
+
+    def _plan_batch(self, dt: float) -> tuple[int, float, float | None]:
+        """Steps, their dt, and the exact time to land on (None if the batch is not cut short)."""
+        t = self.clock.time
+        targets = [s.next_time(t) for s in self._schedules()]
+        if self.stop_time is not None:
+            targets.append(self.stop_time)
+        sampling = self.model.sampling_interval
+        if sampling is not None:
+            targets.append(t + sampling if sampling > 0 else t + dt)
+        target = min(targets) if targets else math.inf
+        iterations = [s.next_iteration(self.clock.iteration) for s in self._schedules()]
+        if self.stop_iteration is not None:
+            iterations.append(self.stop_iteration)
+        max_steps = self.batch_steps
+        if iterations:
+            max_steps = max(1, min(max_steps, min(iterations) - self.clock.iteration))
+        if math.isinf(target):
+            return max_steps, dt, None
+        remaining = target - t
+        nsteps = max(1, math.ceil(remaining / dt - LANDING_TOLERANCE))
+        if nsteps > max_steps:
+            return max_steps, remaining / nsteps, None
+        return nsteps, remaining / nsteps, target
+
+    def _notify(self, first: bool = False) -> None:
+        t, it = self.clock.time, self.clock.iteration
+        for writer, schedule in self.writers:
+            if first or schedule.due(t, it):
+                writer.write(self)
+        for cb in self.callbacks:
+            if first or cb.schedule.due(t, it):
+                cb.action(self)
+
+    def _check_state(self) -> None:
+        s = self.model.state
+        a = s.active
+        if not (np.isfinite(s.position[a]).all() and np.isfinite(s.velocity[a]).all()):
+            raise SimulationError(
+                f"NaN or infinite position or velocity at t = {self.clock.time:.6g} s "
+                f"(step {self.clock.iteration}); the time step may be too large"
+            )
+
+    def run(self, progress: Callable[[Simulation], None] | None = None) -> RunStatistics:
+        """Run to the stop condition; returns the run's statistics."""
+        if self.stop_time is None and self.stop_iteration is None:
+            raise InputError("run: set stop_time or stop_iteration before running")
+        start = wallclock.perf_counter()
+        for writer, _ in self.writers:
+            writer.open(self)
+        try:
+            if self.clock.iteration == 0:
+                self._notify(first=True)
+            while not self._finished():
+                dt = self.current_time_step()
+                nsteps, step_dt, landing = self._plan_batch(dt)
+                rebuilds = self.model.contacts.rebuilds
+                self.model.step(nsteps, step_dt, self.clock.time)
+                self.statistics.rebuilds += self.model.contacts.rebuilds - rebuilds
+                self.statistics.record(nsteps, step_dt, int(self.model.state.active.sum()))
+                self.clock.iteration += nsteps
+                self.clock.time = landing if landing is not None else self.clock.time + nsteps * step_dt
+                self._check_state()
+                self.statistics.wall_seconds = wallclock.perf_counter() - start
+                self._notify()
+                if progress is not None:
+                    progress(self)
+        finally:
+            self.statistics.wall_seconds = wallclock.perf_counter() - start
+            for writer, _ in self.writers:
+                writer.close(self)
+        return self.statistics
