@@ -75,10 +75,34 @@ def contact_response(c, overlap, overlap_rate, sliding_velocity, m_eff, h, n_c, 
 
 
 @parallel_kernel
-def accumulate_contact_forces(state, lists, segments, vertices, c, dt, force, torque, shrink):
-    """Contact force, torque and plastic radius demand on every particle (overwrites outputs)."""
-    position, velocity, spin, mass, diameter, concentration, thickness, active = state
-    partners, counts, springs, features, wall_counts, wall_springs = lists
+def accumulate_contact_forces(
+    position,
+    velocity,
+    spin,
+    mass,
+    diameter,
+    concentration,
+    thickness,
+    active,
+    partners,
+    counts,
+    springs,
+    features,
+    wall_counts,
+    wall_springs,
+    segments,
+    vertices,
+    c,
+    dt,
+    force,
+    torque,
+    shrink,
+):
+    """Contact force, torque and plastic radius demand on every particle (overwrites outputs).
+
+    Arrays are separate arguments, not tuples: numba's parallel loops lose writes to arrays
+    unpacked from a tuple argument.
+    """
     n_seg = len(segments)
     for i in numba.prange(len(mass)):
         fx = 0.0
@@ -108,7 +132,7 @@ def accumulate_contact_forces(state, lists, segments, vertices, c, dt, force, to
                 dvy = velocity[i, 1] - velocity[j, 1]
                 rate = dvx * nx + dvy * ny
                 slide = -dvx * ny + dvy * nx + (spin[i] * ri + spin[j] * rj)
-                f_n, f_t, springs[i, a], yielded = contact_response(
+                f_n, f_t, spring, yielded = contact_response(
                     c,
                     overlap,
                     rate,
@@ -120,6 +144,7 @@ def accumulate_contact_forces(state, lists, segments, vertices, c, dt, force, to
                     springs[i, a],
                     dt,
                 )
+                springs[i, a] = spring
                 fx += -f_n * nx - f_t * ny
                 fy += -f_n * ny + f_t * nx
                 tq += ri * f_t
@@ -151,7 +176,7 @@ def accumulate_contact_forces(state, lists, segments, vertices, c, dt, force, to
                 dvy = velocity[i, 1]
                 rate = dvx * nx + dvy * ny
                 slide = -dvx * ny + dvy * nx + spin[i] * ri
-                f_n, f_t, wall_springs[i, a], yielded = contact_response(
+                f_n, f_t, spring, yielded = contact_response(
                     c,
                     overlap,
                     rate,
@@ -163,6 +188,7 @@ def accumulate_contact_forces(state, lists, segments, vertices, c, dt, force, to
                     wall_springs[i, a],
                     dt,
                 )
+                wall_springs[i, a] = spring
                 fx += -f_n * nx - f_t * ny
                 fy += -f_n * ny + f_t * nx
                 tq += ri * f_t
@@ -202,10 +228,34 @@ def has_left(x, y, boundaries):
 
 
 @parallel_kernel
-def advance_particles(state, forcing, c, force, torque, shrink, open_boundaries, reference, skin, dt):
+def advance_particles(
+    position,
+    velocity,
+    spin,
+    mass,
+    diameter,
+    concentration,
+    thickness,
+    active,
+    wind_kind,
+    wind_p,
+    wind_s,
+    cur_kind,
+    cur_p,
+    cur_s,
+    tilt_kind,
+    tilt_p,
+    coriolis,
+    c,
+    force,
+    torque,
+    shrink,
+    open_boundaries,
+    reference,
+    skin,
+    dt,
+):
     """Steps 3-5 for every particle; returns how many moved more than skin/2 since the build."""
-    position, velocity, spin, mass, diameter, concentration, thickness, active = state
-    (wind_kind, wind_p, wind_s, cur_kind, cur_p, cur_s, tilt_kind, tilt_p, coriolis) = forcing
     limit = (0.5 * skin) ** 2
     moved = 0
     for i in numba.prange(len(mass)):
@@ -239,16 +289,20 @@ def advance_particles(state, forcing, c, force, torque, shrink, open_boundaries,
         )
         velocity[i, 0] = vx
         velocity[i, 1] = vy
-        spin[i] += dt * torque[i] / (0.125 * m * diameter[i] * diameter[i])
+        if c.rotation:
+            spin[i] += dt * torque[i] / (0.125 * m * diameter[i] * diameter[i])
         x += dt * vx
         y += dt * vy
         position[i, 0] = x
         position[i, 1] = y
         if shrink[i] > 0.0:
-            diameter[i] = shrunk_diameter(diameter[i], shrink[i])
-            concentration[i], thickness[i] = deformed_floes(
-                m, diameter[i], concentration[i], thickness[i], c.max_concentration, c.ice_density
+            d_new = shrunk_diameter(diameter[i], shrink[i])
+            n_new, h_new = deformed_floes(
+                m, d_new, concentration[i], thickness[i], c.max_concentration, c.ice_density
             )
+            diameter[i] = d_new
+            concentration[i] = n_new
+            thickness[i] = h_new
         if has_left(x, y, open_boundaries):
             active[i] = False
         dx = x - reference[i, 0]
@@ -256,6 +310,13 @@ def advance_particles(state, forcing, c, force, torque, shrink, open_boundaries,
         if dx * dx + dy * dy > limit:
             moved += 1
     return moved
+
+
+@kernel
+def contact_forces(state, lists, segments, vertices, c, dt, work):
+    """Step 2 for every particle: :func:`accumulate_contact_forces` on the model's tuples."""
+    force, torque, shrink = work
+    accumulate_contact_forces(*state, *lists, segments, vertices, c, dt, force, torque, shrink)
 
 
 REBUILD_OK = 0
@@ -297,9 +358,9 @@ def run_steps(
             if not done:
                 return step, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
             rebuilds += 1
-        accumulate_contact_forces(state, lists, segments, vertices, c, dt, force, torque, shrink)
+        contact_forces(state, lists, segments, vertices, c, dt, work)
         moved = advance_particles(
-            state, forcing, c, force, torque, shrink, open_boundaries, reference, skin, dt
+            *state, *forcing, c, force, torque, shrink, open_boundaries, reference, skin, dt
         )
     if moved > 0:
         done, longest, longest_wall = rebuild_lists(

@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
 from floedem.errors import FloedemWarning, InputError, StabilityError
-from floedem.integrate import REBUILD_OVERFLOW, accumulate_contact_forces, run_steps, work_arrays
+from floedem.integrate import REBUILD_OVERFLOW, contact_forces, run_steps, work_arrays
 from floedem.neighbours import ContactLists, rebuild_lists
 from floedem.parameters import ModelParameters, kernel_constants
 from floedem.physics.forcing import Field, SurfaceTilt, UniformField
@@ -212,20 +212,12 @@ class Model:
 
         Evaluated without advancing anything (tangential springs are left as they are).
         """
-        force, torque, shrink = (a.copy() for a in self._work)
-        springs = [a.copy() for a in self.contacts.lists]
-        accumulate_contact_forces(
-            self._state_tuple(),
-            tuple(springs),
-            self.segments,
-            self.vertices,
-            self.constants,
-            0.0,
-            force,
-            torque,
-            shrink,
+        work = tuple(a.copy() for a in self._work)
+        lists = tuple(a.copy() for a in self.contacts.lists)
+        contact_forces(
+            self._state_tuple(), lists, self.segments, self.vertices, self.constants, 0.0, work
         )
-        return force, torque, shrink
+        return work
 
     # ---------------------------------------------------------------------- time step --
     def time_step_limits(self) -> TimeStepLimits:

@@ -64,6 +64,10 @@ class ContactParameters(_Settings):
     no_tension: bool = Field(
         True, description="Clamp the normal force at zero so that contacts never attract."
     )
+    rotation: bool = Field(
+        True,
+        description="Let particles spin under contact torques (ours; the paper has no rotation).",
+    )
 
 
 class PlasticityParameters(_Settings):
@@ -123,6 +127,7 @@ class KernelConstants(NamedTuple):
     tangential_stiffness_ratio: float
     tangential_damping_ratio: float
     no_tension: bool
+    rotation: bool
     plastic: bool
     plastic_stress_factor: float  # K_p * gamma_e (N/m^3): sigma_p = factor * h * (N/N_max)^j
     ice_density: float
@@ -144,6 +149,7 @@ def kernel_constants(parameters: ModelParameters) -> KernelConstants:
         tangential_stiffness_ratio=p.contact.tangential_stiffness_ratio,
         tangential_damping_ratio=p.contact.tangential_damping_ratio,
         no_tension=p.contact.no_tension,
+        rotation=p.contact.rotation,
         plastic=p.plasticity.enabled,
         plastic_stress_factor=passive_pressure_coefficient(p.plasticity.friction_angle)
         * buoyant_weight_factor(p.ice),

@@ -1,0 +1,113 @@
+"""Plastic limit and particle deformation, Eqs. (3), (9) and Sec. 2.3."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from floedem import FunctionField, Model, ParticleState, Walls
+from floedem.simulation import IterationInterval, Simulation
+
+from ..conftest import parameters
+
+RHO_I = 917.0
+RHO_W = 1017.0
+G = 9.81
+PHI = 46.0
+J = 15.0
+
+
+def plastic_limit(h: float, n: float, d: float) -> float:
+    """F_p = h N D sigma_p with sigma_p = tan^2(pi/4+phi/2)(1-rho_i/rho_w)(rho_i g h/2) N^j."""
+    k_p = math.tan(math.pi / 4 + math.radians(PHI) / 2) ** 2
+    sigma = k_p * (1 - RHO_I / RHO_W) * RHO_I * G * h / 2 * n**J
+    return h * n * d * sigma
+
+
+def test_pressed_pair_yields_then_thickens() -> None:
+    speed = 0.32
+    pos = np.array([[-500.0, 0.0], [500.0, 0.0]])
+    state = ParticleState.from_floes(pos, 1000.0, 0.8, 0.2)
+    current = FunctionField(lambda x, y, t: (-speed * np.sign(x), 0.0 * y))
+    model = Model(state, parameters(plastic=True, water_drag=0.0045), current=current)
+    m0 = state.mass.copy()
+    assert 0.8 * math.pi / 4 * 1e6 * RHO_W * 0.0045 * speed**2 > plastic_limit(0.2, 1.0, 894.0)
+    history = []
+
+    def record(sim: Simulation) -> None:
+        s = sim.model.state
+        force, _, demand = sim.model.contact_forces()
+        h = s.thickness.mean()
+        n = s.concentration.mean()
+        d = s.diameter.mean()
+        history.append(
+            (np.hypot(*force[0]), plastic_limit(h, n, d), demand[0], *s.diameter,
+             *s.concentration, *s.thickness)
+        )
+
+    sim = Simulation(model, stop_iteration=6000)
+    sim.add_callback(record, IterationInterval(1))
+    sim.run()
+    h = np.array(history)
+    force, limit, demand = h[:, 0], h[:, 1], h[:, 2]
+    diameter, conc, thick = h[:, 3:5], h[:, 5:7], h[:, 7:9]
+    # the normal force never exceeds F_p, and equals it while the contact yields
+    assert np.all(force <= limit * (1 + 1e-12))
+    yielding = demand > 0
+    assert yielding.sum() > 50
+    assert np.allclose(force[yielding], limit[yielding], rtol=1e-12)
+    # both shrink alike (symmetric), and only shrink
+    assert np.all(np.diff(diameter[:, 0]) <= 0)
+    assert np.array_equal(diameter[:, 0], diameter[:, 1])
+    assert diameter[-1, 0] < 0.85 * 1000.0
+    # N reaches N_max = 1 before h grows; h grows afterwards
+    grown = thick[:, 0] > 0.2 * (1 + 1e-12)
+    assert grown.any() and not grown.all()
+    assert np.all(conc[grown, 0] == 1.0)
+    assert np.all(thick[~grown, 0] == 0.2)
+    assert thick[-1, 0] > 0.25
+    # mass is conserved to round-off: m = rho_i h N pi D^2/4 at every step
+    mass = RHO_I * thick * conc * math.pi / 4 * diameter**2
+    assert np.max(np.abs(mass / m0 - 1)) < 1e-12
+    assert np.array_equal(model.state.mass, m0)
+
+
+def test_no_plasticity_means_no_deformation() -> None:
+    pos = np.array([[-500.0, 0.0], [500.0, 0.0]])
+    state = ParticleState.from_floes(pos, 1000.0, 0.8, 0.2)
+    current = FunctionField(lambda x, y, t: (-0.32 * np.sign(x), 0.0 * y))
+    model = Model(state, parameters(plastic=False, water_drag=0.0045), current=current)
+    Simulation(model, stop_iteration=500).run()
+    assert np.all(state.diameter == 1000.0)
+    assert np.all(state.concentration == 0.8)
+
+
+@pytest.mark.parametrize("overlap", [0.5, 5.0])
+def test_plastic_demand_pair_splits_wall_takes_all(overlap: float) -> None:
+    """delta_p = delta - F_p/K_n: half to each particle of a pair, all of it against a wall."""
+    h, n, d = 0.2, 0.9, 1000.0
+    k_n = 1e7 * h * n**J
+    f_p = plastic_limit(h, n, d)
+    expected = overlap - f_p / k_n
+    assert expected > 0
+    pair = ParticleState.from_floes([[0.0, 0.0], [d - overlap, 0.0]], d, n, h)
+    _, _, demand = Model(pair, parameters(plastic=True)).contact_forces()
+    assert demand == pytest.approx([expected / 2, expected / 2], rel=1e-9)
+    single = ParticleState.from_floes([[0.0, d / 2 - overlap]], d, n, h)
+    walls = Walls().add_polyline([(-1e5, 0.0), (1e5, 0.0)])
+    force, _, demand = Model(single, parameters(plastic=True), walls=walls).contact_forces()
+    assert demand[0] == pytest.approx(expected, rel=1e-9)
+    assert force[0, 1] == pytest.approx(f_p, rel=1e-12)
+
+
+def test_several_yielding_contacts_take_the_largest_demand() -> None:
+    """A particle squeezed by two neighbours shrinks by the larger demand, not the sum."""
+    h, n, d = 0.2, 0.9, 1000.0
+    pos = [[0.0, 0.0], [-(d - 2.0), 0.0], [d - 4.0, 0.0]]
+    state = ParticleState.from_floes(pos, d, n, h)
+    _, _, demand = Model(state, parameters(plastic=True)).contact_forces()
+    elastic = plastic_limit(h, n, d) / (1e7 * h * n**J)
+    assert demand[0] == pytest.approx((4.0 - elastic) / 2, rel=1e-9)
+    assert demand[1] == pytest.approx((2.0 - elastic) / 2, rel=1e-9)
