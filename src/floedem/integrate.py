@@ -12,7 +12,8 @@ One step of length dt advances the state from t to t + dt in this order:
    term centred in time (Crank-Nicolson, which conserves speed exactly); new spin from the torque;
    new positions from the new velocities (semi-implicit Euler).
 4. Plastic deformation: each particle shrinks by the largest demand of step 2; its concentration,
-   then its thickness, rises so that its mass is unchanged.
+   then its thickness, rises so that its mass is unchanged; its spin rises so that its angular
+   momentum is unchanged.
 5. Open boundaries: particles whose centre has crossed one leave the model.
 
 All particle loops are gathers (each particle sums over its own row), so they run in parallel
@@ -300,6 +301,8 @@ def advance_particles(
             n_new, h_new = deformed_floes(
                 m, d_new, concentration[i], thickness[i], c.max_concentration, c.ice_density
             )
+            # the spin keeps the angular momentum m D^2 omega / 8 as the particle shrinks
+            spin[i] *= (diameter[i] / d_new) ** 2
             diameter[i] = d_new
             concentration[i] = n_new
             thickness[i] = h_new

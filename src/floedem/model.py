@@ -235,8 +235,8 @@ class Model:
         j = p.contact.stiffness_exponent
         if p.plasticity.enabled:
             factor = s.thickness[active].max()
-        else:
-            factor = (s.thickness[active] * (s.concentration[active] / n_max) ** j).max()
+        else:  # a bound on a pair's mean h times (mean N / N_max)^j
+            factor = s.thickness[active].max() * (s.concentration[active].max() / n_max) ** j
         stiffness = p.contact.elastic_modulus * factor
         mass = 0.5 * s.mass[active].min()
         zeta = self.constants.damping_ratio

@@ -10,8 +10,10 @@ collective mode has omega^2 = 3 omega_0^2 and damping ratio sqrt(3) zeta (every 
 spring and dashpot), so a dense pack needs dt below about 1/sqrt(3) of the binary limit.
 
 floedem refuses a time step above the binary limit (every contact would be unstable) and warns
-about one coarser than T_bc/10, which also lies near the close-packed limit for the paper's
-damping. Plastic yielding caps contact forces, which keeps a dense pack bounded between the two.
+about one coarser than T_bc/10. For the default damping (e = 0.5) the binary limit is about
+0.50 T_bc and the close-packed one about 0.25 T_bc; the warning names the close-packed limit when
+a step exceeds it too. Plastic yielding caps contact forces, which bounds what a mode between
+the two limits can do.
 """
 
 from __future__ import annotations
