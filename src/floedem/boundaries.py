@@ -97,7 +97,7 @@ class Walls:
 
 @dataclass(frozen=True)
 class OpenBoundary:
-    """A segment from ``start`` to ``end`` through which particles leave in direction ``outward``."""
+    """A segment from ``start`` to ``end`` through which particles leave towards ``outward``."""
 
     start: tuple[float, float]
     end: tuple[float, float]

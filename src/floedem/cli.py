@@ -94,16 +94,36 @@ def list_scenarios() -> None:
 @main.command()
 @click.argument("scenario", type=click.Choice(sorted(SCENARIOS)))
 @click.option("--days", type=float, default=None, help="Simulated days (default: the paper's).")
-@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="Output NetCDF file (default: SCENARIO.nc).")
-@click.option("--dt", "dt", default=None,
-              help="Time step in s, 'auto' (T_bc/20 of Eq. 10, default) or 'paper'.")
-@click.option("--output-interval", type=float, default=None,
-              help="Hours between snapshots (default: the scenario's).")
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Output NetCDF file (default: SCENARIO.nc).",
+)
+@click.option(
+    "--dt",
+    "dt",
+    default=None,
+    help="Time step in s, 'auto' (T_bc/20 of Eq. 10, default) or 'paper'.",
+)
+@click.option(
+    "--output-interval",
+    type=float,
+    default=None,
+    help="Hours between snapshots (default: the scenario's).",
+)
 @click.option("--preset", default=None, help="Channel preset: table1 (default) or ca-0.0015.")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
-def run(scenario: str, days: float | None, out: Path | None, dt: str | None,
-        output_interval: float | None, preset: str | None, quiet: bool) -> None:
+@click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
+def run(
+    scenario: str,
+    days: float | None,
+    out: Path | None,
+    dt: str | None,
+    output_interval: float | None,
+    preset: str | None,
+    quiet: bool,
+) -> None:
     """Run a scenario and write particle snapshots to NetCDF."""
     builder, _ = SCENARIOS[scenario]
     kwargs: dict = {"dt": _parse_dt(dt)}
@@ -111,14 +131,16 @@ def run(scenario: str, days: float | None, out: Path | None, dt: str | None,
         kwargs["days"] = days
     if output_interval is not None:
         if not output_interval > 0:
-            raise click.BadParameter(f"{output_interval}; must be > 0 hours",
-                                     param_hint="--output-interval")
+            raise click.BadParameter(
+                f"{output_interval}; must be > 0 hours", param_hint="--output-interval"
+            )
         kwargs["output_interval"] = output_interval * 3600.0
     if preset is not None:
         if scenario != "channel":
             raise click.BadParameter("only the channel scenario has presets", param_hint="--preset")
         kwargs["preset"] = preset
     out = out or Path(f"{scenario}.nc")
+    sim = None
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", FloedemWarning)
@@ -137,16 +159,15 @@ def run(scenario: str, days: float | None, out: Path | None, dt: str | None,
         console.print(f"[red]error:[/red] {exc}")
         sys.exit(2)
     except KeyboardInterrupt:
-        console.print(f"[yellow]interrupted[/yellow] at t = {sim.clock.time / DAY:.4f} d; "
-                      f"finished snapshots are in {out}")
+        when = f" at t = {sim.clock.time / DAY:.4f} d" if sim is not None else ""
+        console.print(f"[yellow]interrupted[/yellow]{when}; finished snapshots are in {out}")
         sys.exit(130)
     ns = 1e9 * stats.wall_seconds / max(stats.particle_steps, 1)
-    if not quiet:
-        console.print(
-            f"{scenario}: {stats.steps:,} steps to t = {sim.clock.time / DAY:.3f} d in "
-            f"{stats.wall_seconds:.1f} s ({ns:.1f} ns per particle-step, dt "
-            f"{stats.dt_min:.4g}-{stats.dt_max:.4g} s); output: {out}"
-        )
+    console.print(
+        f"{scenario}: {stats.steps:,} steps to t = {sim.clock.time / DAY:.3f} d in "
+        f"{stats.wall_seconds:.1f} s ({ns:.1f} ns per particle-step, dt "
+        f"{stats.dt_min:.4g}-{stats.dt_max:.4g} s); output: {out}"
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -28,7 +28,7 @@ import numba
 import numpy as np
 
 from floedem._jit import kernel, parallel_kernel
-from floedem.neighbours import rebuild_lists, point_segment_distance
+from floedem.neighbours import point_segment_distance, rebuild_lists
 from floedem.physics.contact import (
     normal_damping,
     normal_force,
@@ -153,7 +153,7 @@ def accumulate_contact_forces(
             for a in range(wall_counts[i]):
                 f = features[i, a]
                 if f < n_seg:
-                    d, t = point_segment_distance(
+                    _, t = point_segment_distance(
                         xi, yi, segments[f, 0], segments[f, 1], segments[f, 2], segments[f, 3]
                     )
                     if t <= 0.0 or t >= 1.0:
@@ -350,13 +350,22 @@ def run_steps(
     calls again for the remaining steps.
     """
     force, torque, shrink = work
-    position, velocity, spin, mass, diameter, concentration, thickness, active = state
+    position, diameter, active = state[0], state[4], state[7]
     rebuilds = 0
     moved = 0
     for step in range(nsteps):
         if moved > 0:
             done, longest, longest_wall = rebuild_lists(
-                method, position, diameter, active, skin, segments, vertices, lists, scratch, reference
+                method,
+                position,
+                diameter,
+                active,
+                skin,
+                segments,
+                vertices,
+                lists,
+                scratch,
+                reference,
             )
             if not done:
                 return step, REBUILD_OVERFLOW, rebuilds, longest, longest_wall

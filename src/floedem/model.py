@@ -180,7 +180,7 @@ class Model:
             c.grow(longest + longest // 2 + 1, longest_wall + 2)
 
     def step(self, nsteps: int, dt: float, time: float = 0.0) -> None:
-        """Advance ``nsteps`` steps of ``dt`` seconds starting at ``time`` (see floedem.integrate)."""
+        """Advance ``nsteps`` steps of ``dt`` seconds from ``time`` (see floedem.integrate)."""
         c = self.contacts
         forcing = self._forcing_tuple(time)
         remaining = int(nsteps)

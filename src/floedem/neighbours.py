@@ -34,7 +34,7 @@ SEARCH_DIRECT = 1
 
 @kernel
 def cell_grid(position, diameter, active, skin):
-    """Origin, cell size and shape of a grid covering the active particles (cells >= D_max + skin)."""
+    """Origin, cell size and shape of a grid over the active particles (cells >= D_max + skin)."""
     n = len(diameter)
     x_min = math.inf
     y_min = math.inf

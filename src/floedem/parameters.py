@@ -58,9 +58,7 @@ class ContactParameters(_Settings):
     tangential_stiffness_ratio: float = Field(
         1.0, ge=0, description="alpha = K_s / K_n (-), Eq. (8)."
     )
-    tangential_damping_ratio: float = Field(
-        0.0, ge=0, description="beta = C_s / C_n (-), Eq. (8)."
-    )
+    tangential_damping_ratio: float = Field(0.0, ge=0, description="beta = C_s / C_n (-), Eq. (8).")
     no_tension: bool = Field(
         True, description="Clamp the normal force at zero so that contacts never attract."
     )

@@ -68,7 +68,9 @@ class IterationInterval:
 
     def __post_init__(self) -> None:
         if int(self.interval) != self.interval or self.interval < 1:
-            raise InputError(f"IterationInterval.interval: {self.interval!r}; must be an integer >= 1")
+            raise InputError(
+                f"IterationInterval.interval: {self.interval!r}; must be an integer >= 1"
+            )
 
     def next_time(self, time: float) -> float:
         return math.inf
@@ -258,7 +260,9 @@ class Simulation:
                 self.statistics.rebuilds += self.model.contacts.rebuilds - rebuilds
                 self.statistics.record(nsteps, step_dt, int(self.model.state.active.sum()))
                 self.clock.iteration += nsteps
-                self.clock.time = landing if landing is not None else self.clock.time + nsteps * step_dt
+                self.clock.time = (
+                    landing if landing is not None else self.clock.time + nsteps * step_dt
+                )
                 self._check_state()
                 self.statistics.wall_seconds = wallclock.perf_counter() - start
                 self._notify()

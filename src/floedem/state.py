@@ -101,7 +101,9 @@ class ParticleState:
 
     def copy(self) -> ParticleState:
         """A deep copy."""
-        return ParticleState(**{name: getattr(self, name).copy() for name in (*_FLOAT_FIELDS, "active")})
+        return ParticleState(
+            **{name: getattr(self, name).copy() for name in (*_FLOAT_FIELDS, "active")}
+        )
 
     def validate(self, ice_density: float, max_concentration: float) -> None:
         """Raise :class:`InputError` naming the field and allowed range of any bad value."""
@@ -127,7 +129,9 @@ class ParticleState:
             (self.concentration > 0) & (self.concentration <= max_concentration),
         )
         _check_range("mass", self.mass, "> 0 kg", self.mass > 0)
-        expected_mass = particle_mass(self.thickness, self.concentration, self.diameter, ice_density)
+        expected_mass = particle_mass(
+            self.thickness, self.concentration, self.diameter, ice_density
+        )
         rel = np.abs(self.mass - expected_mass) / expected_mass
         if (rel > 1e-9).any():
             i = int(np.argmax(rel))

@@ -26,7 +26,11 @@ def clamped_solution(omega0: float, zeta: float) -> tuple[float, float]:
     beta = zeta * omega0
     omega = omega0 * math.sqrt(1.0 - zeta**2)
     t_c = (math.pi - math.atan2(2.0 * beta * omega, omega**2 - beta**2)) / omega
-    e = math.exp(-beta * t_c) * (beta * math.sin(omega * t_c) - omega * math.cos(omega * t_c)) / omega
+    e = (
+        math.exp(-beta * t_c)
+        * (beta * math.sin(omega * t_c) - omega * math.cos(omega * t_c))
+        / omega
+    )
     return t_c, e
 
 
@@ -61,8 +65,9 @@ def collide(
     """Head-on collision; returns measured contact time, restitution and the theory's inputs."""
     d1, d2 = diameters
     pos = np.array([[0.0, 0.0], [0.5 * (d1 + d2), 0.0]])
-    state = ParticleState.from_floes(pos, np.array(diameters), np.array(concentrations),
-                                     np.array(thicknesses))
+    state = ParticleState.from_floes(
+        pos, np.array(diameters), np.array(concentrations), np.array(thicknesses)
+    )
     state.velocity[:, 0] = [speed, 0.0]
     params = parameters(restitution=restitution, no_tension=no_tension)
     model = Model(state, params)
@@ -108,7 +113,10 @@ def test_linear_contact_time_and_restitution(restitution: float) -> None:
 @pytest.mark.parametrize("restitution", [0.2, 0.5, 0.9])
 def test_unequal_masses_linear(restitution: float) -> None:
     t_c, e, t_bc, _, _ = collide(
-        restitution, no_tension=False, diameters=(1000.0, 600.0), thicknesses=(0.2, 0.6),
+        restitution,
+        no_tension=False,
+        diameters=(1000.0, 600.0),
+        thicknesses=(0.2, 0.6),
         concentrations=(0.95, 0.85),
     )
     assert t_c == pytest.approx(t_bc, rel=0.01)

@@ -77,7 +77,9 @@ def test_spin_up_in_wind_follows_riccati_solution() -> None:
     c = u1 / u2
     expected = (u1 - u2 * c * np.exp(lam * t)) / (1 - c * np.exp(lam * t))
     assert np.max(np.abs(u - expected)) < 0.01 * u1
-    steady = math.sqrt(RHO_A * C_A / (RHO_W * C_W)) * wind / (1 + math.sqrt(RHO_A * C_A / (RHO_W * C_W)))
+    steady = (
+        math.sqrt(RHO_A * C_A / (RHO_W * C_W)) * wind / (1 + math.sqrt(RHO_A * C_A / (RHO_W * C_W)))
+    )
     assert u[-1] == pytest.approx(steady, rel=1e-3)
 
 
@@ -98,7 +100,7 @@ def test_steady_drift_with_coriolis_closed_form() -> None:
     m = s.mass[0]
     c = math.pi / 4 * s.diameter[0] ** 2 * RHO_W * C_W
     force = m * 9.81 * slope
-    s2 = (-(m * f) ** 2 + math.sqrt((m * f) ** 4 + 4 * c**2 * force**2)) / (2 * c**2)
+    s2 = (-((m * f) ** 2) + math.sqrt((m * f) ** 4 + 4 * c**2 * force**2)) / (2 * c**2)
     speed = math.sqrt(s2)
     angle = -math.atan(m * f / (c * speed))
     model.step(40000, 5.0)

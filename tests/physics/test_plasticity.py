@@ -43,8 +43,14 @@ def test_pressed_pair_yields_then_thickens() -> None:
         n = s.concentration.mean()
         d = s.diameter.mean()
         history.append(
-            (np.hypot(*force[0]), plastic_limit(h, n, d), demand[0], *s.diameter,
-             *s.concentration, *s.thickness)
+            (
+                np.hypot(*force[0]),
+                plastic_limit(h, n, d),
+                demand[0],
+                *s.diameter,
+                *s.concentration,
+                *s.thickness,
+            )
         )
 
     sim = Simulation(model, stop_iteration=6000)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import warnings
 
-import numpy as np
 import pytest
 
 from floedem import FloedemWarning, Model, ParticleState, StabilityError, SurfaceTilt, Walls
@@ -73,8 +72,12 @@ def test_stability_limit_is_where_a_contact_blows_up(factor: float, stable: bool
     accel = 1.0e-3
     state = ParticleState.from_floes([[0.0, 500.0]], 1000.0, 1.0, 0.2)
     walls = Walls().add_polyline([(-1e5, 0.0), (1e5, 0.0)])
-    m = Model(state, {"plasticity": {"enabled": False}}, walls=walls,
-              tilt=SurfaceTilt("gradient", (0.0, accel / 9.81)))
+    m = Model(
+        state,
+        {"plasticity": {"enabled": False}},
+        walls=walls,
+        tilt=SurfaceTilt("gradient", (0.0, accel / 9.81)),
+    )
     k = 1.0e7 * 0.2
     rest = state.mass[0] * accel / k
     state.position[0, 1] = 500.0 - 0.5 * rest

@@ -83,7 +83,12 @@ class NetCDFWriter:
         pid[:] = np.arange(n)
         for name, (long_name, units, standard) in PARTICLE_VARIABLES.items():
             var = ds.createVariable(
-                name, "f8", ("time", "particle"), zlib=True, complevel=1, fill_value=np.nan,
+                name,
+                "f8",
+                ("time", "particle"),
+                zlib=True,
+                complevel=1,
+                fill_value=np.nan,
                 chunksizes=(1, n),
             )
             var.long_name = long_name
@@ -108,8 +113,10 @@ class NetCDFWriter:
         ds.history = f"{datetime.now(UTC).isoformat(timespec='seconds')} created by floedem"
         ds.model = json.dumps(model.describe())
         ds.parameters = json.dumps(model.parameters.model_dump())
-        ds.time_step_setting = "automatic (T_bc/20, Eq. 10)" if simulation.dt is None else (
-            f"{simulation.dt} s (user)"
+        ds.time_step_setting = (
+            "automatic (T_bc/20, Eq. 10)"
+            if simulation.dt is None
+            else (f"{simulation.dt} s (user)")
         )
         for key, value in self.metadata.items():
             ds.setncattr(key, value if isinstance(value, str | int | float) else json.dumps(value))

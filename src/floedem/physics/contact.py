@@ -37,8 +37,10 @@ def normal_stiffness(
     exponent: float,
 ) -> float:
     """Normal stiffness K_n = E h (N/N_max)^j (N/m), Eq. (5)."""
-    return elastic_modulus * thickness * concentration_factor(
-        concentration, max_concentration, exponent
+    return (
+        elastic_modulus
+        * thickness
+        * concentration_factor(concentration, max_concentration, exponent)
     )
 
 
@@ -60,8 +62,8 @@ def plastic_stress(
 
     ``stress_factor`` is K_p gamma_e = tan^2(pi/4 + phi/2) (1 - rho_i/rho_w) rho_i g / 2.
     """
-    return stress_factor * thickness * concentration_factor(
-        concentration, max_concentration, exponent
+    return (
+        stress_factor * thickness * concentration_factor(concentration, max_concentration, exponent)
     )
 
 

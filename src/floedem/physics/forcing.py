@@ -66,7 +66,7 @@ def field_velocity(
 
 @kernel
 def drag_rate(density_times_coefficient: float, area: float, du: float, dv: float) -> float:
-    """Linearised quadratic drag rate A rho C |V_rel| (kg/s) of a stress rho C |V_rel| V_rel, Eq. (1)."""
+    """Linearised drag rate A rho C |V_rel| (kg/s) of the stress rho C |V_rel| V_rel, Eq. (1)."""
     return density_times_coefficient * area * math.sqrt(du * du + dv * dv)
 
 

@@ -35,7 +35,9 @@ def binary_contact_time(stiffness: float, mass: float, damping_ratio: float) -> 
     return math.pi / math.sqrt(stiffness / mass * (1.0 - damping_ratio**2))
 
 
-def stability_limit(stiffness: float, mass: float, damping_ratio: float, mode_factor: float = 1.0) -> float:
+def stability_limit(
+    stiffness: float, mass: float, damping_ratio: float, mode_factor: float = 1.0
+) -> float:
     """Largest stable dt (s) of the semi-implicit Euler scheme for one spring-dashpot contact.
 
     With ``mode_factor`` = CLOSE_PACKED_MODE_FACTOR it is the limit of the fastest mode of a

@@ -49,8 +49,13 @@ class ChannelGeometry:
     """Not in the paper: calibrated per preset (module docstring)."""
 
     def __post_init__(self) -> None:
-        for name in ("upstream_width", "downstream_width", "ice_length", "bell_mouth_length",
-                     "narrow_length"):
+        for name in (
+            "upstream_width",
+            "downstream_width",
+            "ice_length",
+            "bell_mouth_length",
+            "narrow_length",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"channel geometry: {name} = {value!r}; must be > 0 m")
@@ -76,8 +81,9 @@ class ChannelGeometry:
         wd = 0.5 * self.downstream_width
         x1, x2, x3 = self.ice_length, self.bell_mouth_end, self.boom_position
         walls = Walls()
-        walls.add_polyline([(0.0, wu), (x1, wu), (x2, wd), (x3, wd), (x3, -wd), (x2, -wd),
-                            (x1, -wu), (0.0, -wu)])
+        walls.add_polyline(
+            [(0.0, wu), (x1, wu), (x2, wd), (x3, wd), (x3, -wd), (x2, -wd), (x1, -wu), (0.0, -wu)]
+        )
         return walls
 
     def open_end(self) -> OpenBoundary:

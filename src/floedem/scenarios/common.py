@@ -40,11 +40,11 @@ def lattice_positions(
         )
     r = 0.5 * spacing
     row_step = spacing if kind == "square" else spacing * math.sqrt(3.0) / 2.0
-    ny = int(math.floor((y_max - y_min - spacing) / row_step + 1e-9)) + 1
+    ny = math.floor((y_max - y_min - spacing) / row_step + 1e-9) + 1
     rows = []
     for k in range(ny):
         shift = r if (kind == "hexagonal" and k % 2) else 0.0
-        nx = int(math.floor((x_max - x_min - spacing - shift) / spacing + 1e-9)) + 1
+        nx = math.floor((x_max - x_min - spacing - shift) / spacing + 1e-9) + 1
         xs = x_min + r + shift + spacing * np.arange(nx)
         rows.append(np.column_stack([xs, np.full(nx, y_min + r + k * row_step)]))
     pts = np.vstack(rows)

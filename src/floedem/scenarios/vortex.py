@@ -48,8 +48,9 @@ def vortex(
         state,
         parameters,
         walls=Walls.box(0.0, 0.0, size, size),
-        wind=VortexField(x_centre=250.0e3, y_centre=200.0e3, angular_rate=0.5e-3,
-                         circulation=8.0e5),
+        wind=VortexField(
+            x_centre=250.0e3, y_centre=200.0e3, angular_rate=0.5e-3, circulation=8.0e5
+        ),
         current=UniformField(0.0, 0.0),
         search=search,
     )
