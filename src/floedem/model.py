@@ -95,7 +95,7 @@ class Model:
         self.segments = self.walls.segments
         self.vertices = self.walls.vertices()
         self.open_boundaries = tuple(open_boundaries)
-        self._open_table = open_boundary_table(self.open_boundaries)
+        self.open_boundary_rows = open_boundary_table(self.open_boundaries)
         self.wind = wind if wind is not None else UniformField()
         self.current = current if current is not None else UniformField()
         self.tilt = tilt if tilt is not None else SurfaceTilt()
@@ -198,7 +198,7 @@ class Model:
                 c.skin,
                 self.segments,
                 self.vertices,
-                self._open_table,
+                self.open_boundary_rows,
                 self._work,
             )
             c.rebuilds += rebuilds

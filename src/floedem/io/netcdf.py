@@ -2,7 +2,7 @@
 
 Layout: dimensions ``time`` (unlimited) and ``particle``; variables x, y, u, v, diameter,
 concentration, thickness and mass over (time, particle), NaN once a particle has left the model.
-Global attributes carry the floedem version, the resolved parameters (JSON), the time steps used
+The walls (``wall_segments``) and open boundaries are stored too, for plotting. Global attributes carry the floedem version, the resolved parameters (JSON), the time steps used
 and the number of steps taken. Open with ``xarray.open_dataset``.
 """
 
@@ -105,6 +105,19 @@ class NetCDFWriter:
             var.long_name = long_name
             var.units = units
         model = simulation.model
+        ds.createDimension("wall", model.walls.count)
+        ds.createDimension("segment_end", 4)
+        walls = ds.createVariable("wall_segments", "f8", ("wall", "segment_end"))
+        walls.long_name = "wall segments (x0, y0, x1, y1)"
+        walls.units = "m"
+        walls[:] = model.walls.segments
+        ds.createDimension("open_boundary", len(model.open_boundaries))
+        ds.createDimension("open_boundary_field", 6)
+        opens = ds.createVariable("open_boundaries", "f8", ("open_boundary", "open_boundary_field"))
+        opens.long_name = "open boundary segments (x0, y0, x1, y1) and unit outward normal (nx, ny)"
+        opens.units = "m"
+        if model.open_boundaries:
+            opens[:] = model.open_boundary_rows
         ds.Conventions = "CF-1.10"
         ds.featureType = "trajectory"
         ds.title = self.metadata.pop("title", "floedem particle output")
