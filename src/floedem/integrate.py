@@ -44,12 +44,14 @@ from floedem.physics.plasticity import deformed_floes, shrunk_diameter
 
 
 @kernel
-def contact_response(c, overlap, overlap_rate, sliding_velocity, m_eff, h, n_c, length, spring, dt):
+def contact_response(
+    c, overlap, overlap_rate, sliding_velocity, m_eff, h, n_c, length, spring, dt, friction
+):
     """Normal force, tangential force, new spring and plastic overlap of one contact.
 
     ``overlap_rate`` is d(delta)/dt (> 0 approaching), ``sliding_velocity`` the tangential speed
-    of the contact point of i relative to the other body, and h, n_c, length the pair's thickness,
-    concentration and contact length. Eqs. (2)-(9).
+    of the contact point of i relative to the other body, h, n_c, length the pair's thickness,
+    concentration and contact length, and ``friction`` the Coulomb coefficient. Eqs. (2)-(9).
     """
     k_n = normal_stiffness(c.elastic_modulus, h, n_c, c.max_concentration, c.stiffness_exponent)
     c_n = normal_damping(c.damping_ratio, m_eff, k_n)
@@ -67,7 +69,7 @@ def contact_response(c, overlap, overlap_rate, sliding_velocity, m_eff, h, n_c, 
         spring,
         sliding_velocity,
         f_n,
-        c.friction_coefficient,
+        friction,
     )
     yielded = 0.0
     if c.plastic and f_n >= limit:
@@ -144,6 +146,7 @@ def accumulate_contact_forces(
                     0.5 * (diameter[i] + diameter[j]),
                     springs[i, a],
                     dt,
+                    c.friction_coefficient,
                 )
                 springs[i, a] = spring
                 fx += -f_n * nx - f_t * ny
@@ -188,6 +191,7 @@ def accumulate_contact_forces(
                     diameter[i],
                     wall_springs[i, a],
                     dt,
+                    c.wall_friction_coefficient,
                 )
                 wall_springs[i, a] = spring
                 fx += -f_n * nx - f_t * ny

@@ -55,6 +55,12 @@ class ContactParameters(_Settings):
     friction_coefficient: float = Field(
         0.5, ge=0, description="Coulomb friction coefficient mu (-), Eq. (8)."
     )
+    wall_friction_coefficient: float | None = Field(
+        None,
+        ge=0,
+        description="Coulomb friction coefficient at walls (-); None: the same as between "
+        "particles (ours: the paper gives one mu).",
+    )
     tangential_stiffness_ratio: float = Field(
         1.0, ge=0, description="alpha = K_s / K_n (-), Eq. (8)."
     )
@@ -122,6 +128,7 @@ class KernelConstants(NamedTuple):
     max_concentration: float
     damping_ratio: float
     friction_coefficient: float
+    wall_friction_coefficient: float
     tangential_stiffness_ratio: float
     tangential_damping_ratio: float
     no_tension: bool
@@ -144,6 +151,9 @@ def kernel_constants(parameters: ModelParameters) -> KernelConstants:
         max_concentration=p.ice.max_concentration,
         damping_ratio=damping_ratio(p.contact.restitution),
         friction_coefficient=p.contact.friction_coefficient,
+        wall_friction_coefficient=p.contact.friction_coefficient
+        if p.contact.wall_friction_coefficient is None
+        else p.contact.wall_friction_coefficient,
         tangential_stiffness_ratio=p.contact.tangential_stiffness_ratio,
         tangential_damping_ratio=p.contact.tangential_damping_ratio,
         no_tension=p.contact.no_tension,
