@@ -9,7 +9,7 @@ Wind and current blow along +x.
 The lengths of the bell mouth and of the narrow section are not in the paper. They are set so
 that the free-drifting ice front, starting at the end of the upstream section, leaves the bell
 mouth after 2.1 d and reaches the boom after 4.5 d, as the paper reports, for each preset's
-free-drift speed; the values are recorded in ``CHANNEL_PRESETS``.
+free-drift speed (``validation/calibrate_channel.py``); they are recorded in ``CHANNEL_PRESETS``.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ class ChannelGeometry:
     """B_r, Table 1."""
     ice_length: float = 190.0e3
     """L, the length of the upstream section and of the initial ice, Table 1."""
-    bell_mouth_length: float = 145.0e3
+    bell_mouth_length: float = 145.2e3
     """Not in the paper: calibrated per preset (module docstring)."""
     narrow_length: float = 166.0e3
     """Not in the paper: calibrated per preset (module docstring)."""
@@ -103,19 +103,20 @@ def free_drift_speed(parameters: ModelParameters, wind: float, current: float) -
     return (ratio * wind + current) / (1.0 + ratio)
 
 
-# Lengths (m) from free-drift speeds: bell mouth = u 2.1 d, narrow section = u (4.5 - 2.1) d.
+# Lengths (m): the distance the free-drifting front covers from rest in 2.1 d (bell mouth) and
+# from 2.1 d to 4.5 d (narrow section), computed by validation/calibrate_channel.py.
 CHANNEL_PRESETS: dict[str, dict] = {
     "table1": {
         "description": "Table 1 as printed (C_a = 0.015)",
         "air_drag_coefficient": 0.015,
-        "bell_mouth_length": 145.0e3,
+        "bell_mouth_length": 145.2e3,
         "narrow_length": 166.0e3,
     },
     "ca-0.0015": {
         "description": "Table 1 with C_a = 0.0015 (free drift about 2% of the wind)",
         "air_drag_coefficient": 0.0015,
-        "bell_mouth_length": 72.0e3,
-        "narrow_length": 83.0e3,
+        "bell_mouth_length": 72.2e3,
+        "narrow_length": 82.6e3,
     },
 }
 
