@@ -14,25 +14,39 @@ import sys
 import time
 from pathlib import Path
 
+import netCDF4
 import numba
+import numpy as np
 
 from floedem.io.netcdf import NetCDFWriter
 from floedem.scenarios import channel, jam, vortex
 from floedem.scenarios.common import DAY
+from floedem.scenarios.jam import measure_jam
 from floedem.simulation import Simulation, TimeInterval
 
 OUTPUT = Path(__file__).parent / "output"
 
 CASES = {
-    # the paper's time steps: 1.83 s (channel) and 6 s (vortex)
-    "channel-table1": lambda: channel(preset="table1", dt="paper", output_interval=0.05 * DAY),
-    "channel-ca-0.0015": lambda: channel(preset="ca-0.0015", dt="paper",
-                                         output_interval=0.05 * DAY),
+    # the paper's time steps, 1.83 s (channel) and 6 s (vortex), where they stay stable; with
+    # C_a = 0.015 the jam grows so thick (4.6 m at 4.7 d) that 1.83 s becomes unstable, so that
+    # preset runs at the automatic T_bc/20
+    "channel-table1": lambda: channel(preset="table1", output_interval=0.05 * DAY),
+    "channel-ca-0.0015": lambda: channel(
+        preset="ca-0.0015", dt="paper", output_interval=0.05 * DAY
+    ),
     "vortex": lambda: vortex(dt="paper", output_interval=0.1 * DAY),
-    "jam-frictionless": lambda: jam(width=8e3, loose_length=57e3, days=3.0, lattice="hexagonal",
-                                    jitter=20.0, bank_friction=0.0),
-    "jam-friction": lambda: jam(width=4e3, loose_length=150e3, days=6.0, lattice="hexagonal",
-                                jitter=20.0, bank_friction=None, output_interval=0.25 * DAY),
+    "jam-frictionless": lambda: jam(
+        width=8e3, loose_length=57e3, days=3.0, lattice="hexagonal", jitter=20.0, bank_friction=0.0
+    ),
+    "jam-friction": lambda: jam(
+        width=4e3,
+        loose_length=150e3,
+        days=6.0,
+        lattice="hexagonal",
+        jitter=20.0,
+        bank_friction=None,
+        output_interval=0.25 * DAY,
+    ),
 }
 
 
@@ -41,10 +55,18 @@ def run(name: str) -> dict:
     OUTPUT.mkdir(exist_ok=True)
     path = OUTPUT / f"{name}.nc"
     sim = Simulation(case.model, dt=case.dt, stop_time=case.stop_time)
-    sim.add_writer(NetCDFWriter(path, {**case.metadata, "case": name}),
-                   TimeInterval(case.output_interval))
+    sim.add_writer(
+        NetCDFWriter(path, {**case.metadata, "case": name}), TimeInterval(case.output_interval)
+    )
     start = time.perf_counter()
     stats = sim.run()
+    if name.startswith("jam"):
+        # the lateral stress ratio needs the live contacts (springs), so measure now
+        measured = measure_jam(case.model, case.metadata["width_m"])
+        with netCDF4.Dataset(path, "a") as ds:
+            ds.jam_measurement = json.dumps(
+                {k: np.asarray(v).tolist() for k, v in measured.items()}
+            )
     record = {
         "case": name,
         "wall_seconds": time.perf_counter() - start,

@@ -115,4 +115,3 @@ def drag_force(model: Model, time: float = 0.0) -> np.ndarray:
     out += (c.water_drag * np.hypot(*rel_w.T) * area)[:, None] * rel_w
     out[~s.active] = 0.0
     return out
-

@@ -2,8 +2,10 @@
 
 Layout: dimensions ``time`` (unlimited) and ``particle``; variables x, y, u, v, diameter,
 concentration, thickness and mass over (time, particle), NaN once a particle has left the model.
-The walls (``wall_segments``) and open boundaries are stored too, for plotting. Global attributes carry the floedem version, the resolved parameters (JSON), the time steps used
-and the number of steps taken. Open with ``xarray.open_dataset``.
+The walls (``wall_segments``) and open boundaries are stored too, for plotting. Global
+attributes carry the floedem version, the resolved parameters (JSON), the time steps used and
+the number of steps taken. Open with ``xarray.open_dataset``; to read a file while a run is still
+writing it, set ``HDF5_USE_FILE_LOCKING=FALSE`` in the reader's environment.
 """
 
 from __future__ import annotations

@@ -1,0 +1,987 @@
+"""Figures of floedem output in the style of Li et al. (2014).
+
+Everything takes SI values (m, s, m s-1, concentration as a fraction) and draws axes in km,
+concentrations in percent and times in days. Particles are drawn as disks of their true size.
+The functions draw on matplotlib axes through the object-oriented API only (no ``pyplot``
+state, no ``show``), so they work with any backend, Agg included:
+
+- :func:`plot_particles`, :func:`plot_walls`, :func:`plot_open_boundaries`,
+  :func:`plot_velocity`, :func:`plot_contours` draw on an existing ``Axes``;
+- :func:`snapshot_figure`, :func:`time_series_figure` make a whole figure from an output
+  dataset (``xarray.Dataset`` as written by :class:`floedem.io.netcdf.NetCDFWriter`, or the
+  path of such a file);
+- :func:`animate` writes a film of the run (MP4 with ffmpeg, otherwise GIF);
+- :func:`parse_time` reads times such as "4.5d", "12h", "30min", "90s" or "3600".
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+from matplotlib import animation, colormaps
+from matplotlib.axes import Axes
+from matplotlib.cm import ScalarMappable
+from matplotlib.collections import EllipseCollection, LineCollection
+from matplotlib.colorbar import Colorbar
+from matplotlib.colors import BoundaryNorm, Colormap, Normalize
+from matplotlib.contour import QuadContourSet
+from matplotlib.figure import Figure
+from matplotlib.path import Path as MplPath
+from matplotlib.quiver import Quiver
+from matplotlib.ticker import MaxNLocator
+
+from floedem.errors import FloedemWarning, InputError
+from floedem.io.grid import RegularGrid, grid_snapshot
+
+DAY = 86400.0
+"""Seconds per day."""
+
+KM = 1e-3
+"""Kilometres per metre: plotted coordinates are x * KM."""
+
+MIN_ARROW_SPEED = 0.01
+"""Slowest speed (m/s) that automatic arrow scaling draws at full length, so that ice at rest
+does not show its round-off as long arrows."""
+
+
+@dataclass(frozen=True)
+class FieldStyle:
+    """How a field is labelled and coloured: ``name (units)``, SI value * factor, colour map.
+
+    ``upper`` (SI) is a bound the field cannot pass (1 for a concentration); colour limits
+    widened around a single value stop there.
+    """
+
+    name: str
+    units: str
+    factor: float
+    cmap: str
+    upper: float | None = None
+
+
+FIELD_STYLES: dict[str, FieldStyle] = {
+    "thickness": FieldStyle("thickness", "m", 1.0, "viridis"),
+    "concentration": FieldStyle("concentration", "%", 100.0, "cividis", upper=1.0),
+    "area_fraction": FieldStyle("ice area fraction", "%", 100.0, "cividis"),
+    "ice_volume_per_area": FieldStyle("ice volume per unit area", "m", 1.0, "viridis"),
+    "diameter": FieldStyle("diameter", "km", KM, "magma"),
+    "mass": FieldStyle("mass", "kg", 1.0, "magma"),
+    "speed": FieldStyle("speed", "m/s", 1.0, "plasma"),
+    "u": FieldStyle("velocity, x component", "m/s", 1.0, "RdBu_r"),
+    "v": FieldStyle("velocity, y component", "m/s", 1.0, "RdBu_r"),
+}
+"""Default label, display units, scale factor from SI and colour map of each known field."""
+
+_TIME_UNITS = {
+    "": 1.0,
+    "s": 1.0,
+    "sec": 1.0,
+    "second": 1.0,
+    "seconds": 1.0,
+    "min": 60.0,
+    "minute": 60.0,
+    "minutes": 60.0,
+    "h": 3600.0,
+    "hr": 3600.0,
+    "hour": 3600.0,
+    "hours": 3600.0,
+    "d": DAY,
+    "day": DAY,
+    "days": DAY,
+}
+_TIME_PATTERN = re.compile(r"^\s*(\+?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*([a-zA-Z]*)\s*$")
+
+
+def parse_time(text: str | float) -> float:
+    """A time in seconds from a number of seconds or a string with a unit.
+
+    Accepted: "4.5d" (days), "12h" (hours), "30min" (minutes), "90s" (seconds), "3600"
+    (seconds), with optional spaces and the long unit names (day, hours, ...). Numbers are taken
+    as seconds. Raises :class:`InputError` for anything else, and for negative or infinite
+    times.
+    """
+    if isinstance(text, bool):
+        raise InputError(f"time: {text!r}; expected seconds or a string such as '4.5d'")
+    if isinstance(text, int | float | np.integer | np.floating):
+        value = float(text)
+        if not (math.isfinite(value) and value >= 0):
+            raise InputError(f"time: {text!r}; allowed range >= 0 s (finite)")
+        return value
+    if not isinstance(text, str):
+        raise InputError(f"time: {text!r}; expected seconds (a number) or a string such as '4.5d'")
+    match = _TIME_PATTERN.match(text)
+    unit = match.group(2).lower() if match else None
+    if match is None or unit not in _TIME_UNITS:
+        raise InputError(
+            f"time: {text!r}; expected a non-negative number of seconds, or a number with a "
+            f"unit d, h, min or s (e.g. '4.5d', '12h', '30min', '90s', '3600')"
+        )
+    value = float(match.group(1)) * _TIME_UNITS[unit]
+    if not math.isfinite(value):
+        raise InputError(f"time: {text!r}; allowed range >= 0 s (finite)")
+    return value
+
+
+# ---------------------------------------------------------------------------------------------
+# helpers
+
+
+def _pretty_units(units: str) -> str:
+    return {"m s-1": "m/s", "m s-2": "m/s²", "kg m-2": "kg/m²", "1": ""}.get(units, units)
+
+
+def field_style(field: str, attrs: dict[str, Any] | None = None) -> FieldStyle:
+    """The :class:`FieldStyle` of ``field``; for unknown fields built from its attributes.
+
+    Known fields (``FIELD_STYLES``) keep their display units where they rescale the SI values
+    (concentration in %, diameter in km) and otherwise show the dataset's ``units``; unknown
+    fields are labelled with their ``long_name`` and ``units`` attributes.
+    """
+    attrs = attrs or {}
+    style = FIELD_STYLES.get(field)
+    if style is None:
+        return FieldStyle(
+            str(attrs.get("long_name", field)),
+            _pretty_units(str(attrs.get("units", ""))),
+            1.0,
+            "viridis",
+        )
+    if style.factor == 1.0 and "units" in attrs:
+        return FieldStyle(
+            style.name, _pretty_units(str(attrs["units"])), 1.0, style.cmap, style.upper
+        )
+    return style
+
+
+def _label(style: FieldStyle) -> str:
+    return f"{style.name} ({style.units})" if style.units else style.name
+
+
+def _limits(
+    values: np.ndarray, vmin: float | None, vmax: float | None, upper: float | None = None
+) -> tuple[float, float]:
+    """Colour limits: the given ones, else the finite range of ``values``.
+
+    A single value is widened by 5% either way, but not above ``upper``.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    finite = values[np.isfinite(values)]
+    lo = float(vmin) if vmin is not None else (float(finite.min()) if finite.size else 0.0)
+    hi = float(vmax) if vmax is not None else (float(finite.max()) if finite.size else 1.0)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InputError(f"vmin, vmax: {vmin!r}, {vmax!r}; must be finite")
+    if hi < lo:
+        raise InputError(f"vmax: {vmax!r}; must be >= vmin = {lo!r}")
+    if hi - lo <= 1e-9 * max(abs(lo), abs(hi)):  # one value, up to round-off
+        lo = hi = lo if vmin is not None else (hi if vmax is not None else 0.5 * (lo + hi))
+        pad = max(abs(lo) * 0.05, 1e-12)
+        if vmax is None:
+            hi = hi + pad if upper is None else max(min(hi + pad, upper), hi)
+        if vmin is None:
+            lo = lo - pad
+        if hi == lo:
+            hi = lo + pad
+    return lo, hi
+
+
+def _band_edges(lo: float, hi: float, bands: int, exact: bool) -> np.ndarray:
+    """Contour band edges over [lo, hi]: round values; ``exact`` keeps lo and hi as the ends."""
+    edges = MaxNLocator(nbins=bands).tick_values(lo, hi)
+    if exact:
+        inner = edges[(edges > lo) & (edges < hi)]
+        edges = np.concatenate([[lo], inner, [hi]])
+    return edges
+
+
+def _colorbar_orientation(ax: Axes) -> str:
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    width = abs(x1 - x0)
+    return "horizontal" if width > 0 and abs(y1 - y0) / width < 0.35 else "vertical"
+
+
+def _colorbar(ax: Axes, mappable: Any, label: str) -> Colorbar:
+    """A colour bar at the right, or below the axes when they are long and flat (a channel)."""
+    if _colorbar_orientation(ax) == "vertical":
+        bar = ax.figure.colorbar(mappable, ax=ax, location="right", fraction=0.05, pad=0.02)
+    else:
+        bar = ax.figure.colorbar(
+            mappable, ax=ax, location="bottom", fraction=0.1, pad=0.04, shrink=0.6, aspect=45
+        )
+    bar.set_label(label)
+    return bar
+
+
+def _km_axes(ax: Axes) -> None:
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (km)")
+    ax.set_ylabel("y (km)")
+
+
+def _nice_speed(speed: float) -> float:
+    """The largest of 1, 2, 5 times a power of ten that is not above ``speed`` (m/s)."""
+    if not (speed > 0 and math.isfinite(speed)):
+        return 0.1
+    speed = max(speed, MIN_ARROW_SPEED)
+    power = 10.0 ** math.floor(math.log10(speed))
+    for step in (5.0, 2.0, 1.0):
+        if step * power <= speed * (1 + 1e-12):
+            return step * power
+    return power
+
+
+# ---------------------------------------------------------------------------------------------
+# drawing on axes
+
+
+def plot_particles(
+    ax: Axes,
+    x: np.ndarray,
+    y: np.ndarray,
+    diameter: np.ndarray,
+    values: np.ndarray | None = None,
+    *,
+    field: str = "thickness",
+    cmap: str | Colormap | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    colorbar: bool = True,
+    label: str | None = None,
+) -> EllipseCollection:
+    """Draw particles as disks of their true diameter, coloured by ``values``.
+
+    Args:
+        ax: the axes; drawn in km with equal aspect.
+        x, y, diameter: particle centres and diameters (m); particles with NaN (those that
+            left the model) are left out.
+        values: one value per particle in SI units (a fraction for concentration), or None
+            for plain disks without a colour bar.
+        field: the name of the field in ``values`` (see ``FIELD_STYLES``); it sets the colour
+            map, the display units (concentration in %) and the colour bar label.
+        cmap: colour map; default the field's.
+        vmin, vmax: colour limits in the SI units of ``values`` (0.8 for 80%); default the
+            range of the values drawn.
+        colorbar: add a colour bar labelled "name (units)".
+        label: colour bar label instead of the field's.
+
+    Returns:
+        The EllipseCollection of the disks (a ScalarMappable when ``values`` is given).
+    """
+    x = np.asarray(x, dtype=np.float64).ravel()
+    y = np.asarray(y, dtype=np.float64).ravel()
+    d = np.broadcast_to(np.asarray(diameter, dtype=np.float64), x.shape)
+    if y.shape != x.shape:
+        raise InputError(f"y: {y.size} values; expected {x.size}, one per particle")
+    keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(d) & (d > 0)
+    style = field_style(field)
+    if values is not None:
+        vals = np.broadcast_to(np.asarray(values, dtype=np.float64), x.shape)
+        keep &= np.isfinite(vals)
+        shown = vals[keep] * style.factor
+    xk, yk, dk = x[keep] * KM, y[keep] * KM, d[keep] * KM
+    disks = EllipseCollection(
+        widths=dk,
+        heights=dk,
+        angles=np.zeros_like(dk),
+        units="xy",
+        offsets=np.column_stack([xk, yk]),
+        offset_transform=ax.transData,
+        linewidths=0.0,
+    )
+    if values is None:
+        disks.set_facecolor("#8fb8d8")
+    else:
+        lo, hi = _limits(vals[keep], vmin, vmax, style.upper)
+        disks.set_array(shown)
+        disks.set_cmap(cmap or style.cmap)
+        disks.set_norm(Normalize(lo * style.factor, hi * style.factor))
+    ax.add_collection(disks, autolim=False)
+    if xk.size:
+        r = 0.5 * dk
+        ax.update_datalim(
+            [(float((xk - r).min()), float((yk - r).min())),
+             (float((xk + r).max()), float((yk + r).max()))]
+        )  # fmt: skip
+        ax.autoscale_view()
+    _km_axes(ax)
+    if values is not None and colorbar:
+        _colorbar(ax, disks, label or _label(style))
+    return disks
+
+
+def _segments(segments: np.ndarray, name: str) -> np.ndarray:
+    seg = np.asarray(segments, dtype=np.float64)
+    if seg.size == 0:
+        return np.zeros((0, 2, 2))
+    if seg.ndim == 2 and seg.shape[1] >= 4:
+        return seg[:, :4].reshape(-1, 2, 2)
+    if seg.ndim == 3 and seg.shape[1:] == (2, 2):
+        return seg
+    raise InputError(f"{name}: shape {seg.shape}; expected (n, 4) rows x0, y0, x1, y1 (m)")
+
+
+def plot_walls(
+    ax: Axes,
+    segments: np.ndarray,
+    *,
+    color: str = "black",
+    linewidth: float = 1.5,
+) -> LineCollection | None:
+    """Draw wall segments, rows (x0, y0, x1, y1) in m (the output's ``wall_segments``), in km."""
+    seg = _segments(segments, "segments")
+    if not len(seg):
+        return None
+    lines = LineCollection(seg * KM, colors=color, linewidths=linewidth, zorder=4)
+    ax.add_collection(lines, autolim=True)
+    ax.autoscale_view()
+    _km_axes(ax)
+    return lines
+
+
+def plot_open_boundaries(
+    ax: Axes, boundaries: np.ndarray, *, color: str = "0.4", linewidth: float = 1.0
+) -> LineCollection | None:
+    """Draw open boundaries (the output's ``open_boundaries`` rows; first 4 columns used) dashed."""
+    seg = _segments(boundaries, "boundaries")
+    if not len(seg):
+        return None
+    lines = LineCollection(
+        seg * KM, colors=color, linewidths=linewidth, linestyles="dashed", zorder=4
+    )
+    ax.add_collection(lines, autolim=True)
+    ax.autoscale_view()
+    return lines
+
+
+def _quiver_scale(x: np.ndarray, y: np.ndarray, speed: float, count: int) -> float:
+    """Arrow scale (m/s per km of arrow) that draws ``speed`` as 0.8 of the arrow spacing."""
+    fx, fy = np.isfinite(x), np.isfinite(y)
+    if count < 1 or not (fx.any() and fy.any()):
+        spacing = 1.0
+    else:
+        wx = float(np.ptp(x[fx])) * KM
+        wy = float(np.ptp(y[fy])) * KM
+        if wx * wy > 0:
+            spacing = math.sqrt(wx * wy / count)
+        else:
+            spacing = max(wx, wy) / max(count - 1, 1)
+        spacing = spacing if spacing > 0 else 1.0
+    speed = max(speed, MIN_ARROW_SPEED) if math.isfinite(speed) else 0.1
+    return speed / (0.8 * spacing)
+
+
+def plot_velocity(
+    ax: Axes,
+    x: np.ndarray,
+    y: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    every: int = 4,
+    *,
+    scale: float | None = None,
+    reference: float | None = None,
+    color: str = "black",
+) -> Quiver | None:
+    """Draw one velocity arrow per ``every`` particles (the paper shows one per 4 particles).
+
+    Args:
+        ax: the axes (km).
+        x, y: particle centres (m); u, v: velocities (m/s). NaN particles are left out.
+        every: draw the arrow of every ``every``-th particle (in particle order).
+        scale: arrow scale in (m/s) per km of arrow length; default: the fastest arrow drawn
+            (or ``MIN_ARROW_SPEED``, if faster) is 0.8 times the mean spacing between arrows.
+        reference: speed (m/s) of the reference arrow of the key; default a round value near
+            the largest speed.
+        color: arrow colour.
+
+    Returns:
+        The Quiver (with a quiverkey "<reference> m/s" above the axes' top right corner), or
+        None when there is no particle to draw.
+    """
+    if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
+        raise InputError(f"every: {every!r}; must be an integer >= 1")
+    x, y, u, v = (np.asarray(a, dtype=np.float64).ravel() for a in (x, y, u, v))
+    keep = np.flatnonzero(np.isfinite(x) & np.isfinite(y) & np.isfinite(u) & np.isfinite(v))
+    keep = keep[::every]
+    if not keep.size:
+        return None
+    x, y, u, v = x[keep], y[keep], u[keep], v[keep]
+    speed = float(np.hypot(u, v).max())
+    if scale is None:
+        scale = _quiver_scale(x, y, speed, keep.size)
+    ref = reference if reference is not None else _nice_speed(speed)
+    arrows = ax.quiver(
+        x * KM, y * KM, u, v,
+        angles="xy", scale_units="xy", scale=scale, color=color, width=0.002, zorder=5,
+    )  # fmt: skip
+    ax.quiverkey(
+        arrows, 0.88, 1.02, ref, f"{ref:g} m/s", labelpos="E", coordinates="axes",
+        fontproperties={"size": "small"},
+    )  # fmt: skip
+    _km_axes(ax)
+    return arrows
+
+
+def _one_time(da: xr.DataArray, name: str) -> np.ndarray:
+    if "time" in da.dims:
+        if da.sizes["time"] != 1:
+            raise InputError(
+                f"grid_dataset: {da.sizes['time']} times; select one time (isel(time=k)) first"
+            )
+        da = da.isel(time=0)
+    if set(da.dims) != {"y", "x"}:
+        raise InputError(f"{name}: dimensions {da.dims}; expected (y, x)")
+    return da.transpose("y", "x").values.astype(np.float64)
+
+
+def _grid_field(grid_dataset: xr.Dataset, field: str) -> xr.DataArray:
+    if field == "speed" and "speed" not in grid_dataset and "u" in grid_dataset:
+        return np.hypot(grid_dataset["u"], grid_dataset["v"])
+    if field in grid_dataset:
+        return grid_dataset[field]
+    allowed = sorted([*grid_dataset.data_vars, *(["speed"] if "u" in grid_dataset else [])])
+    raise InputError(f"field: {field!r} is not on the grid; allowed {allowed}")
+
+
+def _empty_cells(grid_dataset: xr.Dataset) -> xr.DataArray | None:
+    """Cells of open water: no particle within the kernel radius (gridded thickness NaN)."""
+    if "thickness" in grid_dataset:
+        return ~np.isfinite(grid_dataset["thickness"])
+    return None
+
+
+def plot_contours(
+    ax: Axes,
+    grid_dataset: xr.Dataset,
+    field: str,
+    *,
+    levels: int | Sequence[float] = 11,
+    cmap: str | Colormap | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    colorbar: bool = True,
+    label: str | None = None,
+    mask_empty: bool = True,
+) -> QuadContourSet | None:
+    """Filled contours of a gridded field (from :func:`floedem.io.grid.grid_snapshot`).
+
+    Args:
+        ax: the axes (km).
+        grid_dataset: gridded fields on (y, x), or (time, y, x) with one time.
+        field: a variable of ``grid_dataset`` (concentration, area_fraction, thickness,
+            ice_volume_per_area, u, v) or "speed".
+        levels: number of colour bands, or the band edges in SI units.
+        cmap: colour map; default the field's.
+        vmin, vmax: colour range in SI units (0.8 for 80%); default the data's.
+        colorbar: add a colour bar labelled "name (units)".
+        label: colour bar label instead of the field's.
+        mask_empty: leave blank the cells with no particle within the kernel radius (where the
+            gridded thickness is NaN), so that open water shows as background. The kernel
+            reaches beyond the ice edge, so the contours do too, by up to the kernel radius
+            less a particle radius (half a diameter with the default radius).
+
+    Returns:
+        The contour set, or None where the field has no finite value to draw.
+    """
+    values = _one_time(_grid_field(grid_dataset, field), field)
+    attrs = dict(grid_dataset[field].attrs) if field in grid_dataset else {}
+    style = field_style(field, attrs)
+    empty = _empty_cells(grid_dataset) if mask_empty else None
+    if empty is not None:
+        values = np.where(_one_time(empty, "mask") > 0, np.nan, values)
+    shown = values * style.factor
+    x = grid_dataset["x"].values * KM
+    y = grid_dataset["y"].values * KM
+    _km_axes(ax)
+    ax.update_datalim([(float(x.min()), float(y.min())), (float(x.max()), float(y.max()))])
+    ax.autoscale_view()
+    if not np.isfinite(shown).any():
+        return None
+    if isinstance(levels, int | np.integer) and not isinstance(levels, bool):
+        if levels < 1:
+            raise InputError(f"levels: {levels!r}; must be >= 1 bands or a list of edges")
+        lo, hi = _limits(values, vmin, vmax, style.upper)
+        exact = vmin is not None or vmax is not None
+        edges = _band_edges(lo * style.factor, hi * style.factor, int(levels), exact)
+    else:
+        edges = np.asarray(levels, dtype=np.float64) * style.factor
+        if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
+            raise InputError(f"levels: {levels!r}; band edges must be increasing, at least 2")
+    clipped = np.clip(shown, edges[0], edges[-1])
+    filled = ax.contourf(x, y, np.ma.masked_invalid(clipped), levels=edges, cmap=cmap or style.cmap)
+    if colorbar:
+        _colorbar(ax, filled, label or _label(style))
+    return filled
+
+
+# ---------------------------------------------------------------------------------------------
+# figures from output datasets
+
+
+def _dataset(ds: xr.Dataset | str | Path) -> xr.Dataset:
+    if isinstance(ds, str | Path):
+        path = Path(ds)
+        if not path.exists():
+            raise InputError(f"dataset: {str(path)!r} does not exist")
+        ds = xr.load_dataset(path)
+    if not isinstance(ds, xr.Dataset):
+        raise InputError(f"dataset: {type(ds).__name__}; expected an xarray.Dataset or a path")
+    if "time" not in ds.dims or ds.sizes["time"] == 0:
+        raise InputError("dataset: no output times (dimension 'time' missing or empty)")
+    return ds
+
+
+def _nearest_index(ds: xr.Dataset, time: str | float) -> int:
+    t = parse_time(time)
+    times = np.asarray(ds["time"].values, dtype=np.float64)
+    return int(np.argmin(np.abs(times - t)))
+
+
+def _particle_values(snap: xr.Dataset, field: str) -> np.ndarray:
+    if field == "speed":
+        return np.hypot(snap["u"].values, snap["v"].values)
+    if field not in snap:
+        names = [n for n, v in snap.data_vars.items() if "particle" in v.dims]
+        raise InputError(f"field: {field!r}; allowed {sorted([*names, 'speed'])}")
+    return snap[field].values.astype(np.float64)
+
+
+def _rows(ds: xr.Dataset, name: str) -> np.ndarray:
+    if name in ds and ds[name].size:
+        return np.asarray(ds[name].values, dtype=np.float64)
+    return np.zeros((0, 4))
+
+
+def _domain(ds: xr.Dataset, frames: Sequence[int]) -> tuple[float, float, float, float]:
+    """Bounding box (m) of the walls, open boundaries and the particles at ``frames``."""
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    for name in ("wall_segments", "open_boundaries"):
+        rows = _rows(ds, name)
+        if rows.size:
+            xs += [rows[:, 0], rows[:, 2]]
+            ys += [rows[:, 1], rows[:, 3]]
+    for k in frames:
+        snap = ds.isel(time=k)
+        r = 0.5 * snap["diameter"].values
+        x, y = snap["x"].values, snap["y"].values
+        xs += [x - r, x + r]
+        ys += [y - r, y + r]
+    xa = np.concatenate(xs) if xs else np.zeros(0)
+    ya = np.concatenate(ys) if ys else np.zeros(0)
+    xa, ya = xa[np.isfinite(xa)], ya[np.isfinite(ya)]
+    if not xa.size or not ya.size:
+        return (0.0, 1.0, 0.0, 1.0)
+    x0, x1, y0, y1 = float(xa.min()), float(xa.max()), float(ya.min()), float(ya.max())
+    pad = 0.02 * max(x1 - x0, y1 - y0, 1.0)
+    return (x0 - pad, x1 + pad, y0 - pad, y1 + pad)
+
+
+def _figsize(extent: tuple[float, float, float, float], dpi: float | None = None):
+    """Figure size (inches) that fits axes of the extent's shape, labels and a colour bar."""
+    width = max(extent[1] - extent[0], 1e-9)
+    aspect = (extent[3] - extent[2]) / width
+    if aspect < 0.35:  # long and flat: colour bar below
+        axes_width = 8.8
+        size = (10.0, min(max(axes_width * aspect + 2.1, 2.4), 8.0))
+    else:  # colour bar at the right
+        axes_width = min(7.5, 6.5 / aspect)
+        size = (axes_width + 2.3, axes_width * aspect + 1.2)
+    if dpi:  # whole pixels, even in both directions (for video encoders)
+        size = tuple(2 * math.ceil(s * dpi / 2) / dpi for s in size)
+    return size
+
+
+def _max_diameter(ds: xr.Dataset) -> float:
+    d = ds["diameter"].values
+    d = d[np.isfinite(d)]
+    return float(d.max()) if d.size else 1.0
+
+
+def _check_extent(extent: Sequence[float] | None, default):
+    if extent is None:
+        return default
+    e = tuple(float(v) for v in extent)
+    if len(e) != 4 or not all(math.isfinite(v) for v in e) or e[1] <= e[0] or e[3] <= e[2]:
+        raise InputError(f"extent: {extent!r}; expected (x_min, x_max, y_min, y_max) in m")
+    return e
+
+
+@dataclass
+class _Frame:
+    """What stays fixed over the frames of a figure or film."""
+
+    field: str
+    style: FieldStyle
+    cmap: str | Colormap
+    lo: float | None  # colour limits, SI
+    hi: float | None
+    velocity: bool
+    every: int
+    quiver_scale: float | None
+    quiver_reference: float | None
+    contours: bool
+    edges: np.ndarray | None  # contour band edges, display units
+    grid: RegularGrid | None
+    kernel_radius: float | None
+    extent: tuple[float, float, float, float]
+
+
+def _draw_frame(
+    ax: Axes, ds: xr.Dataset, k: int, fr: _Frame, colorbar: bool, gridded: xr.Dataset | None
+) -> Any:
+    snap = ds.isel(time=k)
+    mappable = None
+    if fr.contours:
+        if gridded is None:
+            gridded = grid_snapshot(snap, fr.grid, kernel_radius=fr.kernel_radius)
+        mappable = plot_contours(
+            ax,
+            gridded,
+            fr.field,
+            levels=fr.edges / fr.style.factor,
+            cmap=fr.cmap,
+            colorbar=False,
+        )
+    else:
+        mappable = plot_particles(
+            ax,
+            snap["x"].values,
+            snap["y"].values,
+            snap["diameter"].values,
+            _particle_values(snap, fr.field),
+            field=fr.field,
+            cmap=fr.cmap,
+            vmin=fr.lo,
+            vmax=fr.hi,
+            colorbar=False,
+        )
+    walls = _rows(ds, "wall_segments")
+    if fr.contours and mappable is not None and walls.size:
+        # the kernel reaches past the ice edge: keep the contours inside the walls' box
+        x0, x1 = np.min(walls[:, [0, 2]]) * KM, np.max(walls[:, [0, 2]]) * KM
+        y0, y1 = np.min(walls[:, [1, 3]]) * KM, np.max(walls[:, [1, 3]]) * KM
+        if x1 > x0 and y1 > y0:  # a path, not a Rectangle, to keep the clip to the axes too
+            box = MplPath([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], closed=True)
+            mappable.set_clip_path(box, ax.transData)
+    plot_walls(ax, walls)
+    plot_open_boundaries(ax, _rows(ds, "open_boundaries"))
+    if fr.velocity:
+        plot_velocity(
+            ax,
+            snap["x"].values,
+            snap["y"].values,
+            snap["u"].values,
+            snap["v"].values,
+            every=fr.every,
+            scale=fr.quiver_scale,
+            reference=fr.quiver_reference,
+        )
+    ax.set_xlim(fr.extent[0] * KM, fr.extent[1] * KM)
+    ax.set_ylim(fr.extent[2] * KM, fr.extent[3] * KM)
+    _km_axes(ax)
+    ax.set_title(f"t = {float(snap['time']) / DAY:.2f} d")
+    if colorbar and mappable is not None:  # after the limits: they set its orientation
+        _colorbar(ax, mappable, _label(fr.style))
+    return mappable
+
+
+def _setup(
+    ds: xr.Dataset,
+    frames: Sequence[int],
+    field: str,
+    *,
+    velocity: bool,
+    every: int,
+    contours: bool,
+    grid_spacing: float | None,
+    extent: Sequence[float] | None,
+    cmap: str | Colormap | None,
+    vmin: float | None,
+    vmax: float | None,
+    kernel_radius: float | None,
+) -> tuple[_Frame, xr.Dataset | None]:
+    if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
+        raise InputError(f"every: {every!r}; must be an integer >= 1")
+    box = _check_extent(extent, _domain(ds, frames))
+    attrs = dict(ds[field].attrs) if field in ds else {}
+    style = field_style(field, attrs)
+    grid = None
+    gridded = None
+    reach = kernel_radius if kernel_radius is not None else _max_diameter(ds)
+    if contours:
+        spacing = grid_spacing if grid_spacing is not None else 0.5 * _max_diameter(ds)
+        grid = RegularGrid.covering(*box, spacing)
+        gridded = grid_snapshot(ds.isel(time=list(frames)), grid, kernel_radius=reach)
+        values = _grid_field(gridded, field).values
+        empty = _empty_cells(gridded)
+        if empty is not None:
+            values = np.where(empty.values, np.nan, values)
+    else:
+        values = np.concatenate([_particle_values(ds.isel(time=k), field) for k in frames])
+    lo, hi = _limits(values, vmin, vmax, style.upper)
+    edges = None
+    if contours:
+        exact = vmin is not None or vmax is not None
+        edges = _band_edges(lo * style.factor, hi * style.factor, 11, exact)
+    scale = reference = None
+    if velocity:
+        speeds = [
+            np.nanmax(s) if np.isfinite(s).any() else 0.0
+            for s in (np.hypot(ds["u"].values[k], ds["v"].values[k]) for k in frames)
+        ]
+        fastest = float(max(speeds)) if speeds else 0.0
+        first = ds.isel(time=frames[0])
+        x, y = first["x"].values, first["y"].values
+        count = max(int(np.isfinite(x).sum()) // every, 1)
+        scale = _quiver_scale(x, y, fastest, count)
+        reference = _nice_speed(fastest)
+    frame = _Frame(
+        field=field,
+        style=style,
+        cmap=cmap or style.cmap,
+        lo=lo,
+        hi=hi,
+        velocity=velocity,
+        every=int(every),
+        quiver_scale=scale,
+        quiver_reference=reference,
+        contours=contours,
+        edges=edges,
+        grid=grid,
+        kernel_radius=reach,
+        extent=box,
+    )
+    return frame, gridded
+
+
+def snapshot_figure(
+    ds: xr.Dataset | str | Path,
+    time: str | float,
+    field: str = "thickness",
+    velocity: bool = False,
+    every: int = 4,
+    contours: bool = False,
+    grid_spacing: float | None = None,
+    *,
+    extent: Sequence[float] | None = None,
+    cmap: str | Colormap | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    kernel_radius: float | None = None,
+) -> Figure:
+    """A map of the ice at the output time nearest ``time``, as in the paper's figures.
+
+    Args:
+        ds: floedem output (xarray Dataset or path of the NetCDF file).
+        time: seconds, or a string such as "4.5d", "12h", "3600s" (see :func:`parse_time`);
+            the nearest output time is drawn and named in the title ("t = 4.50 d").
+        field: the colour field: a particle variable (thickness, concentration, diameter,
+            mass, u, v) or "speed"; with ``contours``, a gridded field (concentration,
+            area_fraction, thickness, ice_volume_per_area, u, v, speed).
+        velocity: add velocity arrows, one per ``every`` particles, with a key in m/s.
+        every: arrow spacing in particles.
+        contours: draw filled contours of the gridded field (see :mod:`floedem.io.grid`)
+            instead of the particles.
+        grid_spacing: cell size (m) of the contour grid; default half the largest particle
+            diameter.
+        extent: (x_min, x_max, y_min, y_max) in m to show; default the walls and the ice.
+        cmap: colour map; default the field's.
+        vmin, vmax: colour limits in SI units (0.8 for 80%); default the data's.
+        kernel_radius: kernel radius (m) of the contour grid; default the largest diameter.
+
+    Returns:
+        The figure (walls drawn from ``wall_segments``, open boundaries dashed).
+    """
+    ds = _dataset(ds)
+    k = _nearest_index(ds, time)
+    frame, gridded = _setup(
+        ds, [k], field, velocity=velocity, every=every, contours=contours,
+        grid_spacing=grid_spacing, extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
+        kernel_radius=kernel_radius,
+    )  # fmt: skip
+    fig = Figure(figsize=_figsize(frame.extent), layout="compressed")
+    ax = fig.add_subplot()
+    _draw_frame(ax, ds, k, frame, colorbar=True, gridded=gridded)
+    return fig
+
+
+def _series(ds: xr.Dataset, name: str) -> np.ndarray | None:
+    return np.asarray(ds[name].values, dtype=np.float64) if name in ds else None
+
+
+def time_series_figure(ds: xr.Dataset | str | Path) -> Figure:
+    """Total mass, kinetic energy and largest thickness against time (days).
+
+    The mass panel shows the relative change of the total mass (particles in the model plus
+    ``mass_left``, the mass that has left through open boundaries) from the start, which should
+    stay at round-off, and the share of the initial mass that has left. Kinetic energy is the
+    output's ``kinetic_energy`` (or (1/2) m |V|^2 summed, when absent).
+    """
+    ds = _dataset(ds)
+    days = np.asarray(ds["time"].values, dtype=np.float64) / DAY
+    mass = np.asarray(ds["mass"].values, dtype=np.float64)
+    inside = np.where(np.isfinite(mass), mass, 0.0).sum(axis=1)
+    left = _series(ds, "mass_left")
+    left = np.zeros_like(inside) if left is None else np.nan_to_num(left)
+    total = inside + left
+    kinetic = _series(ds, "kinetic_energy")
+    if kinetic is None:
+        speed2 = ds["u"].values ** 2 + ds["v"].values ** 2
+        kinetic = 0.5 * np.where(np.isfinite(speed2 * mass), speed2 * mass, 0.0).sum(axis=1)
+    h = np.asarray(ds["thickness"].values, dtype=np.float64)
+    has = np.isfinite(h).any(axis=1)
+    hmax = np.full(days.shape, np.nan)
+    hmax[has] = np.max(np.where(np.isfinite(h[has]), h[has], -np.inf), axis=1)
+
+    fig = Figure(figsize=(8.0, 7.5), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    ax = axes[0]
+    ax.plot(days, total / total[0] - 1.0 if total[0] > 0 else total * 0.0, color="C0")
+    ax.set_ylabel("relative change of\ntotal mass")
+    ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useMathText=True)
+    if np.any(left > 0) and total[0] > 0:
+        twin = ax.twinx()
+        twin.plot(days, 100.0 * left / total[0], color="C1", linestyle="--")
+        twin.set_ylabel("mass left (%)", color="C1")
+        twin.tick_params(axis="y", colors="C1")
+    ax.set_title("mass in the model plus mass that left, relative to the start")
+    axes[1].plot(days, kinetic, color="C2")
+    axes[1].set_ylabel("kinetic energy (J)")
+    axes[2].plot(days, hmax, color="C3")
+    axes[2].set_ylabel("largest thickness (m)")
+    axes[2].set_xlabel("time (d)")
+    for a in axes:
+        a.grid(True, alpha=0.3)
+    title = ds.attrs.get("scenario") or ds.attrs.get("title")
+    if title:
+        fig.suptitle(str(title))
+    return fig
+
+
+def _frame_indices(count: int, stride: int, max_frames: int | None) -> list[int]:
+    if isinstance(stride, bool) or not isinstance(stride, int | np.integer) or stride < 1:
+        raise InputError(f"stride: {stride!r}; must be an integer >= 1")
+    frames = list(range(0, count, int(stride)))
+    if max_frames is not None:
+        if isinstance(max_frames, bool) or not isinstance(max_frames, int | np.integer):
+            raise InputError(f"max_frames: {max_frames!r}; must be an integer >= 1")
+        if max_frames < 1:
+            raise InputError(f"max_frames: {max_frames!r}; allowed range >= 1")
+        if len(frames) > max_frames:
+            pick = np.unique(np.round(np.linspace(0, len(frames) - 1, max_frames)).astype(int))
+            frames = [frames[i] for i in pick]
+    return frames
+
+
+def animate(
+    ds: xr.Dataset | str | Path,
+    path: str | Path,
+    field: str = "thickness",
+    fps: float = 10,
+    *,
+    velocity: bool = False,
+    every: int = 4,
+    contours: bool = False,
+    grid_spacing: float | None = None,
+    stride: int = 1,
+    max_frames: int | None = None,
+    extent: Sequence[float] | None = None,
+    cmap: str | Colormap | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    kernel_radius: float | None = None,
+    dpi: float = 100,
+) -> Path:
+    """Write a film of the run, one frame per output time, and return the file written.
+
+    An MP4 (matplotlib's FFMpegWriter) is written when ffmpeg is available, a GIF
+    (PillowWriter) otherwise; a path ending in ``.gif`` always gives a GIF. When an MP4 (or any
+    other video) is asked for without ffmpeg, the GIF is written next to it (same name, suffix
+    ``.gif``) with a :class:`~floedem.errors.FloedemWarning`; the path returned is the one
+    written. Colour limits and the arrow scale are fixed over all frames.
+
+    Args:
+        ds: floedem output (xarray Dataset or path).
+        path: the file to write.
+        field, velocity, every, contours, grid_spacing, extent, cmap, vmin, vmax,
+            kernel_radius: as for :func:`snapshot_figure`.
+        fps: frames per second.
+        stride: use every ``stride``-th output time.
+        max_frames: at most this many frames, evenly spaced over the run.
+        dpi: resolution of the frames.
+    """
+    ds = _dataset(ds)
+    if not (isinstance(fps, int | float) and not isinstance(fps, bool) and fps > 0):
+        raise InputError(f"fps: {fps!r}; must be a number > 0")
+    path = Path(path)
+    frames = _frame_indices(ds.sizes["time"], stride, max_frames)
+    frame, gridded = _setup(
+        ds, frames, field, velocity=velocity, every=every, contours=contours,
+        grid_spacing=grid_spacing, extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
+        kernel_radius=kernel_radius,
+    )  # fmt: skip
+    if path.suffix.lower() == ".gif":
+        writer: animation.AbstractMovieWriter = animation.PillowWriter(fps=fps)
+    elif animation.writers.is_available("ffmpeg"):
+        writer = animation.FFMpegWriter(fps=fps)
+    else:
+        gif = path.with_suffix(".gif")
+        warnings.warn(
+            f"animate: ffmpeg is not available, so {path.name} cannot be written; writing "
+            f"the GIF {gif} instead",
+            FloedemWarning,
+            stacklevel=2,
+        )
+        path = gif
+        writer = animation.PillowWriter(fps=fps)
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    fig = Figure(figsize=_figsize(frame.extent, dpi), dpi=dpi, layout="compressed")
+    ax = fig.add_subplot()
+    # draw the first frame to fix the axes, then a colour bar that never changes
+    _draw_frame(ax, ds, frames[0], frame, colorbar=False, gridded=_pick(gridded, 0))
+    norm = Normalize(frame.lo * frame.style.factor, frame.hi * frame.style.factor)
+    if frame.contours:
+        cm = colormaps[frame.cmap] if isinstance(frame.cmap, str) else frame.cmap
+        bar_map = ScalarMappable(BoundaryNorm(frame.edges, cm.N), cm)
+    else:
+        bar_map = ScalarMappable(norm, frame.cmap)
+    _colorbar(ax, bar_map, _label(frame.style))
+    fig.draw_without_rendering()
+    fig.set_layout_engine("none")  # keep the layout of the first frame for all frames
+    with writer.saving(fig, str(path), dpi):
+        for n, k in enumerate(frames):
+            if n:
+                ax.cla()
+                _draw_frame(ax, ds, k, frame, colorbar=False, gridded=_pick(gridded, n))
+            writer.grab_frame()
+    return path
+
+
+def _pick(gridded: xr.Dataset | None, n: int) -> xr.Dataset | None:
+    return None if gridded is None else gridded.isel(time=n)
+
+
+__all__ = [
+    "FIELD_STYLES",
+    "FieldStyle",
+    "animate",
+    "field_style",
+    "parse_time",
+    "plot_contours",
+    "plot_open_boundaries",
+    "plot_particles",
+    "plot_velocity",
+    "plot_walls",
+    "snapshot_figure",
+    "time_series_figure",
+]

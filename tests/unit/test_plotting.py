@@ -1,0 +1,271 @@
+"""Figures and films from a small floedem run; time parsing."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+import xarray as xr
+from matplotlib import animation
+from matplotlib.collections import EllipseCollection, LineCollection
+from matplotlib.contour import QuadContourSet
+from matplotlib.figure import Figure
+from PIL import Image
+
+from floedem import (
+    FloedemWarning,
+    InputError,
+    Model,
+    OpenBoundary,
+    ParticleState,
+    UniformField,
+    Walls,
+)
+from floedem.io.grid import RegularGrid, grid_snapshot
+from floedem.io.netcdf import NetCDFWriter
+from floedem.plotting import (
+    animate,
+    parse_time,
+    plot_contours,
+    plot_particles,
+    plot_velocity,
+    plot_walls,
+    snapshot_figure,
+    time_series_figure,
+)
+from floedem.scenarios.common import lattice_positions
+from floedem.simulation import Simulation, TimeInterval
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory) -> str:
+    """A 30-minute run of 50 particles drifting in a walled box, output every 5 minutes."""
+    pos = lattice_positions(0, 10e3, 0, 5e3, 1000.0)
+    state = ParticleState.from_floes(pos, 1000.0, 0.8, 0.2)
+    model = Model(
+        state,
+        walls=Walls.box(-1e3, -1e3, 16e3, 6e3),
+        open_boundaries=[OpenBoundary(start=(15e3, -1e3), end=(15e3, 6e3), outward=(1.0, 0.0))],
+        wind=UniformField(10.0, 2.0),
+    )
+    path = tmp_path_factory.mktemp("run") / "run.nc"
+    sim = Simulation(model, stop_time=1800.0)
+    sim.add_writer(NetCDFWriter(path, {"scenario": "plot test"}), TimeInterval(300.0))
+    sim.run()
+    return str(path)
+
+
+@pytest.fixture
+def ds(run_file):
+    with xr.open_dataset(run_file) as opened:
+        yield opened.load()
+
+
+def saved_png(fig: Figure, path) -> bytes:
+    fig.savefig(path, dpi=60)
+    data = path.read_bytes()
+    assert data.startswith(PNG_SIGNATURE) and len(data) > 2000
+    return data
+
+
+def colorbar_labels(fig: Figure) -> list[str]:
+    return [a.get_ylabel() or a.get_xlabel() for a in fig.axes[1:]]
+
+
+# --- snapshot figures --------------------------------------------------------------------------
+
+
+def test_thickness_snapshot_draws_true_size_disks_in_km(ds, tmp_path) -> None:
+    fig = snapshot_figure(ds, "0.5h", "thickness")
+    saved_png(fig, tmp_path / "thickness.png")
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "x (km)" and ax.get_ylabel() == "y (km)"
+    assert ax.get_aspect() == 1.0
+    assert ax.get_title() == f"t = {1800.0 / 86400:.2f} d"
+    disks = [c for c in ax.collections if isinstance(c, EllipseCollection)]
+    assert len(disks) == 1
+    np.testing.assert_allclose(disks[0].get_offsets()[:, 0], ds.x.values[-1] / 1e3)
+    assert "thickness (m)" in colorbar_labels(fig)
+    walls = [c for c in ax.collections if isinstance(c, LineCollection)]
+    assert len(walls) == 2  # the walls and the open boundary
+    x0, x1 = ax.get_xlim()
+    assert x0 <= -1.0 and x1 >= 16.0  # the walls are in view, in km
+
+
+def test_concentration_snapshot_is_in_percent(ds, tmp_path) -> None:
+    fig = snapshot_figure(ds, 0.0, "concentration")
+    saved_png(fig, tmp_path / "concentration.png")
+    assert "concentration (%)" in colorbar_labels(fig)
+    disks = next(c for c in fig.axes[0].collections if isinstance(c, EllipseCollection))
+    np.testing.assert_allclose(disks.get_array(), 80.0)
+    # colour limits around a single value are widened but never past 100%
+    assert disks.norm.vmin < 80.0 < disks.norm.vmax <= 100.0
+
+
+def test_snapshot_with_velocity_arrows(ds, tmp_path) -> None:
+    fig = snapshot_figure(ds, "10min", "speed", velocity=True, every=4)
+    saved_png(fig, tmp_path / "velocity.png")
+    ax = fig.axes[0]
+    quivers = [c for c in ax.collections if c.__class__.__name__ == "Quiver"]
+    assert len(quivers) == 1
+    assert len(quivers[0].U) == int(np.ceil(ds.sizes["particle"] / 4))
+    assert "speed (m/s)" in colorbar_labels(fig)
+    assert ax.get_title() == f"t = {600.0 / 86400:.2f} d"
+
+
+def test_snapshot_with_contours(ds, tmp_path) -> None:
+    for field, label in (("thickness", "thickness (m)"), ("concentration", "concentration (%)")):
+        fig = snapshot_figure(ds, "30min", field, contours=True, grid_spacing=500.0)
+        saved_png(fig, tmp_path / f"contours_{field}.png")
+        assert label in colorbar_labels(fig)
+        assert not any(isinstance(c, EllipseCollection) for c in fig.axes[0].collections)
+        filled = [c for c in fig.axes[0].collections if isinstance(c, QuadContourSet)]
+        assert len(filled) == 1 and filled[0].get_clip_path() is not None  # inside the walls
+    fig = snapshot_figure(ds, "30min", "area_fraction", contours=True, velocity=True)
+    saved_png(fig, tmp_path / "contours_area.png")
+
+
+def test_snapshot_accepts_a_path_and_an_extent(run_file, tmp_path) -> None:
+    fig = snapshot_figure(run_file, "1h", extent=(0.0, 5e3, 0.0, 5e3))
+    saved_png(fig, tmp_path / "zoom.png")
+    assert fig.axes[0].get_xlim() == pytest.approx((0.0, 5.0))
+    # 1 h is past the end of the run: the nearest output time, 30 min, is drawn
+    assert fig.axes[0].get_title() == f"t = {1800.0 / 86400:.2f} d"
+
+
+def test_snapshot_errors(ds) -> None:
+    with pytest.raises(InputError, match="field"):
+        snapshot_figure(ds, 0.0, "salinity")
+    with pytest.raises(InputError, match="field: 'diameter' is not on the grid"):
+        snapshot_figure(ds, 0.0, "diameter", contours=True)
+    with pytest.raises(InputError, match="every"):
+        snapshot_figure(ds, 0.0, velocity=True, every=0)
+    with pytest.raises(InputError, match="time"):
+        snapshot_figure(ds, "soon")
+    with pytest.raises(InputError, match="extent"):
+        snapshot_figure(ds, 0.0, extent=(1.0, 0.0, 0.0, 1.0))
+
+
+# --- drawing functions -------------------------------------------------------------------------
+
+
+def test_plot_particles_skips_nan_and_plain_disks_have_no_colorbar() -> None:
+    fig = Figure()
+    ax = fig.add_subplot()
+    x = np.array([0.0, 1000.0, np.nan, 3000.0])
+    disks = plot_particles(ax, x, np.zeros(4), 800.0)
+    assert len(disks.get_offsets()) == 3 and len(fig.axes) == 1
+    x0, x1 = ax.get_xlim()
+    assert x0 <= -0.4 and x1 >= 3.4  # the whole disks are in view
+    fig2 = Figure()
+    ax2 = fig2.add_subplot()
+    coloured = plot_particles(
+        ax2, x, np.zeros(4), 800.0, [0.5, 0.6, 0.7, np.nan], field="thickness", vmin=0.0
+    )
+    assert len(coloured.get_offsets()) == 2 and len(fig2.axes) == 2
+    assert coloured.norm.vmin == 0.0 and coloured.norm.vmax == pytest.approx(0.6)
+
+
+def test_plot_walls_velocity_and_contours_on_axes(ds, tmp_path) -> None:
+    fig = Figure()
+    ax = fig.add_subplot()
+    lines = plot_walls(ax, ds.wall_segments.values)
+    assert len(lines.get_segments()) == 4
+    assert plot_walls(ax, np.zeros((0, 4))) is None
+    snap = ds.isel(time=-1)
+    arrows = plot_velocity(ax, snap.x, snap.y, snap.u, snap.v, every=1, reference=0.5)
+    assert len(arrows.U) == ds.sizes["particle"]
+    grid = RegularGrid.covering(-1e3, 16e3, -1e3, 6e3, 500.0)
+    gridded = grid_snapshot(snap, grid)
+    filled = plot_contours(ax, gridded, "thickness")
+    assert filled is not None
+    saved_png(fig, tmp_path / "axes.png")
+    with pytest.raises(InputError, match="one time"):
+        plot_contours(ax, grid_snapshot(ds.isel(time=[0, 1]), grid), "thickness")
+    with pytest.raises(InputError, match="segments"):
+        plot_walls(ax, np.zeros((3, 3)))
+
+
+# --- time series and films ---------------------------------------------------------------------
+
+
+def test_time_series_figure(ds, run_file, tmp_path) -> None:
+    fig = time_series_figure(ds)
+    saved_png(fig, tmp_path / "series.png")
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert "kinetic energy (J)" in labels and "largest thickness (m)" in labels
+    mass_line = fig.axes[0].lines[0].get_ydata()
+    assert np.abs(mass_line).max() < 1e-12  # the total mass is conserved
+    assert fig.axes[2].get_xlabel() == "time (d)"
+    saved_png(time_series_figure(run_file), tmp_path / "series2.png")
+
+
+def test_animate_writes_a_gif_with_fixed_colours(ds, tmp_path) -> None:
+    path = animate(ds, tmp_path / "film.gif", field="thickness", fps=5, max_frames=3)
+    assert path == tmp_path / "film.gif" and path.stat().st_size > 1000
+    with Image.open(path) as im:
+        assert im.n_frames == 3
+    contours = animate(
+        ds, tmp_path / "contours.gif", "concentration", contours=True, velocity=True, stride=3
+    )
+    with Image.open(contours) as im:
+        assert im.n_frames == 3  # output times 0, 15 and 30 min
+
+
+def test_animate_mp4_falls_back_to_gif_without_ffmpeg(ds, tmp_path) -> None:
+    target = tmp_path / "film.mp4"
+    if animation.writers.is_available("ffmpeg"):
+        assert animate(ds, target, max_frames=2) == target
+        assert target.stat().st_size > 0
+    else:
+        with pytest.warns(FloedemWarning, match="ffmpeg"):
+            path = animate(ds, target, max_frames=2)
+        assert path == tmp_path / "film.gif" and path.stat().st_size > 1000
+        assert not target.exists()
+
+
+def test_animate_errors(ds, tmp_path) -> None:
+    with pytest.raises(InputError, match="fps"):
+        animate(ds, tmp_path / "a.gif", fps=0)
+    with pytest.raises(InputError, match="stride"):
+        animate(ds, tmp_path / "a.gif", stride=0)
+    with pytest.raises(InputError, match="max_frames"):
+        animate(ds, tmp_path / "a.gif", max_frames=0)
+
+
+# --- parse_time --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "seconds"),
+    [
+        ("4.5d", 4.5 * 86400),
+        ("12h", 43200.0),
+        ("30min", 1800.0),
+        ("90s", 90.0),
+        ("3600", 3600.0),
+        ("3600s", 3600.0),
+        (" 2 days ", 172800.0),
+        ("1.5 hours", 5400.0),
+        (".5d", 43200.0),
+        ("1e3s", 1000.0),
+        ("0", 0.0),
+        (7200, 7200.0),
+        (12.5, 12.5),
+    ],
+)
+def test_parse_time(text, seconds) -> None:
+    assert parse_time(text) == pytest.approx(seconds, rel=1e-15)
+
+
+@pytest.mark.parametrize(
+    "text", ["", "abc", "5x", "4.5 m", "-1h", "1e400s", "d", "1.2.3h", None, True, -5.0, np.inf]
+)
+def test_parse_time_errors(text) -> None:
+    with pytest.raises(InputError, match="time"):
+        parse_time(text)

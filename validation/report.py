@@ -1,0 +1,326 @@
+"""Write validation/REPORT.md and its figures from the runs of validation/run_cases.py.
+
+    python validation/run_cases.py    # the runs (see REPORT.md for their wall times)
+    python validation/report.py       # this script: numbers and figures from their output
+
+Every number in the report is computed here from the runs' NetCDF output.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
+from scipy.integrate import solve_ivp
+
+from floedem import plotting
+from floedem.parameters import (
+    ModelParameters,
+    buoyant_weight_factor,
+    passive_pressure_coefficient,
+)
+from floedem.physics.forcing import VortexField
+from floedem.scenarios.common import DAY
+
+HERE = Path(__file__).parent
+OUTPUT = HERE / "output"
+FIGURES = HERE / "figures"
+PAPER_TIMES = (2.1, 4.5, 11.9)
+STEADY_KE_FRACTION = 0.01
+"""Steady state: kinetic energy stays below this fraction of the free-drift kinetic energy."""
+
+
+def crossing_time(t: np.ndarray, series: np.ndarray, level: float) -> float:
+    """First time the series reaches ``level`` (linear interpolation), NaN if never."""
+    above = np.flatnonzero(series >= level)
+    if len(above) == 0:
+        return math.nan
+    k = above[0]
+    if k == 0:
+        return float(t[0])
+    return float(
+        t[k - 1] + (level - series[k - 1]) / (series[k] - series[k - 1]) * (t[k] - t[k - 1])
+    )
+
+
+def steady_time(t: np.ndarray, energy: np.ndarray, reference: float) -> float:
+    """First time after which the kinetic energy stays below STEADY_KE_FRACTION of reference."""
+    above = np.flatnonzero(energy > STEADY_KE_FRACTION * reference)
+    if len(above) == 0:
+        return float(t[0])
+    if above[-1] == len(t) - 1:
+        return math.nan
+    return float(t[above[-1] + 1])
+
+
+def mass_drift(ds: xr.Dataset) -> float:
+    total = ds.mass.fillna(0.0).sum("particle").values + ds.mass_left.values
+    return float(np.max(np.abs(total / total[0] - 1.0)))
+
+
+def save(fig, name: str) -> str:
+    FIGURES.mkdir(exist_ok=True)
+    fig.savefig(FIGURES / name, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return f"figures/{name}"
+
+
+# ------------------------------------------------------------------------------- channel --
+def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
+    t = ds.time.values / DAY
+    bell_end = float(ds.attrs["boom_x_m"]) - float(ds.attrs["narrow_length_m"])
+    boom = float(ds.attrs["boom_x_m"])
+    lead = (ds.x + 0.5 * ds.diameter).max("particle").values
+    d0 = float(ds.diameter.isel(time=0).max())
+    t_bell = crossing_time(t, lead, bell_end)
+    t_boom = crossing_time(t, lead, boom - 0.01 * d0)
+    mass_total = float(ds.mass.isel(time=0).sum())
+    u_fd = float(ds.attrs["free_drift_speed_m_s"])
+    ke_ref = 0.5 * mass_total * u_fd**2
+    t_steady = steady_time(t, ds.kinetic_energy.values, ke_ref)
+    last = ds.isel(time=-1)
+    x = last.x.values
+    ok = np.isfinite(x)
+    edge = float(np.nanmin(x))
+    bins = np.linspace(edge, boom, 11)
+    which = np.clip(np.digitize(x[ok], bins) - 1, 0, len(bins) - 2)
+    n_prof = np.bincount(which, last.concentration.values[ok], len(bins) - 1) / np.maximum(
+        np.bincount(which, minlength=len(bins) - 1), 1
+    )
+    h_prof = np.bincount(which, last.thickness.values[ok], len(bins) - 1) / np.maximum(
+        np.bincount(which, minlength=len(bins) - 1), 1
+    )
+    h_max = float(np.nanmax(last.thickness.values))
+    lines = [
+        f"### Channel, preset `{ds.attrs['preset']}` ({ds.attrs['preset_description']})",
+        "",
+        "| quantity | paper | floedem |",
+        "|---|---|---|",
+        f"| front leaves the bell mouth | 2.1 d | {t_bell:.2f} d |",
+        f"| front reaches the boom | 4.5 d | {t_boom:.2f} d |",
+        f"| steady state (KE < {STEADY_KE_FRACTION:.0%} of free drift) | 11.9 d | "
+        + (f"{t_steady:.2f} d |" if math.isfinite(t_steady) else f"not by {t[-1]:.1f} d |"),
+        f"| concentration, ice edge to boom (end of run) | 80% to 100% | "
+        f"{100 * n_prof[0]:.0f}% to {100 * n_prof[-1]:.0f}% |",
+        f"| largest thickness (end of run) | about 1.4 m | {h_max:.2f} m |",
+        f"| mass drift (particles + left), max relative | - | {mass_drift(ds):.1e} |",
+        "",
+        "Thickness and concentration along the channel at the end of the run "
+        f"(10 bins from the ice edge at x = {edge / 1e3:.1f} km to the boom at "
+        f"{boom / 1e3:.1f} km, particle means):",
+        "",
+        "| x (km) | "
+        + " | ".join(f"{0.5 * (a + b) / 1e3:.0f}" for a, b in itertools.pairwise(bins))
+        + " |",
+        "|---" * (len(bins)) + "|",
+        "| N (%) | " + " | ".join(f"{100 * v:.0f}" for v in n_prof) + " |",
+        "| h (m) | " + " | ".join(f"{v:.2f}" for v in h_prof) + " |",
+        "",
+    ]
+    figs = []
+    for day in PAPER_TIMES:
+        if day * DAY > ds.time.values[-1] + 1:
+            continue
+        for field in ("thickness", "concentration"):
+            fig = plotting.snapshot_figure(ds, day * DAY, field=field, velocity=True, every=4)
+            figs.append(save(fig, f"{name}-{field}-{day:g}d.png"))
+    fig = plotting.snapshot_figure(
+        ds, ds.time.values[-1], field="thickness", contours=True, grid_spacing=2.0e3
+    )
+    figs.append(save(fig, f"{name}-thickness-contours.png"))
+    fig = plotting.snapshot_figure(
+        ds, ds.time.values[-1], field="concentration", contours=True, grid_spacing=2.0e3
+    )
+    figs.append(save(fig, f"{name}-concentration-contours.png"))
+    figs.append(save(plotting.time_series_figure(ds), f"{name}-series.png"))
+    lines += [f"![{f}]({f})" for f in figs] + [""]
+    summary = {
+        "t_bell": t_bell,
+        "t_boom": t_boom,
+        "t_steady": t_steady,
+        "h_max": h_max,
+        "n_edge": n_prof[0],
+        "n_boom": n_prof[-1],
+    }
+    return lines, summary
+
+
+# -------------------------------------------------------------------------------- vortex --
+def vortex_section(ds: xr.Dataset) -> list[str]:
+    wind = VortexField()
+    params = ModelParameters(**json.loads(ds.attrs["parameters"]))
+    ratio = math.sqrt(
+        params.ice.air_density
+        * params.drag.air_drag_coefficient
+        / (params.ice.water_density * params.drag.water_drag_coefficient)
+    )
+    share = ratio / (1 + ratio)
+    first = ds.isel(time=0)
+    y0 = first.y.values
+    edge = np.flatnonzero(np.isclose(y0, y0.min()))
+    lines = ["### Vortex (Flato 1993)", ""]
+    rows = ["| time | median edge error | largest edge error |", "|---|---|---|"]
+    for hours in (6, 12, 24):
+        k = int(np.argmin(np.abs(ds.time.values - hours * 3600.0)))
+        t_k = float(ds.time.values[k])
+        errs = []
+        for i in edge:
+            p0 = np.array([first.x.values[i], y0[i]])
+            sol = solve_ivp(
+                lambda _, p: share * wind.sample(p[:1], p[1:], 0.0)[0],
+                (0, t_k),
+                p0,
+                rtol=1e-9,
+                atol=1e-3,
+            )
+            expected = sol.y[:, -1]
+            got = np.array([ds.x.values[k, i], ds.y.values[k, i]])
+            travelled = np.hypot(*(expected - p0))
+            errs.append(np.hypot(*(got - expected)) / max(travelled, 1.0))
+        rows.append(
+            f"| {t_k / 3600:.0f} h | {100 * np.median(errs):.1f}% | {100 * np.max(errs):.1f}% |"
+        )
+    lines += [
+        "Ice edge against the free-drift spiral: each particle of the initial ice edge (the row "
+        f"facing the vortex, {len(edge)} particles) against the trajectory of free ice at "
+        f"{100 * share:.1f}% of the local wind (still water, f = 0), integrated independently; "
+        "error relative to the distance travelled:",
+        "",
+        *rows,
+        "",
+    ]
+    last = ds.isel(time=-1)
+    thick = last.concentration.values > first.concentration.values * (1 + 1e-9)
+    xs, ys = last.x.values, last.y.values
+    left = xs < 50e3
+    centre = np.hypot(xs - 250e3, ys - 200e3) < 100e3
+    lines += [
+        f"Where the ice converges at day {float(ds.time.values[-1]) / DAY:.0f} (particles whose "
+        f"concentration rose): {thick.sum()} of {len(xs)}; within 50 km of the left wall: "
+        f"{(thick & left).sum()}; within 100 km of the vortex centre: {(thick & centre).sum()}. "
+        f"Largest thickness {float(last.thickness.max()):.2f} m. Mass drift {mass_drift(ds):.1e}.",
+        "",
+    ]
+    figs = []
+    for day in (1, 3, 5):
+        if day * DAY > ds.time.values[-1] + 1:
+            continue
+        fig = plotting.snapshot_figure(ds, day * DAY, field="concentration", velocity=True, every=4)
+        figs.append(save(fig, f"vortex-concentration-{day}d.png"))
+    figs.append(save(plotting.time_series_figure(ds), "vortex-series.png"))
+    lines += [f"![{f}]({f})" for f in figs] + [""]
+    return lines
+
+
+# ----------------------------------------------------------------------------------- jam --
+def jam_section(frictionless: xr.Dataset | None, friction: xr.Dataset | None) -> list[str]:
+    from floedem.scenarios.jam import equilibrium_thickness, jam_thickness
+
+    params = ModelParameters()
+    factor = passive_pressure_coefficient(params.plasticity.friction_angle) * buoyant_weight_factor(
+        params.ice
+    )
+    lines = ["### Jam against a boom", "", f"K_p gamma_e = {factor:.0f} N/m^3 (phi = 46 deg)."]
+    for label, ds in (("no bank friction", frictionless), ("bank friction mu = 0.5", friction)):
+        if ds is None:
+            lines.append(f"- {label}: not run.")
+            continue
+        m = json.loads(ds.attrs["jam_measurement"])
+        s = np.array(m["x"]) - m["edge"]
+        h = np.array(m["thickness"])
+        lines += [
+            "",
+            f"#### {label}",
+            "",
+            f"Surface stress on the jammed ice (drag per channel area): "
+            f"{m['surface_stress']:.3f} Pa; lateral stress ratio k_0 = sigma_yy/sigma_xx "
+            f"from the contact stresses in the middle half of the jam: "
+            f"{m['lateral_ratio']:.2f}.",
+        ]
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        ax.plot(np.array(m["x"]) / 1e3, h, "o", label="floedem, particle thickness")
+        ax.plot(
+            np.array(m["x"]) / 1e3,
+            m["volume_per_area"],
+            "s",
+            ms=4,
+            label="floedem, ice volume per channel area",
+        )
+        if label == "no bank friction":
+            theory = jam_thickness(s, 0.5, m["surface_stress"])
+            err = np.abs(h[:-1] / theory[:-1] - 1)
+            ax.plot(np.array(m["x"]) / 1e3, theory, "-", label="theory (wide channel)")
+            lines.append(
+                f"Particle thickness against sqrt(h0^2 + tau_s s/(K_p gamma_e)), all bins "
+                f"but the one at the boom: largest difference {100 * err.max():.1f}%, "
+                f"mean {100 * err.mean():.1f}%; in the bin at the boom "
+                f"{100 * (h[-1] / theory[-1] - 1):+.0f}%."
+            )
+        else:
+            width = float(ds.attrs["width_m"])
+            h_eq = equilibrium_thickness(m["surface_stress"], width, m["lateral_ratio"], 0.5)
+            far = h[len(h) // 2 : -1]
+            ax.axhline(h_eq, color="k", ls="--", label="h_eq with measured k_0")
+            lines.append(
+                f"Equilibrium thickness sqrt(tau_s B/(2 k_0 mu K_p gamma_e)) with the "
+                f"measured k_0: {h_eq:.2f} m; floedem's mean particle thickness over the "
+                f"downstream half of the jam: {far.mean():.2f} m "
+                f"({100 * (far.mean() / h_eq - 1):+.0f}%)."
+            )
+        ax.set_xlabel("x (km, boom at 0)")
+        ax.set_ylabel("thickness (m)")
+        ax.legend(fontsize=8)
+        lines += ["", f"![jam]({save(fig, 'jam-' + label.split()[0] + '.png')})", ""]
+    return lines
+
+
+def main() -> None:
+    runs = json.loads((OUTPUT / "runs.json").read_text()) if (OUTPUT / "runs.json").exists() else {}
+    lines = [
+        "# floedem validation report",
+        "",
+        "Generated by `python validation/report.py` from the output of "
+        "`python validation/run_cases.py`. Every number below is computed from that output.",
+        "",
+        "## Runs",
+        "",
+        "| case | particles | steps | dt (s) | wall time | ns per particle-step |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, r in runs.items():
+        lines.append(
+            f"| {name} | {r['particles']:,} | {r['steps']:,} | {r['dt_min']:.3g}-"
+            f"{r['dt_max']:.3g} | {r['wall_seconds'] / 60:.1f} min | "
+            f"{r['ns_per_particle_step']:.0f} |"
+        )
+    lines += ["", "## Results", ""]
+    summaries = {}
+    for name in ("channel-table1", "channel-ca-0.0015"):
+        path = OUTPUT / f"{name}.nc"
+        if path.exists():
+            with xr.open_dataset(path) as ds:
+                section, summaries[name] = channel_section(name, ds.load())
+            lines += section
+    path = OUTPUT / "vortex.nc"
+    if path.exists():
+        with xr.open_dataset(path) as ds:
+            lines += vortex_section(ds.load())
+    jams = {}
+    for key in ("jam-frictionless", "jam-friction"):
+        p = OUTPUT / f"{key}.nc"
+        jams[key] = xr.open_dataset(p).load() if p.exists() else None
+    lines += jam_section(jams["jam-frictionless"], jams["jam-friction"])
+    (HERE / "REPORT.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
