@@ -126,12 +126,21 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
         "",
     ]
     figs = []
+    start = bell_end - 40e3
+    seg = ds.wall_segments.values
+    near = (seg[:, 0] >= start) | (seg[:, 2] >= start)
+    half = float(np.abs(seg[near][:, [1, 3]]).max()) + 1e3
+    zoom = (start, boom + 5e3, -half, half)
     for day in PAPER_TIMES:
         if day * DAY > ds.time.values[-1] + 1:
             continue
         for field in ("thickness", "concentration"):
             fig = plotting.snapshot_figure(ds, day * DAY, field=field, velocity=True, every=4)
             figs.append(save(fig, f"{name}-{field}-{day:g}d.png"))
+            fig = plotting.snapshot_figure(
+                ds, day * DAY, field=field, velocity=True, every=4, extent=zoom
+            )
+            figs.append(save(fig, f"{name}-{field}-{day:g}d-narrow.png"))
     fig = plotting.snapshot_figure(
         ds, ds.time.values[-1], field="thickness", contours=True, grid_spacing=2.0e3
     )

@@ -18,6 +18,7 @@ import netCDF4
 import numba
 import numpy as np
 
+from floedem.errors import FloedemError
 from floedem.io.netcdf import NetCDFWriter
 from floedem.scenarios import channel, jam, vortex
 from floedem.scenarios.common import DAY
@@ -27,11 +28,15 @@ from floedem.simulation import Simulation, TimeInterval
 OUTPUT = Path(__file__).parent / "output"
 
 CASES = {
-    # the paper's time steps, 1.83 s (channel) and 6 s (vortex), where they stay stable; with
-    # C_a = 0.015 the jam grows so thick (4.6 m at 4.7 d) that 1.83 s becomes unstable, so that
-    # preset runs at the automatic T_bc/20
+    # The channel runs use the automatic T_bc/20: with the paper's 1.83 s both presets ridge at
+    # the boom until 1.83 s is above the stability limit (the "-paper-dt" cases, which stop with
+    # a StabilityError; report.py reports how far they got).
     "channel-table1": lambda: channel(preset="table1", output_interval=0.05 * DAY),
-    "channel-ca-0.0015": lambda: channel(
+    "channel-ca-0.0015": lambda: channel(preset="ca-0.0015", output_interval=0.05 * DAY),
+    "channel-table1-paper-dt": lambda: channel(
+        preset="table1", dt="paper", output_interval=0.05 * DAY
+    ),
+    "channel-ca-0.0015-paper-dt": lambda: channel(
         preset="ca-0.0015", dt="paper", output_interval=0.05 * DAY
     ),
     "vortex": lambda: vortex(dt="paper", output_interval=0.1 * DAY),
@@ -59,7 +64,12 @@ def run(name: str) -> dict:
         NetCDFWriter(path, {**case.metadata, "case": name}), TimeInterval(case.output_interval)
     )
     start = time.perf_counter()
-    stats = sim.run()
+    error = None
+    try:
+        stats = sim.run()
+    except FloedemError as exc:  # keep going with the other cases; the output so far is kept
+        stats = sim.statistics
+        error = str(exc)
     if name.startswith("jam"):
         # the lateral stress ratio needs the live contacts (springs), so measure now
         measured = measure_jam(case.model, case.metadata["width_m"])
@@ -76,6 +86,8 @@ def run(name: str) -> dict:
         "ns_per_particle_step": 1e9 * stats.wall_seconds / max(stats.particle_steps, 1),
         "dt_min": stats.dt_min,
         "dt_max": stats.dt_max,
+        "simulated_days": sim.clock.time / DAY,
+        "error": error,
     }
     log = OUTPUT / "runs.json"
     runs = json.loads(log.read_text()) if log.exists() else {}
@@ -86,5 +98,5 @@ def run(name: str) -> dict:
 
 
 if __name__ == "__main__":
-    for name in sys.argv[1:] or list(CASES):
+    for name in sys.argv[1:] or [c for c in CASES if not c.endswith("paper-dt")]:
         run(name)

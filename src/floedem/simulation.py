@@ -171,6 +171,8 @@ class Simulation:
         self.writers: list[tuple[Writer, Schedule]] = []
         self.callbacks: list[_Attached] = []
         self.statistics = RunStatistics()
+        self.status = "not started"
+        """"running", "finished", or why the run stopped early (the exception)."""
 
     def add_writer(self, writer: Writer, schedule: Schedule) -> None:
         """Attach an output writer called on ``schedule``."""
@@ -249,6 +251,7 @@ class Simulation:
         start = wallclock.perf_counter()
         for writer, _ in self.writers:
             writer.open(self)
+        self.status = "running"
         try:
             if self.clock.iteration == 0:
                 self._notify(first=True)
@@ -268,6 +271,10 @@ class Simulation:
                 self._notify()
                 if progress is not None:
                     progress(self)
+            self.status = "finished"
+        except BaseException as exc:
+            self.status = f"stopped early: {type(exc).__name__}: {exc}"
+            raise
         finally:
             self.statistics.wall_seconds = wallclock.perf_counter() - start
             for writer, _ in self.writers:

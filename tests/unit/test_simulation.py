@@ -119,3 +119,25 @@ def test_box_walls_confine_particles() -> None:
 def test_run_needs_a_stop_condition() -> None:
     with pytest.raises(floedem.InputError, match="stop_time"):
         Simulation(drifting_model()).run()
+
+
+def test_file_records_why_a_run_stopped(tmp_path) -> None:
+    model = drifting_model()
+    sim = Simulation(model, stop_time=1000.0)
+    sim.add_writer(NetCDFWriter(tmp_path / "a.nc"), TimeInterval(100.0))
+
+    def fail(s: Simulation) -> None:
+        if s.clock.time >= 300.0:
+            raise RuntimeError("disk on fire")
+
+    sim.add_callback(fail, TimeInterval(100.0))
+    with pytest.raises(RuntimeError):
+        sim.run()
+    with xr.open_dataset(tmp_path / "a.nc") as ds:
+        assert ds.attrs["run_status"] == "stopped early: RuntimeError: disk on fire"
+        assert float(ds.time[-1]) == 300.0
+    ok = Simulation(drifting_model(), stop_time=200.0)
+    ok.add_writer(NetCDFWriter(tmp_path / "b.nc"), TimeInterval(100.0))
+    ok.run()
+    with xr.open_dataset(tmp_path / "b.nc") as ds:
+        assert ds.attrs["run_status"] == "finished"

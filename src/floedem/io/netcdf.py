@@ -147,6 +147,7 @@ class NetCDFWriter:
         ds.time_step_min = float(stats.dt_min if stats.steps else ds.time_step)
         ds.time_step_max = float(stats.dt_max if stats.steps else ds.time_step)
         ds.wall_seconds = float(stats.wall_seconds)
+        ds.run_status = simulation.status
 
     def write(self, simulation: Simulation) -> None:
         ds = self._ds
