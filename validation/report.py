@@ -292,7 +292,8 @@ def jam_section(frictionless: xr.Dataset | None, friction: xr.Dataset | None) ->
 
 
 def main() -> None:
-    runs = json.loads((OUTPUT / "runs.json").read_text()) if (OUTPUT / "runs.json").exists() else {}
+    runs = {p.name.removesuffix(".run.json"): json.loads(p.read_text())
+            for p in sorted(OUTPUT.glob("*.run.json"))}
     lines = [
         "# floedem validation report",
         "",

@@ -3,8 +3,9 @@
     python validation/run_cases.py                 # every case
     python validation/run_cases.py channel-table1  # one case (names below)
 
-Each run writes NetCDF snapshots and appends its wall time to validation/output/runs.json,
-which ``validation/report.py`` reads to write REPORT.md.
+Each run writes NetCDF snapshots and a record of its wall time to validation/output/NAME.run.json,
+which ``validation/report.py`` reads to write REPORT.md. Cases can run side by side in separate
+processes (e.g. one thread each: NUMBA_NUM_THREADS=1).
 """
 
 from __future__ import annotations
@@ -89,10 +90,7 @@ def run(name: str) -> dict:
         "simulated_days": sim.clock.time / DAY,
         "error": error,
     }
-    log = OUTPUT / "runs.json"
-    runs = json.loads(log.read_text()) if log.exists() else {}
-    runs[name] = record
-    log.write_text(json.dumps(runs, indent=2))
+    (OUTPUT / f"{name}.run.json").write_text(json.dumps(record, indent=2))
     print(json.dumps(record), flush=True)
     return record
 

@@ -1,6 +1,7 @@
-"""Command line: ``floedem run SCENARIO``, ``floedem list``.
+"""Command line: ``floedem run | list | show-config | resume | plot | animate | info``.
 
-Mistakes in the input end with one clear message and a non-zero exit status, not a traceback.
+Mistakes in the input end with one clear message per problem and a non-zero exit status, not a
+traceback.
 """
 
 from __future__ import annotations
@@ -14,34 +15,27 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 import floedem
+from floedem.commands.figures import animate as animate_command
+from floedem.commands.figures import info as info_command
+from floedem.commands.figures import plot as plot_command
+from floedem.config import SCHEMAS, Config, ConfigError, load_config
 from floedem.errors import FloedemError, FloedemWarning
-from floedem.io.netcdf import NetCDFWriter
 from floedem.scenarios import SCENARIOS
 from floedem.scenarios.common import DAY
-from floedem.simulation import Simulation, TimeInterval
+from floedem.simulation import Simulation
 
-console = Console(stderr=True)
+console = Console(stderr=True, soft_wrap=True)
 
-
-def _parse_dt(value: str | None) -> float | str | None:
-    if value is None or value == "auto":
-        return None
-    if value == "paper":
-        return "paper"
-    try:
-        return float(value)
-    except ValueError:
-        raise click.BadParameter(
-            f"{value!r}; give seconds, 'auto' (T_bc/20) or 'paper'", param_hint="--dt"
-        ) from None
+EXIT_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
 class _ProgressBar:
     """Rich progress bar: simulated time, steps per second, particles and ETA."""
 
-    def __init__(self, stop_time: float, enabled: bool) -> None:
+    def __init__(self, stop_time: float, start_time: float, enabled: bool) -> None:
         self.stop_time = stop_time
-        self.enabled = enabled
+        self.start_time = start_time
         self._progress = Progress(
             TextColumn("[bold]{task.description}"),
             BarColumn(),
@@ -59,7 +53,11 @@ class _ProgressBar:
     def __enter__(self) -> _ProgressBar:
         self._progress.__enter__()
         self._task = self._progress.add_task(
-            "run", total=self.stop_time, simulated="", speed="-", particles="-"
+            "run",
+            total=self.stop_time - self.start_time,
+            simulated="",
+            speed="-",
+            particles="-",
         )
         return self
 
@@ -71,11 +69,91 @@ class _ProgressBar:
         speed = stats.steps / stats.wall_seconds if stats.wall_seconds > 0 else 0.0
         self._progress.update(
             self._task,
-            completed=sim.clock.time,
+            completed=sim.clock.time - self.start_time,
             simulated=f"{sim.clock.time / DAY:.3f} / {self.stop_time / DAY:.3f} d",
             speed=f"{speed:,.0f}",
             particles=f"{int(sim.model.state.active.sum()):,}",
         )
+
+
+def _fail(problems: str | list[str]) -> None:
+    for line in [problems] if isinstance(problems, str) else problems:
+        console.print(f"[red]error:[/red] {line}", highlight=False)
+    sys.exit(EXIT_INPUT)
+
+
+def _overrides(
+    settings: tuple[str, ...],
+    days: float | None,
+    out: Path | None,
+    dt: str | None,
+    output_interval: float | None,
+) -> list[str]:
+    """Command-line options as ``section.key=value`` overrides (after any --set)."""
+    extra = list(settings)
+    if days is not None:
+        extra.append(f"time.days={days!r}")
+    if out is not None:
+        extra.append(f'output.path="{out}"')
+    if dt is not None:
+        extra.append(f"time.time_step={dt}" if _is_number(dt) else f'time.time_step="{dt}"')
+    if output_interval is not None:
+        extra.append(f"output.interval_hours={output_interval!r}")
+    return extra
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _load(target: str, preset: str | None, overrides: list[str]) -> Config:
+    if target in SCHEMAS:
+        source: dict | str = {"run": {"scenario": target, **({"preset": preset} if preset else {})}}
+    else:
+        path = Path(target)
+        if path.suffix != ".toml" and not path.exists():
+            _fail(f"{target!r} is neither a scenario ({', '.join(SCHEMAS)}) nor a TOML file")
+        source = target
+        if preset is not None:
+            overrides = [f'run.preset="{preset}"', *overrides]
+    return load_config(source, overrides)
+
+
+def _execute(config: Config, quiet: bool, checkpoint: dict | None = None) -> None:
+    """Run a configuration (or resume it) with a progress bar and a closing summary."""
+    from floedem.runner import build_simulation
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FloedemWarning)
+        sim, case = build_simulation(
+            config, {"command": " ".join(["floedem", *sys.argv[1:]])}, checkpoint
+        )
+    for w in caught:
+        console.print(f"[yellow]warning:[/yellow] {w.message}", highlight=False)
+    out = config.output.path
+    interactive = console.is_terminal and not quiet
+    try:
+        with _ProgressBar(case.stop_time, sim.clock.time, interactive) as bar:
+            stats = sim.run(progress=bar)
+    except KeyboardInterrupt:
+        where = f"at t = {sim.clock.time / DAY:.4f} d"
+        ck = config.output.checkpoint_file if config.output.checkpoint_interval_hours else None
+        console.print(
+            f"[yellow]interrupted[/yellow] {where}; finished snapshots are in {out}"
+            + (f"; resume with: floedem resume {ck}" if ck is not None and ck.exists() else "")
+        )
+        sys.exit(EXIT_INTERRUPTED)
+    ns = 1e9 * stats.wall_seconds / max(stats.particle_steps, 1)
+    console.print(
+        f"{config.run.scenario}: {stats.steps:,} steps to t = {sim.clock.time / DAY:.3f} d in "
+        f"{stats.wall_seconds:.1f} s ({ns:.1f} ns per particle-step, dt "
+        f"{stats.dt_min:.4g}-{stats.dt_max:.4g} s); output: {out}",
+        highlight=False,
+    )
 
 
 @click.group()
@@ -91,32 +169,41 @@ def list_scenarios() -> None:
         click.echo(f"{name:10s} {description}")
 
 
+_set_option = click.option(
+    "--set",
+    "settings",
+    multiple=True,
+    metavar="SECTION.KEY=VALUE",
+    help="Override any configuration key (repeatable), e.g. --set drag.air_drag_coefficient=0.0015",
+)
+
+
 @main.command()
-@click.argument("scenario", type=click.Choice(sorted(SCENARIOS)))
-@click.option("--days", type=float, default=None, help="Simulated days (default: the paper's).")
+@click.argument("target")
+@_set_option
+@click.option("--days", type=float, default=None, help="Simulated days (time.days).")
 @click.option(
     "--out",
-    "out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Output NetCDF file (default: SCENARIO.nc).",
+    help="Output NetCDF file (output.path).",
 )
 @click.option(
     "--dt",
-    "dt",
     default=None,
-    help="Time step in s, 'auto' (T_bc/20 of Eq. 10, default) or 'paper'.",
+    help="Time step: seconds, 'auto' (T_bc/20 of Eq. 10) or 'paper' (time.time_step).",
 )
 @click.option(
     "--output-interval",
     type=float,
     default=None,
-    help="Hours between snapshots (default: the scenario's).",
+    help="Hours between snapshots (output.interval_hours).",
 )
 @click.option("--preset", default=None, help="Channel preset: table1 (default) or ca-0.0015.")
 @click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
 def run(
-    scenario: str,
+    target: str,
+    settings: tuple[str, ...],
     days: float | None,
     out: Path | None,
     dt: str | None,
@@ -124,50 +211,60 @@ def run(
     preset: str | None,
     quiet: bool,
 ) -> None:
-    """Run a scenario and write particle snapshots to NetCDF."""
-    builder, _ = SCENARIOS[scenario]
-    kwargs: dict = {"dt": _parse_dt(dt)}
-    if days is not None:
-        kwargs["days"] = days
-    if output_interval is not None:
-        if not output_interval > 0:
-            raise click.BadParameter(
-                f"{output_interval}; must be > 0 hours", param_hint="--output-interval"
-            )
-        kwargs["output_interval"] = output_interval * 3600.0
-    if preset is not None:
-        if scenario != "channel":
-            raise click.BadParameter("only the channel scenario has presets", param_hint="--preset")
-        kwargs["preset"] = preset
-    out = out or Path(f"{scenario}.nc")
-    sim = None
+    """Run TARGET: a scenario name (see `floedem list`) or a TOML configuration file.
+
+    Writes particle snapshots (CF NetCDF), optional gridded fields and checkpoints; Ctrl-C stops
+    cleanly with a checkpoint that `floedem resume` continues from.
+    """
     try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", FloedemWarning)
-            case = builder(**kwargs)
-            sim = Simulation(case.model, dt=case.dt, stop_time=case.stop_time)
-        for w in caught:
-            console.print(f"[yellow]warning:[/yellow] {w.message}")
-        metadata = dict(case.metadata)
-        metadata["title"] = f"floedem {scenario} scenario"
-        metadata["command"] = " ".join(["floedem", *sys.argv[1:]])
-        sim.add_writer(NetCDFWriter(out, metadata), TimeInterval(case.output_interval))
-        interactive = console.is_terminal and not quiet
-        with _ProgressBar(case.stop_time, interactive) as bar:
-            stats = sim.run(progress=bar)
+        config = _load(target, preset, _overrides(settings, days, out, dt, output_interval))
+        _execute(config, quiet)
+    except ConfigError as exc:
+        _fail(exc.problems)
     except FloedemError as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        sys.exit(2)
-    except KeyboardInterrupt:
-        when = f" at t = {sim.clock.time / DAY:.4f} d" if sim is not None else ""
-        console.print(f"[yellow]interrupted[/yellow]{when}; finished snapshots are in {out}")
-        sys.exit(130)
-    ns = 1e9 * stats.wall_seconds / max(stats.particle_steps, 1)
-    console.print(
-        f"{scenario}: {stats.steps:,} steps to t = {sim.clock.time / DAY:.3f} d in "
-        f"{stats.wall_seconds:.1f} s ({ns:.1f} ns per particle-step, dt "
-        f"{stats.dt_min:.4g}-{stats.dt_max:.4g} s); output: {out}"
-    )
+        _fail(str(exc))
+
+
+@main.command("show-config")
+@click.argument("scenario", type=click.Choice(sorted(SCHEMAS)))
+@click.option("--preset", default=None, help="Channel preset: table1 (default) or ca-0.0015.")
+@_set_option
+def show_config(scenario: str, preset: str | None, settings: tuple[str, ...]) -> None:
+    """Print the complete resolved configuration of SCENARIO as TOML (copy it, edit it, run it)."""
+    try:
+        click.echo(_load(scenario, preset, list(settings)).to_toml(), nl=False)
+    except ConfigError as exc:
+        _fail(exc.problems)
+
+
+@main.command()
+@click.argument("checkpoint", type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--days", type=float, default=None, help="New total simulated days (default: the run's own)."
+)
+@click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
+def resume(checkpoint: Path, days: float | None, quiet: bool) -> None:
+    """Continue a run from CHECKPOINT; its output file continues where the checkpoint was taken."""
+    from floedem.runner import config_from_checkpoint
+
+    try:
+        overrides = [f"time.days={days!r}"] if days is not None else []
+        config, data = config_from_checkpoint(checkpoint, overrides)
+        if float(data["clock"][0]) >= config.time.days * DAY * (1 - 1e-12):
+            _fail(
+                f"{checkpoint}: the run already reached {config.time.days} d; give a later "
+                "stop with --days"
+            )
+        _execute(config, quiet, data)
+    except ConfigError as exc:
+        _fail(exc.problems)
+    except FloedemError as exc:
+        _fail(str(exc))
+
+
+main.add_command(plot_command)
+main.add_command(animate_command)
+main.add_command(info_command)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,6 +9,8 @@ evenly, so output lands on round times (day 4.5, not day 4.50002).
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time as wallclock
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -146,6 +148,10 @@ class Simulation:
        for NaN, then call the writers and callbacks that are due;
     3. close the writers, also when the run ends by an error or Ctrl-C, so that every finished
        snapshot stays readable.
+
+    Ctrl-C (SIGINT) is handled between batches: the run stops at the end of the batch, writers
+    with an ``interrupt`` method (checkpoints) write, and ``KeyboardInterrupt`` is raised. A
+    second Ctrl-C stops at once.
     """
 
     def __init__(
@@ -171,6 +177,7 @@ class Simulation:
         self.writers: list[tuple[Writer, Schedule]] = []
         self.callbacks: list[_Attached] = []
         self.statistics = RunStatistics()
+        self._interrupted = False
         self.status = "not started"
         """"running", "finished", or why the run stopped early (the exception)."""
 
@@ -244,11 +251,31 @@ class Simulation:
                 f"(step {self.clock.iteration}); the time step may be too large"
             )
 
-    def run(self, progress: Callable[[Simulation], None] | None = None) -> RunStatistics:
+    def _on_interrupt(self, signum, frame) -> None:
+        if self._interrupted:
+            raise KeyboardInterrupt
+        self._interrupted = True
+
+    def run(
+        self,
+        progress: Callable[[Simulation], None] | None = None,
+        handle_interrupt: bool = True,
+    ) -> RunStatistics:
         """Run to the stop condition; returns the run's statistics."""
         if self.stop_time is None and self.stop_iteration is None:
             raise InputError("run: set stop_time or stop_iteration before running")
-        start = wallclock.perf_counter()
+        self._interrupted = False
+        previous = None
+        if handle_interrupt and threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGINT, self._on_interrupt)
+        try:
+            return self._run(progress)
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+
+    def _run(self, progress: Callable[[Simulation], None] | None) -> RunStatistics:
+        start = wallclock.perf_counter() - self.statistics.wall_seconds
         for writer, _ in self.writers:
             writer.open(self)
         self.status = "running"
@@ -271,7 +298,15 @@ class Simulation:
                 self._notify()
                 if progress is not None:
                     progress(self)
+                if self._interrupted:
+                    for writer, _ in self.writers:
+                        if hasattr(writer, "interrupt"):
+                            writer.interrupt(self)
+                    raise KeyboardInterrupt
             self.status = "finished"
+        except KeyboardInterrupt:
+            self.status = f"interrupted at t = {self.clock.time:.6g} s"
+            raise
         except BaseException as exc:
             self.status = f"stopped early: {type(exc).__name__}: {exc}"
             raise

@@ -44,7 +44,7 @@ def test_bad_dt_is_a_clear_error(tmp_path) -> None:
 def test_bad_option_values(tmp_path) -> None:
     runner = CliRunner()
     r = runner.invoke(main, ["run", "channel", "--dt", "fast"])
-    assert r.exit_code == 2 and "--dt" in r.output
+    assert r.exit_code == 2 and "time.time_step" in r.output
     r = runner.invoke(main, ["run", "vortex", "--preset", "table1"])
     assert r.exit_code == 2 and "presets" in r.output
     r = runner.invoke(main, ["run", "channel", "--preset", "nope", "--out", str(tmp_path / "y.nc")])

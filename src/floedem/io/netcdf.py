@@ -61,16 +61,28 @@ class NetCDFWriter:
     Args:
         path: output file, overwritten if it exists.
         metadata: extra global attributes (scenario name, command line, ...).
+        config_toml: the run's resolved configuration, stored as the ``config`` attribute.
+        resume_time: when resuming a run, keep the records of the existing file up to this
+            time (s) and continue after them.
     """
 
-    def __init__(self, path: str | Path, metadata: dict | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        metadata: dict | None = None,
+        config_toml: str | None = None,
+        resume_time: float | None = None,
+    ) -> None:
         self.path = Path(path)
         self.metadata = dict(metadata or {})
+        self.config_toml = config_toml
+        self.resume_time = resume_time
         self._ds: netCDF4.Dataset | None = None
         self._last_time = math.nan
 
     def open(self, simulation: Simulation) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        kept = _records_before(self.path, self.resume_time)
         ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
         n = simulation.model.state.size
         ds.createDimension("time", None)
@@ -133,9 +145,15 @@ class NetCDFWriter:
             if simulation.dt is None
             else (f"{simulation.dt} s (user)")
         )
+        if self.config_toml is not None:
+            ds.config = self.config_toml
         for key, value in self.metadata.items():
             ds.setncattr(key, value if isinstance(value, str | int | float) else json.dumps(value))
         self._ds = ds
+        for k, record in enumerate(kept):
+            for name, values in record.items():
+                ds[name][k, ...] = values
+            self._last_time = float(record["time"])
         self._update_run_attributes(simulation)
         ds.sync()
 
@@ -175,3 +193,18 @@ class NetCDFWriter:
         finally:
             self._ds.close()
             self._ds = None
+
+
+RECORD_VARIABLES = (*PARTICLE_VARIABLES, "time", "step", "time_step", "mass_left", "kinetic_energy")
+
+
+def _records_before(path: Path, time: float | None) -> list[dict[str, np.ndarray]]:
+    """Records of an existing output file at or before ``time`` (for a resumed run)."""
+    if time is None or not path.exists():
+        return []
+    with netCDF4.Dataset(path) as ds:
+        times = ds["time"][:]
+        count = int(np.searchsorted(times, time * (1 + 1e-12) + 1e-9, side="right"))
+        return [
+            {name: np.asarray(ds[name][k, ...]) for name in RECORD_VARIABLES} for k in range(count)
+        ]

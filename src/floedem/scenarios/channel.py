@@ -15,14 +15,23 @@ free-drift speed (``validation/calibrate_channel.py``); they are recorded in ``C
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+
+from pydantic import Field
 
 from floedem.boundaries import OpenBoundary, Walls
 from floedem.errors import InputError
 from floedem.model import Model
 from floedem.parameters import DragParameters, ModelParameters
 from floedem.physics.forcing import UniformField
-from floedem.scenarios.common import DAY, Scenario, lattice_positions
+from floedem.scenarios.common import (
+    DAY,
+    CommonForcing,
+    IceCover,
+    Scenario,
+    lattice_positions,
+    split_settings,
+)
 from floedem.state import ParticleState
 
 PAPER_TIME_STEP = 1.83
@@ -126,46 +135,102 @@ CURRENT_SPEED = 0.2
 """V_w (m/s), Table 1."""
 
 
+class ChannelDomain(IceCover):
+    """Channel geometry (m) and initial ice; lengths left unset come from the preset."""
+
+    upstream_width: float = Field(30.0e3, gt=0, description="B_l, Table 1 (m).")
+    downstream_width: float = Field(15.0e3, gt=0, description="B_r, Table 1 (m).")
+    ice_length: float = Field(
+        190.0e3, gt=0, description="L: upstream section and initial ice length, Table 1 (m)."
+    )
+    bell_mouth_length: float | None = Field(
+        None, gt=0, description="Bell-mouth length (m); not in the paper, calibrated per preset."
+    )
+    narrow_length: float | None = Field(
+        None,
+        gt=0,
+        description="Narrow-section length (m); not in the paper, calibrated per preset.",
+    )
+
+
+class ChannelForcing(CommonForcing):
+    """Uniform wind and current along the channel (+x), Table 1."""
+
+    wind_speed: float = Field(WIND_SPEED, description="V_a (m/s), Table 1.")
+    current_speed: float = Field(CURRENT_SPEED, description="V_w (m/s), Table 1.")
+
+
+def preset_parameters(preset: str) -> ModelParameters:
+    """Physical parameters of a channel preset (Table 1, with the preset's C_a)."""
+    _check_preset(preset)
+    coefficient = CHANNEL_PRESETS[preset]["air_drag_coefficient"]
+    return ModelParameters(drag=DragParameters(air_drag_coefficient=coefficient))
+
+
+def _check_preset(preset: str) -> None:
+    if preset not in CHANNEL_PRESETS:
+        raise InputError(f"channel preset: {preset!r}; allowed {sorted(CHANNEL_PRESETS)}")
+
+
 def channel(
     preset: str = "table1",
     days: float = STEADY_STATE_TIME / DAY,
-    diameter: float = 1.0e3,
-    concentration: float = 0.8,
-    thickness: float = 0.2,
-    lattice: str = "square",
-    jitter: float = 0.0,
-    seed: int = 0,
     output_interval: float = 0.1 * DAY,
     dt: float | str | None = None,
     search: str = "cells",
+    skin: float | None = None,
+    parameters: ModelParameters | None = None,
+    domain: ChannelDomain | None = None,
+    forcing: ChannelForcing | None = None,
+    **settings,
 ) -> Scenario:
-    """The paper's channel case (Sec. 3.1); ``dt="paper"`` uses the paper's 1.83 s."""
-    if preset not in CHANNEL_PRESETS:
-        raise InputError(f"channel preset: {preset!r}; allowed {sorted(CHANNEL_PRESETS)}")
+    """The paper's channel case (Sec. 3.1); ``dt="paper"`` uses the paper's 1.83 s.
+
+    ``settings`` are fields of :class:`ChannelDomain` or :class:`ChannelForcing` (diameter,
+    lattice, wind_speed, ...); ``parameters`` default to the preset's.
+    """
+    _check_preset(preset)
     spec = CHANNEL_PRESETS[preset]
-    geometry = replace(
-        ChannelGeometry(),
-        bell_mouth_length=spec["bell_mouth_length"],
-        narrow_length=spec["narrow_length"],
-    )
-    parameters = ModelParameters(
-        drag=DragParameters(air_drag_coefficient=spec["air_drag_coefficient"])
+    domain_kw, forcing_kw = split_settings(settings, ChannelDomain, ChannelForcing)
+    domain = domain or ChannelDomain(**domain_kw)
+    forcing = forcing or ChannelForcing(**forcing_kw)
+    parameters = parameters or preset_parameters(preset)
+    geometry = ChannelGeometry(
+        upstream_width=domain.upstream_width,
+        downstream_width=domain.downstream_width,
+        ice_length=domain.ice_length,
+        bell_mouth_length=domain.bell_mouth_length or spec["bell_mouth_length"],
+        narrow_length=domain.narrow_length or spec["narrow_length"],
     )
     half = 0.5 * geometry.upstream_width
     positions = lattice_positions(
-        0.0, geometry.ice_length, -half, half, diameter, lattice, jitter, seed
+        0.0,
+        geometry.ice_length,
+        -half,
+        half,
+        domain.diameter,
+        domain.lattice,
+        domain.jitter,
+        domain.seed,
     )
     state = ParticleState.from_floes(
-        positions, diameter, concentration, thickness, parameters.ice.ice_density
+        positions,
+        domain.diameter,
+        domain.concentration,
+        domain.thickness,
+        parameters.ice.ice_density,
     )
     model = Model(
         state,
         parameters,
-        walls=geometry.walls(),
+        walls=domain.add_extra_walls(geometry.walls()),
         open_boundaries=[geometry.open_end()],
-        wind=UniformField(WIND_SPEED, 0.0),
-        current=UniformField(CURRENT_SPEED, 0.0),
+        wind=UniformField(forcing.wind_speed, 0.0),
+        current=UniformField(forcing.current_speed, 0.0),
+        tilt=forcing.surface_tilt(),
+        coriolis=forcing.coriolis(),
         search=search,
+        skin=skin,
     )
     if dt == "paper":
         dt = PAPER_TIME_STEP
@@ -184,6 +249,8 @@ def channel(
             "bell_mouth_length_m": geometry.bell_mouth_length,
             "narrow_length_m": geometry.narrow_length,
             "boom_x_m": geometry.boom_position,
-            "free_drift_speed_m_s": free_drift_speed(parameters, WIND_SPEED, CURRENT_SPEED),
+            "free_drift_speed_m_s": free_drift_speed(
+                parameters, forcing.wind_speed, forcing.current_speed
+            ),
         },
     )

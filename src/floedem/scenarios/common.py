@@ -1,14 +1,23 @@
-"""Building blocks shared by scenarios: particle lattices and the Scenario record. Units: m, s."""
+"""Building blocks shared by scenarios: settings, particle lattices, the Scenario record.
+
+Units: m, s, degrees. Each scenario has a *domain* settings object (geometry and initial ice) and
+a *forcing* settings object (wind, current, Coriolis, tilt), both validated on construction;
+they are the ``[domain]`` and ``[forcing]`` sections of a configuration file.
+"""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from floedem.boundaries import Walls
 from floedem.errors import InputError
 from floedem.model import Model
+from floedem.physics.forcing import SurfaceTilt, coriolis_parameter
 
 DAY = 86400.0
 """Seconds per day."""
@@ -64,3 +73,103 @@ class Scenario:
     output_interval: float
     dt: float | None = None
     metadata: dict = field(default_factory=dict)
+
+
+class Settings(BaseModel):
+    """Base of the scenario settings: unknown keys are errors, values are validated."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class WallSpec(Settings):
+    """An extra wall: an open polyline, or a closed polygon (last point equal to the first)."""
+
+    kind: Literal["polyline", "polygon"] = Field(description="'polyline' or 'polygon'.")
+    points: list[tuple[float, float]] = Field(min_length=2, description="(x, y) corners (m).")
+
+    @model_validator(mode="after")
+    def _closed_polygon(self) -> WallSpec:
+        if self.kind == "polygon":
+            if tuple(self.points[0]) != tuple(self.points[-1]):
+                raise ValueError(
+                    f"polygon does not close: first point {tuple(self.points[0])} differs from "
+                    f"last point {tuple(self.points[-1])}; repeat the first point at the end"
+                )
+            if len(self.points) < 4:
+                raise ValueError(
+                    f"a polygon needs at least 3 corners plus the closing point, got "
+                    f"{len(self.points)} points"
+                )
+        if not np.isfinite(np.asarray(self.points, dtype=float)).all():
+            raise ValueError("points must be finite numbers")
+        return self
+
+
+class IceCover(Settings):
+    """The initial ice: particles on a lattice with uniform D, N and h."""
+
+    diameter: float = Field(1000.0, gt=0, description="Initial particle diameter D (m).")
+    concentration: float = Field(
+        0.8, gt=0, le=1, description="Initial concentration N (-), at most N_max."
+    )
+    thickness: float = Field(0.2, gt=0, description="Initial thickness h (m).")
+    lattice: Literal["square", "hexagonal"] = Field(
+        "square", description="Particle lattice: 'square' (the paper's) or 'hexagonal'."
+    )
+    jitter: float = Field(
+        0.0, ge=0, description="Random displacement of each particle, at most this (m)."
+    )
+    seed: int = Field(0, description="Seed of the random jitter.")
+    extra_walls: list[WallSpec] = Field(
+        default_factory=list, description="Extra walls (islands, structures) added to the case."
+    )
+
+    def add_extra_walls(self, walls: Walls) -> Walls:
+        """Add the extra walls to ``walls``."""
+        for spec in self.extra_walls:
+            if spec.kind == "polygon":
+                walls.add_polygon(spec.points)
+            else:
+                walls.add_polyline(spec.points)
+        return walls
+
+
+class CommonForcing(Settings):
+    """Coriolis and sea-surface tilt, shared by every scenario."""
+
+    coriolis_parameter: float = Field(
+        0.0, description="Coriolis parameter f (1/s); 0 in both of the paper's cases."
+    )
+    latitude: float | None = Field(
+        None, ge=-90, le=90, description="Latitude (degrees); if set, f = 2 Omega sin(latitude)."
+    )
+    tilt: Literal["none", "gradient", "geostrophic"] = Field(
+        "none", description="Sea-surface tilt: 'none', 'gradient' or 'geostrophic'."
+    )
+    tilt_gradient: tuple[float, float] = Field(
+        (0.0, 0.0), description="Surface slope (d xi/dx, d xi/dy) (-) for tilt = 'gradient'."
+    )
+
+    def coriolis(self) -> float:
+        """The Coriolis parameter f (1/s) these settings give."""
+        if self.latitude is not None:
+            return float(coriolis_parameter(self.latitude))
+        return self.coriolis_parameter
+
+    def surface_tilt(self) -> SurfaceTilt:
+        """The tilt term these settings give."""
+        return SurfaceTilt(self.tilt, tuple(self.tilt_gradient))
+
+
+def split_settings(kwargs: dict, *models: type[Settings]) -> list[dict]:
+    """Route keyword arguments to the settings models whose field they name."""
+    parts: list[dict] = [{} for _ in models]
+    for key, value in kwargs.items():
+        for part, model in zip(parts, models, strict=True):
+            if key in model.model_fields:
+                part[key] = value
+                break
+        else:
+            allowed = sorted(k for m in models for k in m.model_fields)
+            raise InputError(f"unknown setting {key!r}; allowed: {', '.join(allowed)}")
+    return parts

@@ -12,64 +12,117 @@ from __future__ import annotations
 
 import math
 
+from pydantic import Field
+
 from floedem.boundaries import OpenBoundary, Walls
 from floedem.errors import InputError
 from floedem.model import Model
 from floedem.parameters import ContactParameters, DragParameters, ModelParameters
 from floedem.physics.forcing import UniformField
-from floedem.scenarios.common import DAY, Scenario, lattice_positions
+from floedem.scenarios.common import (
+    DAY,
+    CommonForcing,
+    IceCover,
+    Scenario,
+    lattice_positions,
+    split_settings,
+)
 from floedem.state import ParticleState
 
 UPSTREAM_MARGIN = 0.2
 """Banks extend this fraction of the loose-ice length further upstream than the ice."""
 
 
+class JamDomain(IceCover):
+    """A straight channel closed by a boom at x = 0, and the loose ice upstream of it."""
+
+    diameter: float = Field(1.0e3, gt=0, description="Initial particle diameter D (m).")
+    concentration: float = Field(0.9, gt=0, le=1, description="Initial concentration N (-).")
+    thickness: float = Field(0.5, gt=0, description="Initial thickness h (m).")
+    width: float = Field(4.0e3, gt=0, description="Channel width B (m).")
+    loose_length: float = Field(57.0e3, gt=0, description="Length of the loose ice (m).")
+
+
+def jam_parameters(bank_friction: float | None, wind_speed: float) -> ModelParameters:
+    """Table 1 parameters with C_a = 0.0015, and the given Coulomb coefficient at the walls.
+
+    Without wind the current alone drives the ice and there is no air drag at all (still air
+    would brake the approaching ice a little and change how hard it arrives at the boom).
+    """
+    return ModelParameters(
+        contact=ContactParameters(wall_friction_coefficient=bank_friction),
+        drag=DragParameters(air_drag_coefficient=0.0015 if wind_speed else 0.0),
+    )
+
+
+class JamForcing(CommonForcing):
+    """Uniform current (and wind) towards the boom."""
+
+    current_speed: float = Field(0.3, description="Current along +x (m/s).")
+    wind_speed: float = Field(0.0, description="Wind along +x (m/s).")
+
+
 def jam(
-    width: float = 4.0e3,
-    loose_length: float = 57.0e3,
-    diameter: float = 1.0e3,
-    thickness: float = 0.5,
-    concentration: float = 0.9,
-    current: float = 0.3,
-    wind: float = 0.0,
-    bank_friction: float | None = 0.0,
     days: float = 3.0,
     output_interval: float = 0.1 * DAY,
-    lattice: str = "square",
-    jitter: float = 0.0,
-    seed: int = 0,
     dt: float | None = None,
     search: str = "cells",
+    skin: float | None = None,
+    parameters: ModelParameters | None = None,
+    domain: JamDomain | None = None,
+    forcing: JamForcing | None = None,
+    bank_friction: float | None = 0.0,
+    **settings,
 ) -> Scenario:
     """Loose ice driven by a uniform current (and wind) against a boom across a straight channel.
 
-    ``bank_friction`` is the Coulomb coefficient at the banks and boom (0: frictionless, the
-    wide-channel theory; None: the same as between particles, 0.5).
+    ``settings`` are fields of :class:`JamDomain` or :class:`JamForcing`. Without
+    ``parameters``, :func:`jam_parameters` gives them, with ``bank_friction`` the Coulomb
+    coefficient at the banks and boom (0: frictionless, the wide-channel theory; None: as
+    between particles).
     """
-    for name, value in (("width", width), ("loose_length", loose_length), ("days", days)):
-        if not (math.isfinite(value) and value > 0):
-            raise InputError(f"jam: {name} = {value!r}; must be > 0")
-    if width < diameter:
-        raise InputError(f"jam: width ({width} m) must be at least one diameter ({diameter} m)")
-    parameters = ModelParameters(
-        contact=ContactParameters(wall_friction_coefficient=bank_friction),
-        drag=DragParameters(air_drag_coefficient=0.0015 if wind else 0.0),
-    )
-    half = 0.5 * width
-    start = -(1.0 + UPSTREAM_MARGIN) * loose_length
+    if not (math.isfinite(days) and days > 0):
+        raise InputError(f"jam: days = {days!r}; must be > 0")
+    domain_kw, forcing_kw = split_settings(settings, JamDomain, JamForcing)
+    domain = domain or JamDomain(**domain_kw)
+    forcing = forcing or JamForcing(**forcing_kw)
+    if domain.width < domain.diameter:
+        raise InputError(
+            f"jam: width ({domain.width} m) must be at least one diameter ({domain.diameter} m)"
+        )
+    if parameters is None:
+        parameters = jam_parameters(bank_friction, forcing.wind_speed)
+    half = 0.5 * domain.width
+    start = -(1.0 + UPSTREAM_MARGIN) * domain.loose_length
     walls = Walls().add_polyline([(start, half), (0.0, half), (0.0, -half), (start, -half)])
-    positions = lattice_positions(-loose_length, 0.0, -half, half, diameter, lattice, jitter, seed)
+    positions = lattice_positions(
+        -domain.loose_length,
+        0.0,
+        -half,
+        half,
+        domain.diameter,
+        domain.lattice,
+        domain.jitter,
+        domain.seed,
+    )
     state = ParticleState.from_floes(
-        positions, diameter, concentration, thickness, parameters.ice.ice_density
+        positions,
+        domain.diameter,
+        domain.concentration,
+        domain.thickness,
+        parameters.ice.ice_density,
     )
     model = Model(
         state,
         parameters,
-        walls=walls,
+        walls=domain.add_extra_walls(walls),
         open_boundaries=[OpenBoundary((start, -half), (start, half), (-1.0, 0.0))],
-        wind=UniformField(wind, 0.0),
-        current=UniformField(current, 0.0),
+        wind=UniformField(forcing.wind_speed, 0.0),
+        current=UniformField(forcing.current_speed, 0.0),
+        tilt=forcing.surface_tilt(),
+        coriolis=forcing.coriolis(),
         search=search,
+        skin=skin,
     )
     return Scenario(
         name="jam",
@@ -79,9 +132,11 @@ def jam(
         dt=dt,
         metadata={
             "scenario": "jam",
-            "width_m": width,
-            "loose_length_m": loose_length,
-            "bank_friction": "as particles" if bank_friction is None else bank_friction,
+            "width_m": domain.width,
+            "loose_length_m": domain.loose_length,
+            "bank_friction": parameters.contact.wall_friction_coefficient
+            if parameters.contact.wall_friction_coefficient is not None
+            else parameters.contact.friction_coefficient,
         },
     )
 

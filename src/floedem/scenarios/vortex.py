@@ -9,50 +9,101 @@ from __future__ import annotations
 
 import math
 
+from pydantic import Field
+
 from floedem.boundaries import Walls
 from floedem.errors import InputError
 from floedem.model import Model
 from floedem.parameters import ModelParameters
 from floedem.physics.forcing import UniformField, VortexField
-from floedem.scenarios.common import DAY, Scenario, lattice_positions
+from floedem.scenarios.common import (
+    DAY,
+    CommonForcing,
+    IceCover,
+    Scenario,
+    lattice_positions,
+    split_settings,
+)
 from floedem.state import ParticleState
 
 PAPER_TIME_STEP = 6.0
 """The paper's time step for the vortex case (s)."""
 
-DOMAIN_SIZE = 500.0e3
+
+class VortexDomain(IceCover):
+    """The box and its ice cover (the upper part of the box)."""
+
+    diameter: float = Field(5.0e3, gt=0, description="Initial particle diameter D (m), Sec. 3.2.")
+    box_size: float = Field(500.0e3, gt=0, description="Side of the square box (m).")
+    ice_fraction: float = Field(
+        0.5, gt=0, le=1, description="Fraction of the box, from the top, covered by ice (-)."
+    )
+
+
+class VortexForcing(CommonForcing):
+    """Flato's vortex wind, Eq. (11), over an ocean at rest."""
+
+    x_centre: float = Field(250.0e3, description="Vortex centre, x (m).")
+    y_centre: float = Field(200.0e3, description="Vortex centre, y (m).")
+    angular_rate: float = Field(0.5e-3, ge=0, description="omega (1/s), Eq. (11).")
+    circulation: float = Field(8.0e5, ge=0, description="lambda (m^2/s), Eq. (11).")
+    current_speed: float = Field(0.0, description="Uniform current along +x (m/s).")
 
 
 def vortex(
     days: float = 5.0,
-    diameter: float = 5.0e3,
-    concentration: float = 0.8,
-    thickness: float = 0.2,
-    lattice: str = "square",
-    jitter: float = 0.0,
-    seed: int = 0,
     output_interval: float = 0.25 * DAY,
     dt: float | str | None = None,
     search: str = "cells",
+    skin: float | None = None,
+    parameters: ModelParameters | None = None,
+    domain: VortexDomain | None = None,
+    forcing: VortexForcing | None = None,
+    **settings,
 ) -> Scenario:
-    """The paper's vortex case; ``dt="paper"`` uses the paper's 6 s."""
+    """The paper's vortex case; ``dt="paper"`` uses the paper's 6 s.
+
+    ``settings`` are fields of :class:`VortexDomain` or :class:`VortexForcing`.
+    """
     if days <= 0 or not math.isfinite(days):
         raise InputError(f"days: {days!r}; must be > 0")
-    parameters = ModelParameters()
-    size = DOMAIN_SIZE
-    positions = lattice_positions(0.0, size, 0.5 * size, size, diameter, lattice, jitter, seed)
+    domain_kw, forcing_kw = split_settings(settings, VortexDomain, VortexForcing)
+    domain = domain or VortexDomain(**domain_kw)
+    forcing = forcing or VortexForcing(**forcing_kw)
+    parameters = parameters or ModelParameters()
+    size = domain.box_size
+    positions = lattice_positions(
+        0.0,
+        size,
+        (1.0 - domain.ice_fraction) * size,
+        size,
+        domain.diameter,
+        domain.lattice,
+        domain.jitter,
+        domain.seed,
+    )
     state = ParticleState.from_floes(
-        positions, diameter, concentration, thickness, parameters.ice.ice_density
+        positions,
+        domain.diameter,
+        domain.concentration,
+        domain.thickness,
+        parameters.ice.ice_density,
     )
     model = Model(
         state,
         parameters,
-        walls=Walls.box(0.0, 0.0, size, size),
+        walls=domain.add_extra_walls(Walls.box(0.0, 0.0, size, size)),
         wind=VortexField(
-            x_centre=250.0e3, y_centre=200.0e3, angular_rate=0.5e-3, circulation=8.0e5
+            x_centre=forcing.x_centre,
+            y_centre=forcing.y_centre,
+            angular_rate=forcing.angular_rate,
+            circulation=forcing.circulation,
         ),
-        current=UniformField(0.0, 0.0),
+        current=UniformField(forcing.current_speed, 0.0),
+        tilt=forcing.surface_tilt(),
+        coriolis=forcing.coriolis(),
         search=search,
+        skin=skin,
     )
     return Scenario(
         name="vortex",

@@ -1,0 +1,1 @@
+"""Subcommands of the ``floedem`` command line, registered on the main group in ``cli.py``."""

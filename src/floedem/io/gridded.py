@@ -1,0 +1,133 @@
+"""Gridded output: concentration, thickness, ice volume per area and velocity on a regular grid.
+
+Written as the run goes, one time record per snapshot, in a CF-style NetCDF file with
+dimensions (time, y, x); see :mod:`floedem.io.grid` for what each field means. Units: SI.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import netCDF4
+import numpy as np
+
+import floedem
+from floedem.io.grid import RegularGrid, grid_snapshot
+
+if TYPE_CHECKING:
+    from floedem.simulation import Simulation
+
+
+def grid_for(simulation: Simulation, spacing: float) -> RegularGrid:
+    """A grid of cell size ``spacing`` covering the walls and the initial ice."""
+    model = simulation.model
+    points = [model.state.position[model.state.active]]
+    if model.walls.count:
+        points += [model.walls.segments[:, :2], model.walls.segments[:, 2:]]
+    pts = np.vstack(points)
+    margin = 0.5 * float(model.state.diameter.max())
+    (x0, y0), (x1, y1) = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    return RegularGrid.covering(x0, x1, y0, y1, spacing)
+
+
+class GriddedWriter:
+    """Append gridded fields to ``path`` at every scheduled time; flushed after each record."""
+
+    def __init__(
+        self,
+        path: str | Path,
+        spacing: float,
+        kernel_radius: float | None = None,
+        resume_time: float | None = None,
+    ) -> None:
+        self.path = Path(path)
+        self.spacing = spacing
+        self.kernel_radius = kernel_radius
+        self.resume_time = resume_time
+        self._ds: netCDF4.Dataset | None = None
+        self._last = math.nan
+
+    def open(self, simulation: Simulation) -> None:
+        self.grid = grid_for(simulation, self.spacing)
+        if self.kernel_radius is None:
+            self.kernel_radius = float(simulation.model.state.diameter.max())
+        kept = _records_before(self.path, self.resume_time)
+        ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        ds.createDimension("time", None)
+        ds.createDimension("y", self.grid.ny)
+        ds.createDimension("x", self.grid.nx)
+        t = ds.createVariable("time", "f8", ("time",))
+        t.units = "s"
+        t.long_name = "simulated time since the start of the run"
+        for name, values in (("x", self.grid.x), ("y", self.grid.y)):
+            v = ds.createVariable(name, "f8", (name,))
+            v.units = "m"
+            v.long_name = f"cell centre, {name} coordinate"
+            v.standard_name = f"projection_{name}_coordinate"
+            v[:] = values
+        ds.Conventions = "CF-1.10"
+        ds.title = "floedem gridded fields"
+        ds.floedem_version = floedem.__version__
+        ds.grid_spacing = self.spacing
+        ds.kernel_radius = self.kernel_radius
+        self._ds = ds
+        for record in kept:
+            self._append(record)
+
+    def _fields(self, simulation: Simulation):
+        state = simulation.model.state
+        a = state.active
+        snapshot = {
+            "x": state.position[a, 0],
+            "y": state.position[a, 1],
+            "u": state.velocity[a, 0],
+            "v": state.velocity[a, 1],
+            "diameter": state.diameter[a],
+            "concentration": state.concentration[a],
+            "thickness": state.thickness[a],
+            "mass": state.mass[a],
+        }
+        gridded = grid_snapshot(snapshot, self.grid, self.kernel_radius)
+        return simulation.clock.time, gridded
+
+    def _append(self, record) -> None:
+        time, gridded = record
+        ds = self._ds
+        k = len(ds.dimensions["time"])
+        ds["time"][k] = time
+        for name, var in gridded.data_vars.items():
+            if name not in ds.variables:
+                out = ds.createVariable(
+                    name, "f8", ("time", "y", "x"), zlib=True, complevel=1, fill_value=np.nan
+                )
+                for key, value in var.attrs.items():
+                    out.setncattr(key, value)
+            ds[name][k, :, :] = var.values
+        ds.sync()
+        self._last = time
+
+    def write(self, simulation: Simulation) -> None:
+        self._append(self._fields(simulation))
+
+    def close(self, simulation: Simulation) -> None:
+        if self._ds is None:
+            return
+        try:
+            if simulation.clock.time != self._last:
+                self.write(simulation)
+        finally:
+            self._ds.close()
+            self._ds = None
+
+
+def _records_before(path: Path, time: float | None):
+    """Gridded records of an earlier run at or before ``time`` (for a resumed run)."""
+    if time is None or not path.exists():
+        return []
+    import xarray as xr
+
+    with xr.open_dataset(path) as ds:
+        keep = ds.where(ds.time <= time + 1e-9, drop=True).load()
+    return [(float(t), keep.sel(time=t).drop_vars("time")) for t in keep.time.values]

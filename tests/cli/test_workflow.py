@@ -1,0 +1,248 @@
+"""The user's workflow: configs, validation errors, run, resume, Ctrl-C."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+
+import numpy as np
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+
+from floedem.cli import main
+from floedem.config import ConfigError, default_config, load_config
+
+TINY = """
+[run]
+scenario = "jam"
+[time]
+days = {days}
+[domain]
+width = 3000.0
+loose_length = 12000.0
+[forcing]
+current_speed = 0.3
+[output]
+path = "{out}"
+interval_hours = 0.5
+checkpoint_interval_hours = 1.0
+grid_spacing = 1000.0
+"""
+
+
+def tiny(tmp_path, name="tiny", days=0.1) -> str:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(TINY.format(days=days, out=tmp_path / f"{name}.nc"))
+    return str(path)
+
+
+def invoke(*args: str):
+    return CliRunner().invoke(main, list(args))
+
+
+@pytest.mark.parametrize(
+    "scenario, preset",
+    [("channel", None), ("channel", "ca-0.0015"), ("vortex", None), ("jam", None)],
+)
+def test_show_config_round_trip(tmp_path, scenario: str, preset: str | None) -> None:
+    args = ["show-config", scenario] + (["--preset", preset] if preset else [])
+    result = invoke(*args)
+    assert result.exit_code == 0, result.output
+    text = result.output
+    assert "[drag]" in text and "# " in text  # commented
+    parsed = tomllib.loads(text)
+    run = {"scenario": scenario, **({"preset": preset} if preset else {})}
+    assert parsed == load_config({"run": run}).as_dict()
+    # and it holds every default (the defaults are a subset of it)
+    for section, values in default_config(scenario, preset).items():
+        for key, value in values.items():
+            assert parsed[section][key] == (list(value) if isinstance(value, tuple) else value)
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    config = load_config(path)
+    assert config.to_toml() == text  # the printed config is a fixed point
+
+
+def test_printed_config_runs_unchanged(tmp_path) -> None:
+    text = invoke("show-config", "jam").output.replace(
+        'path = "jam.nc"', f'path = "{tmp_path / "j.nc"}"'
+    )
+    text = text.replace("days = 3.0", "days = 0.02")
+    path = tmp_path / "jam.toml"
+    path.write_text(text)
+    result = invoke("run", str(path), "--quiet")
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(tmp_path / "j.nc") as ds:
+        assert tomllib.loads(ds.attrs["config"])["run"]["scenario"] == "jam"
+
+
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("contact.restitution=1.5", ["contact.restitution = 1.5", "less than or equal to 1"]),
+        ("contact.restitutio=0.5", ["contact.restitutio", "unknown key"]),
+        ("time.days='soon'", ["time.days", "valid number"]),
+        ("time.days=-1", ["time.days = -1", "greater than 0"]),
+        ("time.time_step=-2", ["time.time_step", "> 0"]),
+        ("ice.max_concentration=1.5", ["ice.max_concentration", "less than or equal to 1"]),
+        ("domain.concentration=0.95", ["domain.concentration", "ice.max_concentration"]),
+        ("drag.drag_area='wet'", ["drag.drag_area", "'particle' or 'floes'"]),
+        ("domain.lattice='round'", ["domain.lattice", "'square' or 'hexagonal'"]),
+        ("output.interval_hours=0", ["output.interval_hours", "greater than 0"]),
+        ("run.search='grid'", ["run.search", "'cells' or 'direct'"]),
+        ("forcing.latitude=100", ["forcing.latitude", "less than or equal to 90"]),
+        ("weather.wind=3", ["weather", "unknown section"]),
+    ],
+)
+def test_validation_errors_name_key_value_and_range(tmp_path, override, words) -> None:
+    extra = ["--set", "ice.max_concentration=0.9"] if "domain.concentration" in override else []
+    result = invoke("run", tiny(tmp_path), "--set", override, *extra)
+    assert result.exit_code == 2
+    for word in words:
+        assert word in result.output, result.output
+    assert "Traceback" not in result.output
+
+
+def test_every_problem_is_reported_at_once(tmp_path) -> None:
+    result = invoke(
+        "run",
+        tiny(tmp_path),
+        "--set",
+        "contact.restitution=2",
+        "--set",
+        "time.days=0",
+        "--set",
+        "drag.air_drag_coefficient=-1",
+    )
+    assert result.exit_code == 2
+    assert result.output.count("error:") == 3
+
+
+def test_unclosed_polygon_and_unstable_step(tmp_path) -> None:
+    path = tmp_path / "walls.toml"
+    path.write_text(
+        open(tiny(tmp_path)).read()
+        + """
+[[domain.extra_walls]]
+kind = "polygon"
+points = [[-5000.0, -500.0], [-4000.0, -500.0], [-4000.0, 500.0]]
+"""
+    )
+    result = invoke("run", str(path))
+    assert result.exit_code == 2
+    assert "does not close" in result.output and "domain.extra_walls.0" in result.output
+    result = invoke("run", tiny(tmp_path), "--dt", "500")
+    assert result.exit_code == 2
+    assert "time.time_step" in result.output and "unstable" in result.output
+
+
+def test_bad_set_syntax_and_files(tmp_path) -> None:
+    r = invoke("run", tiny(tmp_path), "--set", "days")
+    assert r.exit_code == 2 and "section.key=value" in r.output
+    r = invoke("run", str(tmp_path / "missing.toml"))
+    assert r.exit_code == 2 and "no such file" in r.output
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[run\nscenario=")
+    r = invoke("run", str(bad))
+    assert r.exit_code == 2 and "not valid TOML" in r.output
+    r = invoke("run", "glacier")
+    assert r.exit_code == 2 and "neither a scenario" in r.output
+    with pytest.raises(ConfigError, match=r"run\.scenario: missing"):
+        load_config({"time": {"days": 1.0}})
+
+
+def test_run_info_plot_animate_end_to_end(tmp_path) -> None:
+    cfg = tiny(tmp_path)
+    result = invoke("run", cfg, "--quiet")
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "tiny.nc"
+    with xr.open_dataset(out) as ds:
+        assert ds.sizes["time"] == 6  # 0, 0.5, 1, 1.5, 2 h and the end at 2.4 h
+        assert ds.attrs["run_status"] == "finished"
+    with xr.open_dataset(tmp_path / "tiny_grid.nc") as grid:
+        assert grid.thickness.dims == ("time", "y", "x")
+        assert grid.sizes["time"] == 6
+    assert (tmp_path / "tiny.checkpoint.npz").exists()
+    assert invoke("info", str(out)).exit_code == 0
+    png = tmp_path / "f.png"
+    assert invoke("plot", str(out), "--time", "1h", "--out", str(png)).exit_code == 0
+    assert png.stat().st_size > 1000
+    gif = tmp_path / "a.gif"
+    assert invoke("animate", str(out), "--out", str(gif)).exit_code == 0
+    assert gif.stat().st_size > 1000
+
+
+FIELDS = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
+
+
+def test_resume_equals_uninterrupted_run(tmp_path) -> None:
+    full = tiny(tmp_path, "full", days=0.1)
+    assert invoke("run", full, "--quiet").exit_code == 0
+    part = tiny(tmp_path, "part", days=0.1)
+    # stop at the first checkpoint (1 h), then resume to the end
+    assert invoke("run", part, "--quiet", "--days", str(1.0 / 24)).exit_code == 0
+    result = invoke("resume", str(tmp_path / "part.checkpoint.npz"), "--days", "0.1", "--quiet")
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(tmp_path / "full.nc") as a, xr.open_dataset(tmp_path / "part.nc") as b:
+        assert np.array_equal(a.time.values, b.time.values)
+        for name in FIELDS:
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+        assert a.attrs["number_of_steps"] == b.attrs["number_of_steps"]
+    with (
+        xr.open_dataset(tmp_path / "full_grid.nc") as a,
+        xr.open_dataset(tmp_path / "part_grid.nc") as b,
+    ):
+        assert np.array_equal(a.thickness.values, b.thickness.values, equal_nan=True)
+
+
+def test_resume_needs_a_later_stop(tmp_path) -> None:
+    cfg = tiny(tmp_path, days=0.05)
+    assert invoke("run", cfg, "--quiet").exit_code == 0
+    r = invoke("resume", str(tmp_path / "tiny.checkpoint.npz"))
+    assert r.exit_code == 2 and "--days" in r.output
+    r = invoke("resume", str(tmp_path / "nothing.npz"))
+    assert r.exit_code == 2 and "no such file" in r.output
+
+
+def test_ctrl_c_keeps_output_and_resumes_exactly(tmp_path) -> None:
+    long_run = tiny(tmp_path, "sig", days=6.0)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "floedem.cli", "run", long_run, "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        env=env,
+        cwd=tmp_path,
+    )
+    out = tmp_path / "sig.nc"
+    checkpoint = tmp_path / "sig.checkpoint.npz"
+    deadline = time.time() + 120
+    while not checkpoint.exists() and time.time() < deadline:  # the run is under way
+        time.sleep(0.2)
+    time.sleep(1.0)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    text = proc.communicate(timeout=120)[0].decode()
+    assert proc.returncode == 130, text
+    assert "interrupted" in text and "floedem resume" in text
+    with xr.open_dataset(out) as ds:
+        assert ds.sizes["time"] >= 3
+        assert ds.attrs["run_status"].startswith("interrupted")
+        stopped = float(ds.time[-1])
+    assert stopped < 6.0 * 86400
+    # resume, but only to 0.05 d past the interruption, to keep the test short
+    end = (stopped + 0.05 * 86400) / 86400
+    r = invoke("resume", str(checkpoint), "--quiet", "--days", repr(end))
+    assert r.exit_code == 0, r.output
+    ref = tiny(tmp_path, "ref", days=end)
+    assert invoke("run", ref, "--quiet").exit_code == 0
+    with xr.open_dataset(tmp_path / "ref.nc") as a, xr.open_dataset(out) as b:
+        last_a, last_b = a.isel(time=-1), b.isel(time=-1)
+        assert float(last_a.time) == float(last_b.time) == end * 86400
+        for name in FIELDS:
+            assert np.array_equal(last_a[name].values, last_b[name].values, equal_nan=True), name
