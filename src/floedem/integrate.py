@@ -30,6 +30,7 @@ import numpy as np
 from floedem._jit import kernel, parallel_kernel
 from floedem.neighbours import point_segment_distance, rebuild_lists
 from floedem.physics.contact import (
+    concentration_factor,
     normal_damping,
     normal_force,
     normal_stiffness,
@@ -53,13 +54,12 @@ def contact_response(
     of the contact point of i relative to the other body, h, n_c, length the pair's thickness,
     concentration and contact length, and ``friction`` the Coulomb coefficient. Eqs. (2)-(9).
     """
-    k_n = normal_stiffness(c.elastic_modulus, h, n_c, c.max_concentration, c.stiffness_exponent)
+    factor = concentration_factor(n_c, c.max_concentration, c.stiffness_exponent)
+    k_n = normal_stiffness(c.elastic_modulus, h, factor)
     c_n = normal_damping(c.damping_ratio, m_eff, k_n)
     limit = 0.0
     if c.plastic:
-        sigma = plastic_stress(
-            c.plastic_stress_factor, h, n_c, c.max_concentration, c.stiffness_exponent
-        )
+        sigma = plastic_stress(c.plastic_stress_factor, h, factor)
         limit = plastic_force(h, n_c, length, sigma)
     f_n = normal_force(k_n, c_n, overlap, overlap_rate, limit, c.plastic, c.no_tension)
     spring = spring + sliding_velocity * dt
@@ -123,10 +123,15 @@ def accumulate_contact_forces(
                     continue
                 dx = position[j, 0] - xi
                 dy = position[j, 1] - yi
-                dist = math.sqrt(dx * dx + dy * dy)
                 rj = 0.5 * diameter[j]
-                overlap = (ri + rj) - dist
-                if overlap <= 0.0 or dist == 0.0:
+                reach = ri + rj
+                d2 = dx * dx + dy * dy
+                if d2 >= reach * reach or d2 == 0.0:  # most partners do not touch: no sqrt
+                    springs[i, a] = 0.0
+                    continue
+                dist = math.sqrt(d2)
+                overlap = reach - dist
+                if overlap <= 0.0:
                     springs[i, a] = 0.0
                     continue
                 nx = dx / dist

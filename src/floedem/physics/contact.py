@@ -15,6 +15,9 @@ import math
 
 from floedem._jit import kernel
 
+MAX_INTEGER_EXPONENT = 64
+"""Exponents j up to this, if integral, are raised by repeated squaring."""
+
 
 @kernel
 def reduced_mass(mass_i: float, mass_j: float) -> float:
@@ -24,24 +27,28 @@ def reduced_mass(mass_i: float, mass_j: float) -> float:
 
 @kernel
 def concentration_factor(concentration: float, max_concentration: float, exponent: float) -> float:
-    """Concentration factor (N/N_max)^j of Eqs. (5) and (9)."""
-    return (concentration / max_concentration) ** exponent
+    """Concentration factor (N/N_max)^j of Eqs. (5) and (9).
+
+    An integral j (the paper's 15) is raised by repeated squaring, several times faster than
+    the general power, which matters in the innermost loop.
+    """
+    x = concentration / max_concentration
+    n = int(exponent)
+    if n == exponent and 0 <= n <= MAX_INTEGER_EXPONENT:
+        result = 1.0
+        while n:
+            if n & 1:
+                result *= x
+            x *= x
+            n >>= 1
+        return result
+    return x**exponent
 
 
 @kernel
-def normal_stiffness(
-    elastic_modulus: float,
-    thickness: float,
-    concentration: float,
-    max_concentration: float,
-    exponent: float,
-) -> float:
-    """Normal stiffness K_n = E h (N/N_max)^j (N/m), Eq. (5)."""
-    return (
-        elastic_modulus
-        * thickness
-        * concentration_factor(concentration, max_concentration, exponent)
-    )
+def normal_stiffness(elastic_modulus: float, thickness: float, factor: float) -> float:
+    """Normal stiffness K_n = E h (N/N_max)^j (N/m), Eq. (5); ``factor`` is (N/N_max)^j."""
+    return elastic_modulus * thickness * factor
 
 
 @kernel
@@ -51,20 +58,13 @@ def normal_damping(damping_ratio: float, mass: float, stiffness: float) -> float
 
 
 @kernel
-def plastic_stress(
-    stress_factor: float,
-    thickness: float,
-    concentration: float,
-    max_concentration: float,
-    exponent: float,
-) -> float:
+def plastic_stress(stress_factor: float, thickness: float, factor: float) -> float:
     """Plastic stress sigma_p = K_p gamma_e h (N/N_max)^j (Pa), Eq. (9).
 
-    ``stress_factor`` is K_p gamma_e = tan^2(pi/4 + phi/2) (1 - rho_i/rho_w) rho_i g / 2.
+    ``stress_factor`` is K_p gamma_e = tan^2(pi/4 + phi/2) (1 - rho_i/rho_w) rho_i g / 2 and
+    ``factor`` is (N/N_max)^j.
     """
-    return (
-        stress_factor * thickness * concentration_factor(concentration, max_concentration, exponent)
-    )
+    return stress_factor * thickness * factor
 
 
 @kernel
