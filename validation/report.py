@@ -174,7 +174,8 @@ def vortex_section(ds: xr.Dataset) -> list[str]:
     share = ratio / (1 + ratio)
     first = ds.isel(time=0)
     y0 = first.y.values
-    edge = np.flatnonzero(np.isclose(y0, y0.min()))
+    # the initial ice edge, away from the side walls (which stop the particles next to them)
+    edge = np.flatnonzero(np.isclose(y0, y0.min()) & (np.abs(first.x.values - 250e3) < 150e3))
     lines = ["### Vortex (Flato 1993)", ""]
     rows = ["| time | median edge error | largest edge error |", "|---|---|---|"]
     for hours in (6, 12, 24):
@@ -199,7 +200,8 @@ def vortex_section(ds: xr.Dataset) -> list[str]:
         )
     lines += [
         "Ice edge against the free-drift spiral: each particle of the initial ice edge (the row "
-        f"facing the vortex, {len(edge)} particles) against the trajectory of free ice at "
+        f"facing the vortex, {len(edge)} particles more than 100 km from the side walls) against "
+        "the trajectory of free ice at "
         f"{100 * share:.1f}% of the local wind (still water, f = 0), integrated independently; "
         "error relative to the distance travelled:",
         "",
@@ -207,17 +209,27 @@ def vortex_section(ds: xr.Dataset) -> list[str]:
         "",
     ]
     last = ds.isel(time=-1)
-    thick = last.concentration.values > first.concentration.values * (1 + 1e-9)
     xs, ys = last.x.values, last.y.values
-    left = xs < 50e3
-    centre = np.hypot(xs - 250e3, ys - 200e3) < 100e3
+    n, h = last.concentration.values, last.thickness.values
+    regions = {
+        "within 50 km of the left wall": xs < 50e3,
+        "within 100 km of the vortex centre": np.hypot(xs - 250e3, ys - 200e3) < 100e3,
+        "everywhere else": (xs >= 50e3) & (np.hypot(xs - 250e3, ys - 200e3) >= 100e3),
+    }
     lines += [
-        f"Where the ice converges at day {float(ds.time.values[-1]) / DAY:.0f} (particles whose "
-        f"concentration rose): {thick.sum()} of {len(xs)}; within 50 km of the left wall: "
-        f"{(thick & left).sum()}; within 100 km of the vortex centre: {(thick & centre).sum()}. "
-        f"Largest thickness {float(last.thickness.max()):.2f} m. Mass drift {mass_drift(ds):.1e}.",
+        f"Where the ice piles up, day {float(ds.time.values[-1]) / DAY:.0f}:",
         "",
+        "| region | particles | mean N | ridged (h > h0) | mean h | largest h |",
+        "|---|---|---|---|---|---|",
     ]
+    h0 = float(first.thickness.max())
+    for label, mask in regions.items():
+        lines.append(
+            f"| {label} | {mask.sum()} | {100 * n[mask].mean():.1f}% | "
+            f"{100 * (h[mask] > h0 * (1 + 1e-9)).mean():.0f}% | {h[mask].mean():.2f} m | "
+            f"{h[mask].max():.2f} m |"
+        )
+    lines += ["", f"Mass drift (max relative): {mass_drift(ds):.1e}.", ""]
     figs = []
     for day in (1, 3, 5):
         if day * DAY > ds.time.values[-1] + 1:
