@@ -71,19 +71,7 @@ def _pair_forces(
 
 def pair_forces(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Touching pairs (i < j) and the contact force on i from j (N), shape (k, 2)."""
-    s = model.state
-    return _pair_forces(
-        s.position,
-        s.velocity,
-        s.angular_velocity,
-        s.mass,
-        s.diameter,
-        s.concentration,
-        s.thickness,
-        s.active,
-        model.contacts.lists,
-        model.constants,
-    )
+    return _pair_forces(*model.state_arrays(), model.contacts.lists, model.constants)
 
 
 def contact_stress(model: Model, inside: np.ndarray, area: float) -> np.ndarray:

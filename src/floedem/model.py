@@ -119,7 +119,8 @@ class Model:
         self.rebuild()
 
     # ------------------------------------------------------------------ kernels' arguments --
-    def _state_tuple(self) -> tuple:
+    def state_arrays(self) -> tuple:
+        """The state arrays in the order the compiled kernels take them."""
         s = self.state
         return (
             s.position,
@@ -188,7 +189,7 @@ class Model:
             done, status, rebuilds, longest, longest_wall = run_steps(
                 remaining,
                 float(dt),
-                self._state_tuple(),
+                self.state_arrays(),
                 forcing,
                 self.constants,
                 c.lists,
@@ -215,7 +216,7 @@ class Model:
         work = tuple(a.copy() for a in self._work)
         lists = tuple(a.copy() for a in self.contacts.lists)
         contact_forces(
-            self._state_tuple(), lists, self.segments, self.vertices, self.constants, 0.0, work
+            self.state_arrays(), lists, self.segments, self.vertices, self.constants, 0.0, work
         )
         return work
 

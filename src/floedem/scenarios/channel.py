@@ -21,7 +21,6 @@ from pydantic import Field
 
 from floedem.boundaries import OpenBoundary, Walls
 from floedem.errors import InputError
-from floedem.model import Model
 from floedem.parameters import DragParameters, ModelParameters
 from floedem.physics.forcing import UniformField
 from floedem.scenarios.common import (
@@ -29,10 +28,9 @@ from floedem.scenarios.common import (
     CommonForcing,
     IceCover,
     Scenario,
-    lattice_positions,
+    build_model,
     split_settings,
 )
-from floedem.state import ParticleState
 
 PAPER_TIME_STEP = 1.83
 """The paper's time step for the channel case (s), Table 1."""
@@ -203,32 +201,15 @@ def channel(
         narrow_length=domain.narrow_length or spec["narrow_length"],
     )
     half = 0.5 * geometry.upstream_width
-    positions = lattice_positions(
-        0.0,
-        geometry.ice_length,
-        -half,
-        half,
-        domain.diameter,
-        domain.lattice,
-        domain.jitter,
-        domain.seed,
-    )
-    state = ParticleState.from_floes(
-        positions,
-        domain.diameter,
-        domain.concentration,
-        domain.thickness,
-        parameters.ice.ice_density,
-    )
-    model = Model(
-        state,
+    model = build_model(
+        domain,
+        forcing,
         parameters,
-        walls=domain.add_extra_walls(geometry.walls()),
-        open_boundaries=[geometry.open_end()],
+        (0.0, geometry.ice_length, -half, half),
+        walls=geometry.walls(),
         wind=UniformField(forcing.wind_speed, 0.0),
         current=UniformField(forcing.current_speed, 0.0),
-        tilt=forcing.surface_tilt(),
-        coriolis=forcing.coriolis(),
+        open_boundaries=[geometry.open_end()],
         search=search,
         skin=skin,
     )

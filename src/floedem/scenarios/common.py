@@ -18,6 +18,7 @@ from floedem.boundaries import Walls
 from floedem.errors import InputError
 from floedem.model import Model
 from floedem.physics.forcing import SurfaceTilt, coriolis_parameter
+from floedem.state import ParticleState
 
 DAY = 86400.0
 """Seconds per day."""
@@ -173,3 +174,44 @@ def split_settings(kwargs: dict, *models: type[Settings]) -> list[dict]:
             allowed = sorted(k for m in models for k in m.model_fields)
             raise InputError(f"unknown setting {key!r}; allowed: {', '.join(allowed)}")
     return parts
+
+
+def build_model(
+    domain: IceCover,
+    forcing: CommonForcing,
+    parameters,
+    ice_area: tuple[float, float, float, float],
+    walls: Walls,
+    wind,
+    current,
+    open_boundaries=(),
+    search: str = "cells",
+    skin: float | None = None,
+) -> Model:
+    """A Model of the domain's ice cover on ``ice_area`` (x_min, x_max, y_min, y_max, m).
+
+    The extra walls of the domain are added to ``walls``; Coriolis and tilt come from
+    ``forcing``; ``wind`` and ``current`` are velocity fields.
+    """
+    positions = lattice_positions(
+        *ice_area, domain.diameter, domain.lattice, domain.jitter, domain.seed
+    )
+    state = ParticleState.from_floes(
+        positions,
+        domain.diameter,
+        domain.concentration,
+        domain.thickness,
+        parameters.ice.ice_density,
+    )
+    return Model(
+        state,
+        parameters,
+        walls=domain.add_extra_walls(walls),
+        open_boundaries=list(open_boundaries),
+        wind=wind,
+        current=current,
+        tilt=forcing.surface_tilt(),
+        coriolis=forcing.coriolis(),
+        search=search,
+        skin=skin,
+    )

@@ -24,10 +24,9 @@ from floedem.scenarios.common import (
     CommonForcing,
     IceCover,
     Scenario,
-    lattice_positions,
+    build_model,
     split_settings,
 )
-from floedem.state import ParticleState
 
 UPSTREAM_MARGIN = 0.2
 """Banks extend this fraction of the loose-ice length further upstream than the ice."""
@@ -95,32 +94,15 @@ def jam(
     half = 0.5 * domain.width
     start = -(1.0 + UPSTREAM_MARGIN) * domain.loose_length
     walls = Walls().add_polyline([(start, half), (0.0, half), (0.0, -half), (start, -half)])
-    positions = lattice_positions(
-        -domain.loose_length,
-        0.0,
-        -half,
-        half,
-        domain.diameter,
-        domain.lattice,
-        domain.jitter,
-        domain.seed,
-    )
-    state = ParticleState.from_floes(
-        positions,
-        domain.diameter,
-        domain.concentration,
-        domain.thickness,
-        parameters.ice.ice_density,
-    )
-    model = Model(
-        state,
+    model = build_model(
+        domain,
+        forcing,
         parameters,
-        walls=domain.add_extra_walls(walls),
-        open_boundaries=[OpenBoundary((start, -half), (start, half), (-1.0, 0.0))],
+        (-domain.loose_length, 0.0, -half, half),
+        walls=walls,
         wind=UniformField(forcing.wind_speed, 0.0),
         current=UniformField(forcing.current_speed, 0.0),
-        tilt=forcing.surface_tilt(),
-        coriolis=forcing.coriolis(),
+        open_boundaries=[OpenBoundary((start, -half), (start, half), (-1.0, 0.0))],
         search=search,
         skin=skin,
     )

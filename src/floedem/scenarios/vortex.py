@@ -13,7 +13,6 @@ from pydantic import Field
 
 from floedem.boundaries import Walls
 from floedem.errors import InputError
-from floedem.model import Model
 from floedem.parameters import ModelParameters
 from floedem.physics.forcing import UniformField, VortexField
 from floedem.scenarios.common import (
@@ -21,10 +20,9 @@ from floedem.scenarios.common import (
     CommonForcing,
     IceCover,
     Scenario,
-    lattice_positions,
+    build_model,
     split_settings,
 )
-from floedem.state import ParticleState
 
 PAPER_TIME_STEP = 6.0
 """The paper's time step for the vortex case (s)."""
@@ -72,27 +70,12 @@ def vortex(
     forcing = forcing or VortexForcing(**forcing_kw)
     parameters = parameters or ModelParameters()
     size = domain.box_size
-    positions = lattice_positions(
-        0.0,
-        size,
-        (1.0 - domain.ice_fraction) * size,
-        size,
-        domain.diameter,
-        domain.lattice,
-        domain.jitter,
-        domain.seed,
-    )
-    state = ParticleState.from_floes(
-        positions,
-        domain.diameter,
-        domain.concentration,
-        domain.thickness,
-        parameters.ice.ice_density,
-    )
-    model = Model(
-        state,
+    model = build_model(
+        domain,
+        forcing,
         parameters,
-        walls=domain.add_extra_walls(Walls.box(0.0, 0.0, size, size)),
+        (0.0, size, (1.0 - domain.ice_fraction) * size, size),
+        walls=Walls.box(0.0, 0.0, size, size),
         wind=VortexField(
             x_centre=forcing.x_centre,
             y_centre=forcing.y_centre,
@@ -100,8 +83,6 @@ def vortex(
             circulation=forcing.circulation,
         ),
         current=UniformField(forcing.current_speed, 0.0),
-        tilt=forcing.surface_tilt(),
-        coriolis=forcing.coriolis(),
         search=search,
         skin=skin,
     )
