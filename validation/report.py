@@ -99,6 +99,7 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
         np.bincount(which, minlength=len(bins) - 1), 1
     )
     h_max = float(np.nanmax(last.thickness.values))
+    theory = channel_jam_theory(ds, bell_end, boom)
     lines = [
         f"### Channel, preset `{ds.attrs['preset']}` ({ds.attrs['preset_description']})",
         "",
@@ -112,6 +113,8 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
         f"{100 * n_prof[0]:.0f}% to {100 * n_prof[-1]:.0f}% |",
         f"| largest thickness (end of run) | about 1.4 m | {h_max:.2f} m |",
         f"| mass drift (particles + left), max relative | - | {mass_drift(ds):.1e} |",
+        "",
+        theory["text"],
         "",
         "Thickness and concentration along the channel at the end of the run "
         f"(10 bins from the ice edge at x = {edge / 1e3:.1f} km to the boom at "
@@ -152,6 +155,7 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
     figs.append(save(plotting.time_series_figure(ds), f"{name}-series.png"))
     lines += [f"![{f}]({f})" for f in figs] + [""]
     summary = {
+        "h_eq": theory["h_eq"],
         "t_bell": t_bell,
         "t_boom": t_boom,
         "t_steady": t_steady,
@@ -160,6 +164,120 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
         "n_boom": n_prof[-1],
     }
     return lines, summary
+
+
+def lateral_ratio_from_jam() -> float | None:
+    """k_0 measured in the jam-with-bank-friction run, if it has been run."""
+    path = OUTPUT / "jam-friction.nc"
+    if not path.exists():
+        return None
+    with xr.open_dataset(path) as ds:
+        return float(json.loads(ds.attrs["jam_measurement"])["lateral_ratio"])
+
+
+def channel_jam_theory(ds: xr.Dataset, bell_end: float, boom: float) -> dict:
+    """Jam theory for the ice stopped in the narrow section at the end of the run.
+
+    The surface stress is the drag on the stopped ice per channel area (from the output), k_0
+    the lateral stress ratio measured in the jam-with-bank-friction run, B the narrow width.
+    """
+    params = ModelParameters(**json.loads(ds.attrs["parameters"]))
+    model = json.loads(ds.attrs["model"])
+    wind = model["wind"].get("u", 0.0)
+    current = model["current"].get("u", 0.0)
+    last = ds.isel(time=-1)
+    x, u, d = last.x.values, last.u.values, last.diameter.values
+    stopped = np.isfinite(x) & (x > bell_end) & (np.abs(u) < 0.01)
+    k0 = lateral_ratio_from_jam()
+    if stopped.sum() < 10 or k0 is None:
+        return {"h_eq": math.nan, "text": "Jam theory: no stopped ice in the narrow section."}
+    width = 2.0 * float(np.abs(ds.wall_segments.values[:, [1, 3]]).min())
+    area = 0.25 * math.pi * d[stopped] ** 2
+    rel_a, rel_w = wind - u[stopped], current - u[stopped]
+    drag = (
+        params.ice.air_density * params.drag.air_drag_coefficient * np.abs(rel_a) * rel_a
+        + params.ice.water_density * params.drag.water_drag_coefficient * np.abs(rel_w) * rel_w
+    ) * area
+    tau = float(drag.sum() / (width * (boom - x[stopped].min())))
+    from floedem.scenarios.jam import equilibrium_thickness
+
+    h_eq = equilibrium_thickness(tau, width, k0, params.contact.friction_coefficient, params)
+    h = last.thickness.values[stopped]
+    xs = x[stopped]
+    far = xs > 0.5 * (xs.min() + boom)
+    text = (
+        f"Jam theory for the ice stopped in the narrow section (B = {width / 1e3:.0f} km): "
+        f"drag on it per channel area tau_s = {tau:.3f} Pa, k_0 = {k0:.2f} (measured in the "
+        f"jam run with bank friction), mu = {params.contact.friction_coefficient}: "
+        f"h_eq = {h_eq:.2f} m; floedem's mean particle thickness over the downstream half of "
+        f"the stopped ice: {h[far].mean():.2f} m."
+    )
+    return {"h_eq": h_eq, "text": text}
+
+
+def compare_presets(summaries: dict) -> list[str]:
+    """Which channel preset is closer to the paper's numbers, and by how much."""
+    if len(summaries) < 2:
+        return []
+    paper = {"t_steady": 11.9, "h_max": 1.4, "n_edge": 0.8, "h_eq": math.nan}
+    lines = [
+        "### Which channel preset reproduces the paper",
+        "",
+        "| quantity | paper | " + " | ".join(summaries) + " |",
+        "|---|---|" + "---|" * len(summaries),
+    ]
+    labels = {
+        "t_steady": "steady state (d)",
+        "h_max": "largest thickness (m)",
+        "n_edge": "concentration at the ice edge",
+        "h_eq": "jam theory h_eq for the narrow section (m)",
+    }
+    for key, label in labels.items():
+        cells = []
+        for s in summaries.values():
+            v = s[key]
+            cells.append(
+                "not reached"
+                if not math.isfinite(v)
+                else (f"{100 * v:.0f}%" if key == "n_edge" else f"{v:.2f}")
+            )
+        ref = f"{100 * paper[key]:.0f}%" if key == "n_edge" else f"{paper[key]}"
+        ref = "-" if ref == "nan" else ref
+        lines.append(f"| {label} | {ref} | " + " | ".join(cells) + " |")
+    h_err = {k: abs(s["h_max"] / paper["h_max"] - 1) for k, s in summaries.items()}
+    best = min(h_err, key=h_err.get)
+    lines += [
+        "",
+        f"Closest in largest thickness: `{best}` ({100 * h_err[best]:.0f}% from the "
+        f"paper's 1.4 m; the other: "
+        + ", ".join(f"`{k}` {100 * v:.0f}%" for k, v in h_err.items() if k != best)
+        + ").",
+        "",
+    ]
+    return lines
+
+
+def paper_dt_section() -> list[str]:
+    """How far the channel runs at the paper's 1.83 s got before the step became unstable."""
+    lines = []
+    for path in sorted(OUTPUT.glob("channel-*-paper-dt.nc")):
+        with xr.open_dataset(path) as ds:
+            t = float(ds.time.values[-1]) / DAY
+            h = float(ds.thickness.isel(time=-1).max())
+            status = ds.attrs.get("run_status", "stopped (see the run's log)")
+        lines.append(f"- `{path.stem}`: reached {t:.2f} d, largest thickness {h:.2f} m; {status}")
+    if lines:
+        lines = [
+            "### The paper's time step (1.83 s)",
+            "",
+            "Runs with the paper's fixed step stop once the ridged ice is so stiff that "
+            "1.83 s exceeds the stability limit of one contact (Eq. 10 with the thickest "
+            "ice):",
+            "",
+            *lines,
+            "",
+        ]
+    return lines
 
 
 # -------------------------------------------------------------------------------- vortex --
@@ -304,8 +422,10 @@ def jam_section(frictionless: xr.Dataset | None, friction: xr.Dataset | None) ->
 
 
 def main() -> None:
-    runs = {p.name.removesuffix(".run.json"): json.loads(p.read_text())
-            for p in sorted(OUTPUT.glob("*.run.json"))}
+    runs = {
+        p.name.removesuffix(".run.json"): json.loads(p.read_text())
+        for p in sorted(OUTPUT.glob("*.run.json"))
+    }
     lines = [
         "# floedem validation report",
         "",
@@ -331,6 +451,8 @@ def main() -> None:
             with xr.open_dataset(path) as ds:
                 section, summaries[name] = channel_section(name, ds.load())
             lines += section
+    lines += compare_presets(summaries)
+    lines += paper_dt_section()
     path = OUTPUT / "vortex.nc"
     if path.exists():
         with xr.open_dataset(path) as ds:
