@@ -21,6 +21,9 @@ from floedem.errors import InputError
 VERTEX_MERGE_TOLERANCE = 1e-9
 """Segment ends closer than this fraction of the walls' extent are one vertex."""
 
+MAX_SEGMENTS_PER_VERTEX = 4
+"""Most segments that may meet at one vertex."""
+
 
 def _as_points(points: Sequence[Sequence[float]] | np.ndarray, owner: str) -> np.ndarray:
     pts = np.asarray(points, dtype=np.float64)
@@ -85,14 +88,35 @@ class Walls:
         return len(self.segments)
 
     def vertices(self) -> np.ndarray:
-        """Distinct segment ends, shape (v, 2)."""
+        """Distinct segment ends and the segments that end there, shape (v, 2 + MAX).
+
+        Columns: x, y, then the indices of up to MAX_SEGMENTS_PER_VERTEX segments meeting at
+        the vertex (as floats, -1 where there are fewer). A particle whose centre projects
+        strictly inside one of those segments touches the segment, not the vertex.
+        """
+        width = 2 + MAX_SEGMENTS_PER_VERTEX
         if self.count == 0:
-            return np.zeros((0, 2))
+            return np.zeros((0, width))
         ends = np.vstack([self.segments[:, :2], self.segments[:, 2:]])
+        owner = np.concatenate([np.arange(self.count), np.arange(self.count)])
         scale = max(float(np.ptp(ends)), 1.0)
         keys = np.round(ends / (scale * VERTEX_MERGE_TOLERANCE)).astype(np.int64)
-        _, first = np.unique(keys, axis=0, return_index=True)
-        return np.ascontiguousarray(ends[np.sort(first)])
+        _, first, which = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        order = np.argsort(first)
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        out = np.full((len(first), width), -1.0)
+        out[:, :2] = ends[first[order]]
+        filled = np.zeros(len(first), dtype=np.int64)
+        for end, v in enumerate(rank[which.ravel()]):
+            if filled[v] == MAX_SEGMENTS_PER_VERTEX:
+                raise InputError(
+                    f"walls: more than {MAX_SEGMENTS_PER_VERTEX} segments meet at "
+                    f"({out[v, 0]:.6g}, {out[v, 1]:.6g})"
+                )
+            out[v, 2 + filled[v]] = owner[end]
+            filled[v] += 1
+        return np.ascontiguousarray(out)
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,22 @@ def contact_response(
     return f_n, f_t, spring, yielded
 
 
+@kernel
+def _segment_covers(x, y, segments, vertices, v):
+    """True if (x, y) projects strictly inside a segment ending at vertex v (that segment,
+    not the vertex, is the contact), so that a wall is never felt twice."""
+    for k in range(2, vertices.shape[1]):
+        s = int(vertices[v, k])
+        if s < 0:
+            break
+        _, t = point_segment_distance(
+            x, y, segments[s, 0], segments[s, 1], segments[s, 2], segments[s, 3]
+        )
+        if 0.0 < t < 1.0:
+            return True
+    return False
+
+
 @parallel_kernel
 def accumulate_contact_forces(
     position,
@@ -170,8 +186,12 @@ def accumulate_contact_forces(
                     px = segments[f, 0] + t * (segments[f, 2] - segments[f, 0])
                     py = segments[f, 1] + t * (segments[f, 3] - segments[f, 1])
                 else:
-                    px = vertices[f - n_seg, 0]
-                    py = vertices[f - n_seg, 1]
+                    v = f - n_seg
+                    if _segment_covers(xi, yi, segments, vertices, v):
+                        wall_springs[i, a] = 0.0
+                        continue
+                    px = vertices[v, 0]
+                    py = vertices[v, 1]
                 dx = px - xi
                 dy = py - yi
                 dist = math.sqrt(dx * dx + dy * dy)
