@@ -223,6 +223,8 @@ def run(
         _fail(exc.problems)
     except FloedemError as exc:
         _fail(str(exc))
+    except OSError as exc:
+        _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
 
 
 @main.command("show-config")
@@ -260,6 +262,8 @@ def resume(checkpoint: Path, days: float | None, quiet: bool) -> None:
         _fail(exc.problems)
     except FloedemError as exc:
         _fail(str(exc))
+    except OSError as exc:
+        _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
 
 
 main.add_command(plot_command)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
+import typing
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -215,7 +216,7 @@ class Config:
         except StabilityError as exc:
             raise ConfigError([f"time.time_step: {self.time.time_step!r} — {exc}"]) from None
         except InputError as exc:
-            raise ConfigError([f"domain: {exc}"]) from None
+            raise ConfigError([str(exc)]) from None
         return case
 
 
@@ -298,6 +299,22 @@ def _format_errors(section: str, exc: ValidationError) -> list[str]:
     return problems
 
 
+NONE = "none"
+"""A value of "none" unsets an optional key (TOML has no null)."""
+
+
+def _unset_none(model: type[BaseModel], values: dict) -> dict:
+    """Replace "none" by None for the model's optional keys (those that accept None)."""
+    out = dict(values)
+    for key, value in values.items():
+        info = model.model_fields.get(key)
+        if info is None or not (isinstance(value, str) and value.lower() == NONE):
+            continue
+        if type(None) in typing.get_args(info.annotation):
+            out[key] = None
+    return out
+
+
 def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Config:
     """Read, merge over the scenario's defaults, apply overrides and validate a configuration.
 
@@ -314,8 +331,10 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
             data = tomllib.loads(path.read_text())
         except FileNotFoundError:
             raise ConfigError([f"{origin}: no such file"]) from None
-        except tomllib.TOMLDecodeError as exc:
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ConfigError([f"{origin}: not valid TOML: {exc}"]) from None
+        except OSError as exc:
+            raise ConfigError([f"{origin}: cannot be read: {exc.strerror or exc}"]) from None
     for text in overrides:
         keys, value = parse_override(text)
         node = data
@@ -330,6 +349,10 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
         if name not in SECTION_ORDER
     ]
     run = data.get("run", {})
+    if not isinstance(run, dict):
+        raise ConfigError([*problems, f"run: must be a section (a table), got {run!r}"])
+    if not isinstance(run.get("scenario", ""), str):
+        raise ConfigError([f"run.scenario = {run['scenario']!r}: allowed: {', '.join(SCHEMAS)}"])
     if "scenario" not in run:
         raise ConfigError([*problems, f"run.scenario: missing; allowed: {', '.join(SCHEMAS)}"])
     defaults = default_config(run["scenario"], run.get("preset"))
@@ -350,7 +373,7 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
             problems.append(f"{name}: must be a section (a table), got {value!r}")
             continue
         try:
-            sections[name] = model(**value)
+            sections[name] = model(**_unset_none(model, value))
         except ValidationError as exc:
             problems.extend(_format_errors(name, exc))
     if not problems:
@@ -358,6 +381,13 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
             parameters = ModelParameters(**{k: sections[k] for k in PHYSICS_SECTIONS})
         except ValidationError as exc:
             problems.extend(_format_errors("parameters", exc))
+    if not problems and run["scenario"] == "jam":
+        wind = sections["forcing"].wind_speed
+        if wind != 0.0 and parameters.drag.air_drag_coefficient == 0.0:
+            problems.append(
+                f"forcing.wind_speed = {wind}: the jam case has no air drag by default "
+                "(drag.air_drag_coefficient = 0.0); set it too, e.g. 0.0015"
+            )
     if not problems:
         concentration = getattr(sections["domain"], "concentration", None)
         n_max = parameters.ice.max_concentration

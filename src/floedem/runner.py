@@ -35,11 +35,16 @@ def build_simulation(
     out = config.output
     every = TimeInterval(out.interval_hours * 3600.0)
     meta = {**case.metadata, **(metadata or {})}
-    sim.add_writer(NetCDFWriter(out.path, meta, toml, resume_time), every)
+
+    def on_schedule(t: float) -> bool:
+        return every.due(t, 0)
+
+    sim.add_writer(NetCDFWriter(out.path, meta, toml, resume_time, keep=on_schedule), every)
     if out.grid_spacing is not None:
-        sim.add_writer(
-            GriddedWriter(out.grid_file, out.grid_spacing, resume_time=resume_time), every
+        grid_writer = GriddedWriter(
+            out.grid_file, out.grid_spacing, resume_time=resume_time, keep=on_schedule
         )
+        sim.add_writer(grid_writer, every)
     if out.checkpoint_interval_hours is not None:
         sim.add_writer(
             CheckpointWriter(out.checkpoint_file, toml),

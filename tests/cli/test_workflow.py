@@ -241,8 +241,56 @@ def test_ctrl_c_keeps_output_and_resumes_exactly(tmp_path) -> None:
     assert r.exit_code == 0, r.output
     ref = tiny(tmp_path, "ref", days=end)
     assert invoke("run", ref, "--quiet").exit_code == 0
+    # the whole resumed file equals the uninterrupted run's: same records, same bits (the
+    # off-schedule snapshot written at the interruption is dropped on resuming)
     with xr.open_dataset(tmp_path / "ref.nc") as a, xr.open_dataset(out) as b:
-        last_a, last_b = a.isel(time=-1), b.isel(time=-1)
-        assert float(last_a.time) == float(last_b.time) == end * 86400
+        assert float(a.time[-1]) == float(b.time[-1]) == end * 86400
+        assert np.array_equal(a.time.values, b.time.values)
         for name in FIELDS:
-            assert np.array_equal(last_a[name].values, last_b[name].values, equal_nan=True), name
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+    with (
+        xr.open_dataset(tmp_path / "ref_grid.nc") as a,
+        xr.open_dataset(tmp_path / "sig_grid.nc") as b,
+    ):
+        assert np.array_equal(a.time.values, b.time.values)
+        assert np.array_equal(a.thickness.values, b.thickness.values, equal_nan=True)
+
+
+def test_none_unsets_an_optional_key(tmp_path) -> None:
+    cfg = tiny(tmp_path, "nock", days=0.05)
+    r = invoke("run", cfg, "--quiet", "--set", 'output.checkpoint_interval_hours="none"')
+    assert r.exit_code == 0, r.output
+    assert not (tmp_path / "nock.checkpoint.npz").exists()
+    # "none" stays a value where it is one (the tilt mode)
+    config = load_config(cfg, ['forcing.tilt="none"'])
+    assert config.forcing.tilt == "none"
+
+
+@pytest.mark.parametrize(
+    "overrides, words",
+    [
+        (["forcing.tilt_gradient=[1e-6, 0.0]"], "only with tilt = 'gradient'"),
+        (['forcing.tilt="geostrophic"'], "needs a Coriolis parameter"),
+        (["forcing.latitude=40", "forcing.coriolis_parameter=1e-4"], "not both"),
+        (["forcing.wind_speed=10"], "no air drag by default"),
+        (["domain.jitter=300"], "below a quarter of the diameter"),
+        (["contact.elastic_modulus=inf"], "finite number"),
+    ],
+)
+def test_inconsistent_settings_are_refused(tmp_path, overrides, words) -> None:
+    args = [a for o in overrides for a in ("--set", o)]
+    r = invoke("run", tiny(tmp_path), *args)
+    assert r.exit_code == 2 and words in r.output, r.output
+
+
+def test_unreadable_inputs_are_clear_errors(tmp_path) -> None:
+    binary = tmp_path / "x.toml"
+    binary.write_bytes(b"\x89HDF\r\n\x1a\n\x00\x00")
+    r = invoke("run", str(binary))
+    assert r.exit_code == 2 and "not valid TOML" in r.output
+    r = invoke("run", str(tmp_path))
+    assert r.exit_code == 2 and "Traceback" not in r.output
+    np_file = tmp_path / "a.npy"
+    np.save(np_file, np.zeros(3))
+    r = invoke("resume", str(np_file))
+    assert r.exit_code == 2 and "not a floedem checkpoint" in r.output

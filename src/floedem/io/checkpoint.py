@@ -71,12 +71,15 @@ def read_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
     """The arrays of a checkpoint; a clear error if the file is missing or not a checkpoint."""
     path = Path(path)
     try:
-        with np.load(path, allow_pickle=False) as f:
-            data = {k: f[k] for k in f.files}
+        loaded = np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise InputError(f"checkpoint {path}: no such file") from None
     except (OSError, ValueError) as exc:
         raise InputError(f"checkpoint {path}: not a readable floedem checkpoint ({exc})") from None
+    if not isinstance(loaded, np.lib.npyio.NpzFile):
+        raise InputError(f"checkpoint {path}: not a floedem checkpoint (not an .npz archive)")
+    with loaded as f:
+        data = {k: f[k] for k in f.files}
     if int(data.get("format_version", -1)) != FORMAT_VERSION:
         raise InputError(f"checkpoint {path}: not a floedem checkpoint (format version missing)")
     return data

@@ -41,19 +41,27 @@ class GriddedWriter:
         spacing: float,
         kernel_radius: float | None = None,
         resume_time: float | None = None,
+        keep=None,
     ) -> None:
         self.path = Path(path)
         self.spacing = spacing
         self.kernel_radius = kernel_radius
         self.resume_time = resume_time
+        self.keep = keep
         self._ds: netCDF4.Dataset | None = None
         self._last = math.nan
 
     def open(self, simulation: Simulation) -> None:
-        self.grid = grid_for(simulation, self.spacing)
+        previous = _previous_grid(self.path) if self.resume_time is not None else None
+        if previous is not None:  # a resumed run keeps the grid and kernel it started with
+            self.grid, self.kernel_radius = previous
+        else:
+            self.grid = grid_for(simulation, self.spacing)
         if self.kernel_radius is None:
             self.kernel_radius = float(simulation.model.state.diameter.max())
         kept = _records_before(self.path, self.resume_time)
+        if self.keep is not None:
+            kept = [r for r in kept if self.keep(r[0])]
         ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
         ds.createDimension("time", None)
         ds.createDimension("y", self.grid.ny)
@@ -131,3 +139,16 @@ def _records_before(path: Path, time: float | None):
     with xr.open_dataset(path) as ds:
         keep = ds.where(ds.time <= time + 1e-9, drop=True).load()
     return [(float(t), keep.sel(time=t).drop_vars("time")) for t in keep.time.values]
+
+
+def _previous_grid(path: Path) -> tuple[RegularGrid, float] | None:
+    """The grid and kernel radius of an existing gridded file, if there is one."""
+    if not path.exists():
+        return None
+    with netCDF4.Dataset(path) as ds:
+        x, y = np.asarray(ds["x"][:]), np.asarray(ds["y"][:])
+        spacing = float(ds.grid_spacing)
+        radius = float(ds.kernel_radius)
+    dx = float(x[1] - x[0]) if len(x) > 1 else spacing
+    dy = float(y[1] - y[0]) if len(y) > 1 else spacing
+    return RegularGrid(float(x[0]), float(y[0]), dx, dy, len(x), len(y)), radius

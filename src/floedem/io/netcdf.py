@@ -64,6 +64,9 @@ class NetCDFWriter:
         config_toml: the run's resolved configuration, stored as the ``config`` attribute.
         resume_time: when resuming a run, keep the records of the existing file up to this
             time (s) and continue after them.
+        keep: when resuming, which of those records to keep (default all), e.g. only those on
+            the output schedule, so that an off-schedule record written when the run was
+            interrupted is dropped and the resumed file equals an uninterrupted run's.
     """
 
     def __init__(
@@ -72,17 +75,21 @@ class NetCDFWriter:
         metadata: dict | None = None,
         config_toml: str | None = None,
         resume_time: float | None = None,
+        keep=None,
     ) -> None:
         self.path = Path(path)
         self.metadata = dict(metadata or {})
         self.config_toml = config_toml
         self.resume_time = resume_time
+        self.keep = keep
         self._ds: netCDF4.Dataset | None = None
         self._last_time = math.nan
 
     def open(self, simulation: Simulation) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         kept = _records_before(self.path, self.resume_time)
+        if self.keep is not None:
+            kept = [r for r in kept if self.keep(float(r["time"]))]
         ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
         n = simulation.model.state.size
         ds.createDimension("time", None)

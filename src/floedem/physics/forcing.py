@@ -193,8 +193,9 @@ class VortexField(Field):
 class FunctionField(Field):
     """Any user function ``func(x, y, t) -> (u, v)`` over arrays (m, m, s -> m/s).
 
-    The function is sampled at the particle positions from Python every ``refresh_interval``
-    seconds of simulated time (default: every step), and held fixed in between.
+    The function is sampled at the particle positions from Python at the start of every batch
+    of steps; a :class:`~floedem.simulation.Simulation` cuts batches so that this happens at
+    least every ``refresh_interval`` seconds of simulated time (default 0: every step).
     """
 
     kind = FIELD_SAMPLED

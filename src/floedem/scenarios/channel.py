@@ -217,6 +217,18 @@ def channel(
         dt = PAPER_TIME_STEP
     if days <= 0 or not math.isfinite(days):
         raise InputError(f"days: {days!r}; must be > 0")
+    description = spec["description"]
+    changes = [
+        f"{label} = {used:g}"
+        for label, used, preset_value in (
+            ("C_a", parameters.drag.air_drag_coefficient, spec["air_drag_coefficient"]),
+            ("bell mouth", geometry.bell_mouth_length, spec["bell_mouth_length"]),
+            ("narrow section", geometry.narrow_length, spec["narrow_length"]),
+        )
+        if used != preset_value
+    ]
+    if changes:
+        description += "; changed: " + ", ".join(changes)
     return Scenario(
         name="channel",
         model=model,
@@ -226,7 +238,7 @@ def channel(
         metadata={
             "scenario": "channel",
             "preset": preset,
-            "preset_description": spec["description"],
+            "preset_description": description,
             "bell_mouth_length_m": geometry.bell_mouth_length,
             "narrow_length_m": geometry.narrow_length,
             "boom_x_m": geometry.boom_position,

@@ -79,7 +79,9 @@ class Scenario:
 class Settings(BaseModel):
     """Base of the scenario settings: unknown keys are errors, values are validated."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False
+    )
 
 
 class WallSpec(Settings):
@@ -118,12 +120,24 @@ class IceCover(Settings):
         "square", description="Particle lattice: 'square' (the paper's) or 'hexagonal'."
     )
     jitter: float = Field(
-        0.0, ge=0, description="Random displacement of each particle, at most this (m)."
+        0.0,
+        ge=0,
+        description="Random displacement of each particle, at most this (m); the lattice "
+        "spacing is one diameter, so jitter makes neighbours overlap (and yield) at the start.",
     )
     seed: int = Field(0, description="Seed of the random jitter.")
     extra_walls: list[WallSpec] = Field(
         default_factory=list, description="Extra walls (islands, structures) added to the case."
     )
+
+    @model_validator(mode="after")
+    def _jitter_small(self) -> IceCover:
+        if self.jitter >= 0.25 * self.diameter:
+            raise ValueError(
+                f"jitter = {self.jitter} m must be below a quarter of the diameter "
+                f"({0.25 * self.diameter} m)"
+            )
+        return self
 
     def add_extra_walls(self, walls: Walls) -> Walls:
         """Add the extra walls to ``walls``."""
@@ -150,6 +164,24 @@ class CommonForcing(Settings):
     tilt_gradient: tuple[float, float] = Field(
         (0.0, 0.0), description="Surface slope (d xi/dx, d xi/dy) (-) for tilt = 'gradient'."
     )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CommonForcing:
+        if self.latitude is not None and self.coriolis_parameter != 0.0:
+            raise ValueError(
+                "give either latitude or coriolis_parameter, not both (latitude sets f)"
+            )
+        if self.tilt != "gradient" and tuple(self.tilt_gradient) != (0.0, 0.0):
+            raise ValueError(
+                f"tilt_gradient = {tuple(self.tilt_gradient)} is used only with "
+                f"tilt = 'gradient' (tilt = {self.tilt!r})"
+            )
+        if self.tilt == "geostrophic" and self.coriolis() == 0.0:
+            raise ValueError(
+                "tilt = 'geostrophic' needs a Coriolis parameter: set latitude or "
+                "coriolis_parameter (with f = 0 there is no geostrophic tilt)"
+            )
+        return self
 
     def coriolis(self) -> float:
         """The Coriolis parameter f (1/s) these settings give."""
