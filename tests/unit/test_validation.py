@@ -74,7 +74,7 @@ def test_restitution_outside_unit_interval(value: float) -> None:
         ContactParameters(restitution=value)
     text = str(err.value)
     assert "restitution" in text
-    assert "greater than 0" in text or "less than or equal to 1" in text
+    assert any(w in text for w in ("greater than 0", "less than or equal to 1", "finite number"))
 
 
 def test_parameter_dict_errors_become_input_errors() -> None:
