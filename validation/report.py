@@ -111,7 +111,9 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
         + (f"{t_steady:.2f} d |" if math.isfinite(t_steady) else f"not by {t[-1]:.1f} d |"),
         f"| concentration, ice edge to boom (end of run) | 80% to 100% | "
         f"{100 * n_prof[0]:.0f}% to {100 * n_prof[-1]:.0f}% |",
-        f"| largest thickness (end of run) | about 1.4 m | {h_max:.2f} m |",
+        f"| largest thickness of the along-channel profile (end of run) | about 1.4 m | "
+        f"{np.nanmax(h_prof):.2f} m |",
+        f"| largest thickness of one particle (end of run) | - | {h_max:.2f} m |",
         f"| mass drift (particles + left), max relative | - | {mass_drift(ds):.1e} |",
         "",
         theory["text"],
@@ -156,6 +158,7 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
     lines += [f"![{f}]({f})" for f in figs] + [""]
     summary = {
         "h_eq": theory["h_eq"],
+        "h_profile": float(np.nanmax(h_prof)),
         "t_bell": t_bell,
         "t_boom": t_boom,
         "t_steady": t_steady,
@@ -219,7 +222,7 @@ def compare_presets(summaries: dict) -> list[str]:
     """Which channel preset is closer to the paper's numbers, and by how much."""
     if len(summaries) < 2:
         return []
-    paper = {"t_steady": 11.9, "h_max": 1.4, "n_edge": 0.8, "h_eq": math.nan}
+    paper = {"t_steady": 11.9, "h_profile": 1.4, "h_max": math.nan, "n_edge": 0.8, "h_eq": math.nan}
     lines = [
         "### Which channel preset reproduces the paper",
         "",
@@ -228,7 +231,8 @@ def compare_presets(summaries: dict) -> list[str]:
     ]
     labels = {
         "t_steady": "steady state (d)",
-        "h_max": "largest thickness (m)",
+        "h_profile": "largest thickness of the profile (m)",
+        "h_max": "largest thickness of one particle (m)",
         "n_edge": "concentration at the ice edge",
         "h_eq": "jam theory h_eq for the narrow section (m)",
     }
@@ -244,17 +248,52 @@ def compare_presets(summaries: dict) -> list[str]:
         ref = f"{100 * paper[key]:.0f}%" if key == "n_edge" else f"{paper[key]}"
         ref = "-" if ref == "nan" else ref
         lines.append(f"| {label} | {ref} | " + " | ".join(cells) + " |")
-    h_err = {k: abs(s["h_max"] / paper["h_max"] - 1) for k, s in summaries.items()}
+    h_err = {k: abs(s["h_profile"] / paper["h_profile"] - 1) for k, s in summaries.items()}
     best = min(h_err, key=h_err.get)
     lines += [
         "",
-        f"Closest in largest thickness: `{best}` ({100 * h_err[best]:.0f}% from the "
+        f"Closest in the largest thickness of the profile: `{best}` ({100 * h_err[best]:.0f}% "
+        "from the "
         f"paper's 1.4 m; the other: "
         + ", ".join(f"`{k}` {100 * v:.0f}%" for k, v in h_err.items() if k != best)
         + ").",
         "",
     ]
     return lines
+
+
+def differences_section(summaries: dict) -> list[str]:
+    """Where floedem differs from the paper, and why (numbers from the runs above)."""
+    if not summaries:
+        return []
+    rows = []
+    for name, s in summaries.items():
+        rows.append(
+            f"`{name}` front times {s['t_bell']:.2f} d and {s['t_boom']:.2f} d (calibrated to "
+            f"2.1 d and 4.5 d), largest profile thickness {s['h_profile']:.2f} m, jam theory's "
+            f"h_eq {s['h_eq']:.2f} m"
+        )
+    return [
+        "### Where floedem differs from the paper, and why",
+        "",
+        "- The channel layout (Fig. 3a) is missing from the paper, and so are the lengths of the "
+        "bell mouth and the narrow section. floedem calibrates them to the paper's front times, "
+        "so those two times agree by construction: " + "; ".join(rows) + ".",
+        "- The concentration at the ice edge: the whole pack drifts into the bell mouth, whose "
+        "width halves, so by the time the jam forms the ice everywhere has been compressed to "
+        "about N_max; the paper's 80% at the steady ice edge is not reproduced by either preset.",
+        "- The thickness: with the printed C_a = 0.015 the ice is driven about twice as fast and "
+        "the stress on the jam is about five times larger than with C_a = 0.0015, and the jam "
+        "ridges far beyond the paper's 1.4 m. Jam theory, with the lateral stress ratio measured "
+        "in floedem's own jam run, predicts the thicknesses floedem reaches, not 1.4 m: the "
+        "paper's value is below what a Mohr-Coulomb jam of this strength can hold against these "
+        "stresses, for either reading of C_a.",
+        "- The time step: the paper's 1.83 s is coarser than T_bc/10 from the start, and once "
+        "ridged ice is thick enough it is above the stability limit of one contact (next "
+        "section). floedem's runs use the automatic T_bc/20 of Eq. (10), recomputed as the ice "
+        "thickens.",
+        "",
+    ]
 
 
 def paper_dt_section() -> list[str]:
@@ -452,6 +491,7 @@ def main() -> None:
                 section, summaries[name] = channel_section(name, ds.load())
             lines += section
     lines += compare_presets(summaries)
+    lines += differences_section(summaries)
     lines += paper_dt_section()
     path = OUTPUT / "vortex.nc"
     if path.exists():
