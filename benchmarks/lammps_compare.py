@@ -6,8 +6,11 @@
 LAMMPS (``lammps[mpi]`` from PyPI, with MPICH) is installed into its own virtual environment
 under $FLOEDEM_BENCH_WORK (default: ~/.cache/floedem-bench); where it cannot be installed the
 LAMMPS half is skipped with a message. The deck is benchmarks/lammps/in.compaction. LAMMPS with
-2 MPI ranks is compared with floedem on 2 threads. Prints one line per run and the ratio
-floedem / LAMMPS of ns per particle-step (below 1: floedem is faster).
+2 MPI ranks is compared with floedem on 2 threads. floedem runs twice: elastic (plasticity off,
+the physics LAMMPS has; the pack jams with about 3.4 contacts per particle) and plastic (the
+model's own law; yielding particles shrink, so far fewer stay in contact). Prints one line per
+size and worker count with the ratios floedem / LAMMPS of ns per particle-step (below 1:
+floedem is faster).
 """
 
 from __future__ import annotations
@@ -95,15 +98,12 @@ def run_lammps(lmp: Path, mpiexec: Path, size: str, ranks: int, steps: int) -> d
     return {"seconds": seconds, "ns": 1e9 * seconds / (atoms * nsteps), "atoms": atoms}
 
 
-def run_floedem(size: str, threads: int, steps: int) -> dict:
+def run_floedem(size: str, threads: int, steps: int, elastic: bool) -> dict:
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
-    out = subprocess.run(
-        [sys.executable, str(HERE / "throughput.py"), "--one", size, str(steps), "cells"],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
-    )
+    cmd = [sys.executable, str(HERE / "throughput.py"), "--one", size, str(steps), "cells"]
+    if elastic:
+        cmd.append("--elastic")
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -118,17 +118,22 @@ def main() -> None:
     print(f"# {os.cpu_count()} cores; deck {DECK.name}; {args.steps} steps per run")
     for size in args.sizes:
         for workers in args.workers:
-            ours = run_floedem(size, workers, args.steps)
+            elastic = run_floedem(size, workers, args.steps, True)
+            plastic = run_floedem(size, workers, args.steps, False)
             line = (
-                f"size={size} N={ours['particles']} workers={workers} "
-                f"floedem_ns={ours['ns_per_particle_step']:.1f}"
+                f"size={size} N={elastic['particles']} workers={workers} "
+                f"floedem_elastic_ns={elastic['ns_per_particle_step']:.1f} "
+                f"(contacts/particle {elastic['contacts_per_particle']:.2f}) "
+                f"floedem_plastic_ns={plastic['ns_per_particle_step']:.1f} "
+                f"(contacts/particle {plastic['contacts_per_particle']:.2f})"
             )
             if binaries is not None:
                 theirs = run_lammps(*binaries, size, workers, args.steps)
                 if theirs is not None:
                     line += (
-                        f" lammps_ns={theirs['ns']:.1f} (N={theirs['atoms']}) "
-                        f"ratio={ours['ns_per_particle_step'] / theirs['ns']:.2f}"
+                        f" lammps_ns={theirs['ns']:.1f} (N={theirs['atoms']}) ratio_elastic="
+                        f"{elastic['ns_per_particle_step'] / theirs['ns']:.2f} ratio_plastic="
+                        f"{plastic['ns_per_particle_step'] / theirs['ns']:.2f}"
                     )
             print(line, flush=True)
 

@@ -31,7 +31,7 @@ DIAMETER = 1000.0
 TIME_STEP = 0.982
 
 
-def build(rows: int, search: str = "cells"):
+def build(rows: int, search: str = "cells", elastic: bool = False):
     """The benchmark model: a hexagonal pack in a box, wind and current along +x."""
     import numpy as np
 
@@ -41,6 +41,7 @@ def build(rows: int, search: str = "cells"):
         Model,
         ModelParameters,
         ParticleState,
+        PlasticityParameters,
         UniformField,
         Walls,
     )
@@ -62,6 +63,7 @@ def build(rows: int, search: str = "cells"):
     state = ParticleState.from_floes(pos, DIAMETER, 1.0, 0.2)
     params = ModelParameters(
         contact=ContactParameters(restitution=0.4, friction_coefficient=0.5),
+        plasticity=PlasticityParameters(enabled=not elastic),
         drag=DragParameters(air_drag_coefficient=0.0015),
     )
     return Model(
@@ -90,14 +92,14 @@ def model_bytes(model) -> int:
     return sum(a.nbytes for a in arrays)
 
 
-def measure(size: str, steps: int, search: str) -> dict:
+def measure(size: str, steps: int, search: str, elastic: bool = False) -> dict:
     """Run one size in this process and return its figures."""
     import resource
 
     import numba
 
-    build(4, search).step(10, TIME_STEP)  # compile (or load the cache) outside the timing
-    model = build(SIZES[size], search)
+    build(4, search, elastic).step(10, TIME_STEP)  # compile (or load the cache) before timing
+    model = build(SIZES[size], search, elastic)
     n = model.state.size
     quarters = []
     rebuilds0 = model.contacts.rebuilds
@@ -114,6 +116,7 @@ def measure(size: str, steps: int, search: str) -> dict:
         "steps": 4 * (steps // 4),
         "threads": numba.get_num_threads(),
         "search": search,
+        "plasticity": not elastic,
         "seconds": wall,
         "ns_per_particle_step": 1e9 * wall / (n * 4 * (steps // 4)),
         "quarters_ns": [round(q, 1) for q in quarters],
@@ -134,11 +137,14 @@ def main() -> None:
         "--direct", action="store_true", help="also time the direct O(N^2) search (5k and 20k only)"
     )
     parser.add_argument(
+        "--elastic", action="store_true", help="plasticity off: the elastic contacts LAMMPS has"
+    )
+    parser.add_argument(
         "--one", nargs=3, metavar=("SIZE", "STEPS", "SEARCH"), help=argparse.SUPPRESS
     )
     args = parser.parse_args()
     if args.one:
-        print(json.dumps(measure(args.one[0], int(args.one[1]), args.one[2])))
+        print(json.dumps(measure(args.one[0], int(args.one[1]), args.one[2], args.elastic)))
         return
     runs = [(s, t, "cells") for s in args.sizes for t in args.threads]
     if args.direct:
@@ -147,7 +153,8 @@ def main() -> None:
     for size, threads, search in runs:
         env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
         out = subprocess.run(
-            [sys.executable, __file__, "--one", size, str(args.steps), search],
+            [sys.executable, __file__, "--one", size, str(args.steps), search]
+            + (["--elastic"] if args.elastic else []),
             env=env,
             capture_output=True,
             text=True,
@@ -159,7 +166,8 @@ def main() -> None:
         r = json.loads(out.stdout.strip().splitlines()[-1])
         print(
             f"floedem size={r['size']} N={r['particles']} threads={r['threads']} "
-            f"search={r['search']} steps={r['steps']} seconds={r['seconds']:.2f} "
+            f"search={r['search']} plasticity={r['plasticity']} steps={r['steps']} "
+            f"seconds={r['seconds']:.2f} "
             f"ns_per_particle_step={r['ns_per_particle_step']:.1f} "
             f"quarters_ns={r['quarters_ns']} "
             f"contacts_per_particle={r['contacts_per_particle']:.2f} "
