@@ -158,6 +158,9 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
     lines += [f"![{f}]({f})" for f in figs] + [""]
     summary = {
         "h_eq": theory["h_eq"],
+        "h_far": theory["h_far"],
+        "jam_length": theory["jam_length"],
+        "approach": theory["approach"],
         "h_profile": float(np.nanmax(h_prof)),
         "t_bell": t_bell,
         "t_boom": t_boom,
@@ -193,7 +196,13 @@ def channel_jam_theory(ds: xr.Dataset, bell_end: float, boom: float) -> dict:
     stopped = np.isfinite(x) & (x > bell_end) & (np.abs(u) < 0.01)
     k0 = lateral_ratio_from_jam()
     if stopped.sum() < 10 or k0 is None:
-        return {"h_eq": math.nan, "text": "Jam theory: no stopped ice in the narrow section."}
+        return {
+            "h_eq": math.nan,
+            "text": "Jam theory: no stopped ice in the narrow section.",
+            "h_far": math.nan,
+            "jam_length": math.nan,
+            "approach": math.nan,
+        }
     width = 2.0 * float(np.abs(ds.wall_segments.values[:, [1, 3]]).min())
     area = 0.25 * math.pi * d[stopped] ** 2
     rel_a, rel_w = wind - u[stopped], current - u[stopped]
@@ -215,7 +224,14 @@ def channel_jam_theory(ds: xr.Dataset, bell_end: float, boom: float) -> dict:
         f"h_eq = {h_eq:.2f} m; floedem's mean particle thickness over the downstream half of "
         f"the stopped ice: {h[far].mean():.2f} m."
     )
-    return {"h_eq": h_eq, "text": text}
+    approach = width / (2.0 * params.contact.friction_coefficient * k0)
+    return {
+        "h_eq": h_eq,
+        "text": text,
+        "h_far": float(h[far].mean()),
+        "jam_length": float(boom - xs.min()),
+        "approach": approach,
+    }
 
 
 def compare_presets(summaries: dict) -> list[str]:
@@ -283,11 +299,17 @@ def differences_section(summaries: dict) -> list[str]:
         "width halves, so by the time the jam forms the ice everywhere has been compressed to "
         "about N_max; the paper's 80% at the steady ice edge is not reproduced by either preset.",
         "- The thickness: with the printed C_a = 0.015 the ice is driven about twice as fast and "
-        "the stress on the jam is about five times larger than with C_a = 0.0015, and the jam "
-        "ridges far beyond the paper's 1.4 m. Jam theory, with the lateral stress ratio measured "
-        "in floedem's own jam run, predicts the thicknesses floedem reaches, not 1.4 m: the "
-        "paper's value is below what a Mohr-Coulomb jam of this strength can hold against these "
-        "stresses, for either reading of C_a.",
+        "the stress on the stopped ice is about five times larger than with C_a = 0.0015, and "
+        "the jam ridges far beyond the paper's 1.4 m. Jam theory with bank friction (k_0 "
+        "measured in floedem's own jam run) gives more than 1.4 m for either reading of C_a: "
+        + "; ".join(
+            f"`{k}`: h_eq = {s['h_eq']:.2f} m, floedem {s['h_far']:.2f} m over the downstream "
+            f"half of a jam {s['jam_length'] / 1e3:.0f} km long (theory's approach length "
+            f"B/(2 mu k_0) = {s['approach'] / 1e3:.0f} km)"
+            for k, s in summaries.items()
+        )
+        + ". A jam shorter than the approach length has not yet reached h_eq. The paper's "
+        "1.4 m is thinner than a Mohr-Coulomb jam of this strength holds against these stresses.",
         "- The time step: the paper's 1.83 s is coarser than T_bc/10 from the start, and once "
         "ridged ice is thick enough it is above the stability limit of one contact (next "
         "section). floedem's runs use the automatic T_bc/20 of Eq. (10), recomputed as the ice "
@@ -473,13 +495,13 @@ def main() -> None:
         "",
         "## Runs",
         "",
-        "| case | particles | steps | dt (s) | wall time | ns per particle-step |",
-        "|---|---|---|---|---|---|",
+        "| case | particles | steps | dt (s) | threads | wall time | ns per particle-step |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, r in runs.items():
         lines.append(
             f"| {name} | {r['particles']:,} | {r['steps']:,} | {r['dt_min']:.3g}-"
-            f"{r['dt_max']:.3g} | {r['wall_seconds'] / 60:.1f} min | "
+            f"{r['dt_max']:.3g} | {r['threads']} | {r['wall_seconds'] / 60:.1f} min | "
             f"{r['ns_per_particle_step']:.0f} |"
         )
     lines += ["", "## Results", ""]
