@@ -99,6 +99,21 @@ class ParticleState:
             thickness=thickness,
         )
 
+    def output_fields(self) -> dict[str, np.ndarray]:
+        """Per-particle output fields (x, y, u, v, diameter, concentration, thickness, mass),
+        NaN for particles that have left the model."""
+        fields = {
+            "x": self.position[:, 0],
+            "y": self.position[:, 1],
+            "u": self.velocity[:, 0],
+            "v": self.velocity[:, 1],
+            "diameter": self.diameter,
+            "concentration": self.concentration,
+            "thickness": self.thickness,
+            "mass": self.mass,
+        }
+        return {k: np.where(self.active, v, np.nan) for k, v in fields.items()}
+
     def copy(self) -> ParticleState:
         """A deep copy."""
         return ParticleState(

@@ -576,20 +576,7 @@ def _as_snapshot(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], An
         time = source["time"] if "time" in source.coords or "time" in source else None
         return arrays, dict(source.attrs), time
     if hasattr(source, "position") and hasattr(source, "diameter"):  # a ParticleState
-        active = np.asarray(source.active, dtype=bool)
-        arrays = {
-            "x": source.position[:, 0],
-            "y": source.position[:, 1],
-            "u": source.velocity[:, 0],
-            "v": source.velocity[:, 1],
-            "diameter": source.diameter,
-            "concentration": source.concentration,
-            "thickness": source.thickness,
-            "mass": source.mass,
-        }
-        arrays = {k: np.where(active, np.asarray(v, dtype=np.float64), np.nan)
-                  for k, v in arrays.items()}  # fmt: skip
-        return arrays, {}, None
+        return source.output_fields(), {}, None
     if isinstance(source, Mapping):
         missing = [name for name in _REQUIRED if name not in source]
         if missing:

@@ -85,19 +85,8 @@ class GriddedWriter:
             self._append(record)
 
     def _fields(self, simulation: Simulation):
-        state = simulation.model.state
-        a = state.active
-        snapshot = {
-            "x": state.position[a, 0],
-            "y": state.position[a, 1],
-            "u": state.velocity[a, 0],
-            "v": state.velocity[a, 1],
-            "diameter": state.diameter[a],
-            "concentration": state.concentration[a],
-            "thickness": state.thickness[a],
-            "mass": state.mass[a],
-        }
-        gridded = grid_snapshot(snapshot, self.grid, self.kernel_radius)
+        # particles that have left are NaN in output_fields, and the gridding skips them
+        gridded = grid_snapshot(simulation.model.state, self.grid, self.kernel_radius)
         return simulation.clock.time, gridded
 
     def _append(self, record) -> None:

@@ -37,24 +37,6 @@ PARTICLE_VARIABLES = {
 }
 
 
-def _snapshot(simulation: Simulation) -> dict[str, np.ndarray]:
-    s = simulation.model.state
-    values = {
-        "x": s.position[:, 0],
-        "y": s.position[:, 1],
-        "u": s.velocity[:, 0],
-        "v": s.velocity[:, 1],
-        "diameter": s.diameter,
-        "concentration": s.concentration,
-        "thickness": s.thickness,
-        "mass": s.mass,
-    }
-    gone = ~s.active
-    if gone.any():
-        values = {k: np.where(gone, np.nan, v) for k, v in values.items()}
-    return values
-
-
 class NetCDFWriter:
     """Append particle snapshots to ``path``; every snapshot is flushed to disk when written.
 
@@ -180,7 +162,7 @@ class NetCDFWriter:
             raise RuntimeError("NetCDFWriter.write called before open")
         k = len(ds.dimensions["time"])
         ds["time"][k] = simulation.clock.time
-        for name, values in _snapshot(simulation).items():
+        for name, values in simulation.model.state.output_fields().items():
             ds[name][k, :] = values
         ds["step"][k] = simulation.clock.iteration
         ds["time_step"][k] = simulation.statistics.dt_last
