@@ -27,6 +27,7 @@ from floedem.physics.timestep import (
     binary_contact_time,
     stability_limit,
 )
+from floedem.projection import MapProjection
 from floedem.state import ParticleState
 
 DEFAULT_SKIN_FRACTION = 0.1
@@ -63,6 +64,8 @@ class Model:
             both of the paper's cases.
         search: "cells" (cell list, O(N)) or "direct" (the paper's O(N^2) search).
         skin: Verlet skin (m); default 0.1 of the largest diameter.
+        projection: ties the model plane to longitude/latitude (real seas); None for the
+            idealised cases.
     """
 
     def __init__(
@@ -77,6 +80,7 @@ class Model:
         coriolis: float | np.ndarray = 0.0,
         search: str = "cells",
         skin: float | None = None,
+        projection: MapProjection | None = None,
     ) -> None:
         if parameters is None:
             parameters = ModelParameters()
@@ -86,6 +90,7 @@ class Model:
             except ValidationError as exc:
                 raise InputError(str(exc)) from None
         self.parameters = parameters
+        self.projection = projection
         self.constants = kernel_constants(parameters)
         if state.size == 0:
             raise InputError("state: the model needs at least one particle")
@@ -324,4 +329,5 @@ class Model:
             "wall_segments": int(self.walls.count),
             "open_boundaries": len(self.open_boundaries),
             "particles": int(self.state.size),
+            "projection": None if self.projection is None else self.projection.describe(),
         }
