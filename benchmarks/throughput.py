@@ -99,6 +99,7 @@ def measure(size: str, steps: int, search: str, elastic: bool = False) -> dict:
     import numba
 
     build(4, search, elastic).step(10, TIME_STEP)  # compile (or load the cache) before timing
+    baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     model = build(SIZES[size], search, elastic)
     n = model.state.size
     quarters = []
@@ -124,6 +125,8 @@ def measure(size: str, steps: int, search: str, elastic: bool = False) -> dict:
         "rebuilds": model.contacts.rebuilds - rebuilds0,
         "array_bytes_per_particle": model_bytes(model) / n,
         "peak_rss_bytes_per_particle": peak / n,
+        "baseline_rss_bytes": baseline,
+        "added_rss_bytes_per_particle": (peak - baseline) / n,
         "shrunk_particles": int((model.state.diameter < DIAMETER).sum()),
     }
 
@@ -173,6 +176,8 @@ def main() -> None:
             f"contacts_per_particle={r['contacts_per_particle']:.2f} "
             f"rebuilds={r['rebuilds']} array_B_per_particle={r['array_bytes_per_particle']:.0f} "
             f"peak_rss_B_per_particle={r['peak_rss_bytes_per_particle']:.0f} "
+            f"(interpreter and compiled code {r['baseline_rss_bytes'] / 2**20:.0f} MiB, "
+            f"added by the run {r['added_rss_bytes_per_particle']:.0f} B) "
             f"shrunk={r['shrunk_particles']}",
             flush=True,
         )

@@ -135,7 +135,8 @@ def accumulate_contact_forces(
             for a in range(counts[i]):
                 j = partners[i, a]
                 if not active[j]:
-                    springs[i, a] = 0.0
+                    if springs[i, a] != 0.0:  # a contact that ended; skip the write otherwise
+                        springs[i, a] = 0.0
                     continue
                 dx = position[j, 0] - xi
                 dy = position[j, 1] - yi
@@ -143,12 +144,14 @@ def accumulate_contact_forces(
                 reach = ri + rj
                 d2 = dx * dx + dy * dy
                 if d2 >= reach * reach or d2 == 0.0:  # most partners do not touch: no sqrt
-                    springs[i, a] = 0.0
+                    if springs[i, a] != 0.0:  # a contact that ended; skip the write otherwise
+                        springs[i, a] = 0.0
                     continue
                 dist = math.sqrt(d2)
                 overlap = reach - dist
                 if overlap <= 0.0:
-                    springs[i, a] = 0.0
+                    if springs[i, a] != 0.0:  # a contact that ended; skip the write otherwise
+                        springs[i, a] = 0.0
                     continue
                 nx = dx / dist
                 ny = dy / dist

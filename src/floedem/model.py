@@ -119,8 +119,9 @@ class Model:
             raise InputError(f"skin: {skin!r}; must be a finite length > 0 m")
         self.contacts = ContactLists(state.size, skin, search)
         self._work = work_arrays(state.size)
-        self._wind_samples = np.zeros((state.size, 2))
-        self._current_samples = np.zeros((state.size, 2))
+        # per-particle samples only for fields sampled from Python (one row for the others)
+        self._wind_samples = _sample_array(self.wind, state.size)
+        self._current_samples = _sample_array(self.current, state.size)
         self.rebuild()
 
     # ------------------------------------------------------------------ kernels' arguments --
@@ -331,3 +332,8 @@ class Model:
             "particles": int(self.state.size),
             "projection": None if self.projection is None else self.projection.describe(),
         }
+
+
+def _sample_array(field: Field, n: int) -> np.ndarray:
+    """Space for a field's samples at the particles: (n, 2) if sampled from Python, else (1, 2)."""
+    return np.zeros((n if field.refresh_interval is not None else 1, 2))

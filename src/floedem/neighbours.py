@@ -67,8 +67,8 @@ def cell_grid(position, diameter, active, skin):
 def sort_into_cells(position, active, x0, y0, size, nx, ny):
     """Counting sort of active particles by cell: (cell_start, cell_members), stable in index."""
     n = len(active)
-    cell_of = np.empty(n, dtype=np.int64)
-    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    cell_of = np.empty(n, dtype=np.int32)
+    start = np.zeros(nx * ny + 1, dtype=np.int32)
     for i in range(n):
         if active[i]:
             cx = min(int((position[i, 0] - x0) / size), nx - 1)
@@ -81,7 +81,7 @@ def sort_into_cells(position, active, x0, y0, size, nx, ny):
     for c in range(nx * ny):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
-    members = np.empty(start[-1], dtype=np.int64)
+    members = np.empty(start[-1], dtype=np.int32)
     for i in range(n):
         c = cell_of[i]
         if c >= 0:
@@ -203,17 +203,24 @@ def wall_features_near(position, diameter, active, skin, segments, vertices, fea
 
 
 @parallel_kernel
-def carry_springs(old_rows, old_counts, old_springs, new_rows, new_counts, new_springs):
-    """Copy each contact's tangential spring from the old rows to the new ones (0 if new)."""
+def carry_springs(old_rows, old_counts, springs, new_rows, new_counts):
+    """Move each contact's tangential spring from its old slot to its slot in the new row.
+
+    In place: ``springs`` holds the old rows' springs on entry and the new rows' on return
+    (0 for a partner that is new), so no second spring array is needed.
+    """
+    width = springs.shape[1]
     for i in numba.prange(len(new_counts)):
-        for a in range(new_counts[i]):
-            j = new_rows[i, a]
-            value = 0.0
-            for b in range(old_counts[i]):
-                if old_rows[i, b] == j:
-                    value = old_springs[i, b]
+        count = np.int64(new_counts[i])
+        moved = np.zeros(count)
+        for a in range(count):
+            j = np.int64(new_rows[i, a])
+            for b in range(np.int64(old_counts[i])):
+                if np.int64(old_rows[i, b]) == j:
+                    moved[a] = springs[i, b]
                     break
-            new_springs[i, a] = value
+        for a in range(width):
+            springs[i, a] = moved[a] if a < count else 0.0
 
 
 @kernel
@@ -231,12 +238,13 @@ def rebuild_lists(
 ):
     """Rebuild partner and wall rows in place, carrying springs over.
 
-    ``lists`` and ``scratch`` are tuples (partners, counts, springs, wall_features, wall_counts,
-    wall_springs). Returns (done, longest partner row, longest wall row); on overflow nothing is
+    ``lists`` is the tuple (partners, counts, springs, wall_features, wall_counts,
+    wall_springs), ``scratch`` the rows under construction (partners, counts, wall_features,
+    wall_counts). Returns (done, longest partner row, longest wall row); on overflow nothing is
     changed and done is False, so that the caller can grow the rows and try again.
     """
     partners, counts, springs, features, wall_counts, wall_springs = lists
-    s_partners, s_counts, s_springs, s_features, s_wall_counts, s_wall_springs = scratch
+    s_partners, s_counts, s_features, s_wall_counts = scratch
     if method == SEARCH_DIRECT:
         longest = partners_by_direct_search(position, diameter, active, skin, s_partners, s_counts)
     else:
@@ -246,22 +254,24 @@ def rebuild_lists(
     )
     if longest > partners.shape[1] or longest_wall > features.shape[1]:
         return False, longest, longest_wall
-    carry_springs(partners, counts, springs, s_partners, s_counts, s_springs)
-    carry_springs(features, wall_counts, wall_springs, s_features, s_wall_counts, s_wall_springs)
+    carry_springs(partners, counts, springs, s_partners, s_counts)
+    carry_springs(features, wall_counts, wall_springs, s_features, s_wall_counts)
     partners[:] = s_partners
     counts[:] = s_counts
-    springs[:] = s_springs
     features[:] = s_features
     wall_counts[:] = s_wall_counts
-    wall_springs[:] = s_wall_springs
     reference[:] = position
     return True, longest, longest_wall
 
 
-DEFAULT_CAPACITY = 12
+INDEX_DTYPE = np.int32
+"""Integer type of partner and wall-feature indices and row lengths (4 bytes: half the memory
+traffic of 8-byte indices in the force loop)."""
+
+DEFAULT_CAPACITY = 8
 """Initial partner slots per particle; grown automatically when a row overflows."""
 
-DEFAULT_WALL_CAPACITY = 4
+DEFAULT_WALL_CAPACITY = 3
 
 
 class ContactLists:
@@ -298,14 +308,32 @@ class ContactLists:
 
     def _allocate(self, capacity: int, wall_capacity: int) -> None:
         def rows(c: int) -> tuple:
-            return (
-                np.full((self.n, c), -1, dtype=np.int64),
-                np.zeros(self.n, dtype=np.int64),
-                np.zeros((self.n, c)),
-            )
+            return np.full((self.n, c), -1, dtype=INDEX_DTYPE), np.zeros(self.n, dtype=INDEX_DTYPE)
 
-        self.lists = rows(capacity) + rows(wall_capacity)
+        partners, counts = rows(capacity)
+        features, wall_counts = rows(wall_capacity)
+        springs = np.zeros((self.n, capacity))
+        wall_springs = np.zeros((self.n, wall_capacity))
+        self.lists = (partners, counts, springs, features, wall_counts, wall_springs)
         self.scratch = rows(capacity) + rows(wall_capacity)
+
+    def restore(
+        self,
+        partners: np.ndarray,
+        counts: np.ndarray,
+        springs: np.ndarray,
+        wall_features: np.ndarray,
+        wall_counts: np.ndarray,
+        wall_springs: np.ndarray,
+    ) -> None:
+        """Replace the rows by stored ones (a checkpoint's), with fresh scratch space."""
+        self._allocate(partners.shape[1], wall_features.shape[1])
+        for target, source in zip(
+            self.lists,
+            (partners, counts, springs, wall_features, wall_counts, wall_springs),
+            strict=True,
+        ):
+            np.copyto(target, source, casting="same_kind")
 
     def grow(self, capacity: int, wall_capacity: int) -> None:
         """Enlarge the rows (keeping contents) to hold at least the given lengths."""

@@ -95,9 +95,7 @@ def restore(simulation: Simulation, data: dict[str, np.ndarray]) -> None:
         )
     for k in STATE_FIELDS:
         np.copyto(getattr(model.state, k), data[f"state_{k}"])
-    lists = tuple(np.ascontiguousarray(data[f"lists_{k}"]) for k in LIST_FIELDS)
-    model.contacts.lists = lists
-    model.contacts.scratch = tuple(np.empty_like(a) for a in lists)
+    model.contacts.restore(*(data[f"lists_{k}"] for k in LIST_FIELDS))
     np.copyto(model.contacts.reference, data["lists_reference"])
     model.contacts.rebuilds = int(data["lists_rebuilds"])
     simulation.clock.time = float(data["clock"][0])
