@@ -169,37 +169,218 @@ def point_segment_distance(px, py, x0, y0, x1, y1):
     return math.sqrt(dx * dx + dy * dy), t
 
 
-@parallel_kernel
-def wall_features_near(position, diameter, active, skin, segments, vertices, features, counts):
-    """Fill each particle's row of wall features (segments, then vertices) within reach."""
-    n = len(diameter)
+WALL_CELLS_PER_FEATURE = 4
+"""Wall bin grids are coarsened so that they hold at most this many cells per wall feature."""
+
+BIN_MARGIN = 1.0 + 1e-9
+"""Relative slack on the binning distance, so that round-off never leaves a feature out."""
+
+
+@kernel
+def wall_reach(diameter, active, skin):
+    """Largest reach max(D)/2 + skin of an active particle (m); 0 if none is active."""
+    d_max = -1.0
+    for i in range(len(diameter)):
+        if active[i]:
+            d_max = max(d_max, diameter[i])
+    if d_max < 0.0:
+        return 0.0
+    return 0.5 * d_max + skin
+
+
+@kernel
+def wall_bin_grid(segments, reach):
+    """Origin, cell size and shape of a grid over the walls' box grown by ``reach``."""
+    x_min = math.inf
+    y_min = math.inf
+    x_max = -math.inf
+    y_max = -math.inf
+    for s in range(len(segments)):
+        x_min = min(x_min, segments[s, 0], segments[s, 2])
+        x_max = max(x_max, segments[s, 0], segments[s, 2])
+        y_min = min(y_min, segments[s, 1], segments[s, 3])
+        y_max = max(y_max, segments[s, 1], segments[s, 3])
+    x_min -= reach
+    y_min -= reach
+    x_max += reach
+    y_max += reach
+    size = max(2.0 * reach, 1e-9 * max(x_max - x_min, y_max - y_min))
+    nx = int((x_max - x_min) / size) + 1
+    ny = int((y_max - y_min) / size) + 1
+    limit = WALL_CELLS_PER_FEATURE * 2 * len(segments) + 16
+    while nx * ny > limit:
+        size *= 1.5
+        nx = int((x_max - x_min) / size) + 1
+        ny = int((y_max - y_min) / size) + 1
+    return x_min, y_min, size, nx, ny
+
+
+@kernel
+def _feature_bin_pass(segments, vertices, reach, x0, y0, size, nx, ny, start, members, fill):
+    """Visit every (cell, feature) pair whose feature may lie within ``reach`` of the cell.
+
+    A feature (segment s, or vertex v as n_seg + v) is listed in a cell if its distance to the
+    cell centre is below reach + half the cell diagonal: every point of the cell closer than
+    ``reach`` to the feature passes this test. With ``fill`` None the pairs are counted into
+    ``start[c + 1]``; otherwise they are written to ``members`` at ``fill[c]``. Features are
+    visited in index order, so each cell's list is sorted.
+    """
     n_seg = len(segments)
+    grow = (reach + 0.5 * math.sqrt(2.0) * size) * BIN_MARGIN
+    for f in range(n_seg + len(vertices)):
+        if f < n_seg:
+            ax, ay, bx, by = segments[f, 0], segments[f, 1], segments[f, 2], segments[f, 3]
+        else:
+            ax = bx = vertices[f - n_seg, 0]
+            ay = by = vertices[f - n_seg, 1]
+        gx0 = max(int((min(ax, bx) - grow - x0) / size), 0)
+        gx1 = min(int((max(ax, bx) + grow - x0) / size), nx - 1)
+        gy0 = max(int((min(ay, by) - grow - y0) / size), 0)
+        gy1 = min(int((max(ay, by) + grow - y0) / size), ny - 1)
+        for gy in range(gy0, gy1 + 1):
+            cy = y0 + (gy + 0.5) * size
+            for gx in range(gx0, gx1 + 1):
+                cx = x0 + (gx + 0.5) * size
+                if f < n_seg:
+                    d, _ = point_segment_distance(cx, cy, ax, ay, bx, by)
+                else:
+                    d = math.sqrt((cx - ax) ** 2 + (cy - ay) ** 2)
+                if d < grow:
+                    c = gy * nx + gx
+                    if fill is None:
+                        start[c + 1] += 1
+                    else:
+                        members[fill[c]] = f
+                        fill[c] += 1
+
+
+@kernel
+def bin_wall_features(segments, vertices, reach, x0, y0, size, nx, ny):
+    """Per-cell lists of the wall features within reach: (cell_start, cell_members)."""
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    members = np.zeros(0, dtype=np.int64)
+    _feature_bin_pass(segments, vertices, reach, x0, y0, size, nx, ny, start, members, None)
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    members = np.empty(start[-1], dtype=np.int64)
+    fill = start[:-1].copy()
+    _feature_bin_pass(segments, vertices, reach, x0, y0, size, nx, ny, start, members, fill)
+    return start, members
+
+
+@kernel
+def _wall_feature_hit(position, i, reach, segments, vertices, f):
+    """True if wall feature f (segment, or vertex n_seg + v) is closer than reach to particle i."""
+    n_seg = len(segments)
+    px = position[i, 0]
+    py = position[i, 1]
+    if f < n_seg:
+        d, _ = point_segment_distance(
+            px, py, segments[f, 0], segments[f, 1], segments[f, 2], segments[f, 3]
+        )
+        return d < reach
+    dx = vertices[f - n_seg, 0] - px
+    dy = vertices[f - n_seg, 1] - py
+    return dx * dx + dy * dy < reach * reach
+
+
+@parallel_kernel
+def wall_features_by_direct_search(
+    position, diameter, active, skin, segments, vertices, features, counts
+):
+    """Fill wall rows by testing every segment and vertex, O(N x walls) (the test oracle)."""
+    n = len(diameter)
+    n_features = len(segments) + len(vertices)
     capacity = features.shape[1]
     longest = 0
     for i in numba.prange(n):
         found = 0
         if active[i]:
             reach = 0.5 * diameter[i] + skin
-            px = position[i, 0]
-            py = position[i, 1]
-            for s in range(n_seg):
-                d, _ = point_segment_distance(
-                    px, py, segments[s, 0], segments[s, 1], segments[s, 2], segments[s, 3]
-                )
-                if d < reach:
+            for f in range(n_features):
+                if _wall_feature_hit(position, i, reach, segments, vertices, f):
                     if found < capacity:
-                        features[i, found] = s
-                    found += 1
-            for v in range(len(vertices)):
-                dx = vertices[v, 0] - px
-                dy = vertices[v, 1] - py
-                if dx * dx + dy * dy < reach * reach:
-                    if found < capacity:
-                        features[i, found] = n_seg + v
+                        features[i, found] = f
                     found += 1
         counts[i] = min(found, capacity)
         longest = max(longest, found)
     return longest
+
+
+@parallel_kernel
+def wall_features_by_bins(
+    position,
+    diameter,
+    active,
+    skin,
+    segments,
+    vertices,
+    x0,
+    y0,
+    size,
+    nx,
+    ny,
+    start,
+    members,
+    features,
+    counts,
+):
+    """Fill wall rows testing only the features binned in each particle's cell."""
+    n = len(diameter)
+    capacity = features.shape[1]
+    longest = 0
+    for i in numba.prange(n):
+        found = 0
+        if active[i]:
+            reach = 0.5 * diameter[i] + skin
+            gx = (position[i, 0] - x0) / size
+            gy = (position[i, 1] - y0) / size
+            if 0.0 <= gx < nx and 0.0 <= gy < ny:  # outside, nothing is within reach
+                c = min(int(gy), ny - 1) * nx + min(int(gx), nx - 1)
+                for p in range(start[c], start[c + 1]):
+                    f = members[p]
+                    if _wall_feature_hit(position, i, reach, segments, vertices, f):
+                        if found < capacity:
+                            features[i, found] = f
+                        found += 1
+        counts[i] = min(found, capacity)
+        longest = max(longest, found)
+    return longest
+
+
+@kernel
+def wall_features_near(position, diameter, active, skin, segments, vertices, features, counts):
+    """Fill each particle's row of wall features (segments, then vertices) within reach.
+
+    The features are binned in a uniform grid over the walls (cells of about twice the largest
+    reach, each listing the features that may be within reach of some point of it), so each
+    particle tests only the features of its own cell: O(N + walls), not O(N x walls). The rows
+    equal those of :func:`wall_features_by_direct_search`, in the same order.
+    """
+    if len(segments) == 0:
+        for i in range(len(counts)):
+            counts[i] = 0
+        return 0
+    reach = wall_reach(diameter, active, skin)
+    x0, y0, size, nx, ny = wall_bin_grid(segments, reach)
+    start, members = bin_wall_features(segments, vertices, reach, x0, y0, size, nx, ny)
+    return wall_features_by_bins(
+        position,
+        diameter,
+        active,
+        skin,
+        segments,
+        vertices,
+        x0,
+        y0,
+        size,
+        nx,
+        ny,
+        start,
+        members,
+        features,
+        counts,
+    )
 
 
 @parallel_kernel
