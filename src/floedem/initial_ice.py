@@ -1,0 +1,377 @@
+"""Initial ice for real seas: particles on a lattice over an ice area, at sea. Units: m, degrees.
+
+Two ways to place the ice:
+
+- :func:`ice_in_polygon`: uniform concentration N and thickness h over a polygon;
+- :func:`ice_from_field`: N and h sampled (bilinearly) from a concentration / thickness field in
+  a NetCDF file, on a longitude/latitude or projected (x, y in m) rectilinear grid.
+
+Either way the particles (diameter D) sit on a square or hexagonal lattice of spacing D (as
+:func:`floedem.scenarios.common.lattice_positions`), are kept only inside the ice area, off land
+and at least D/2 from every wall, and get the mass rho_i h N pi D^2/4.
+
+Example::
+
+    from floedem.geography import Coastline
+    from floedem.initial_ice import ice_from_field
+    from floedem.projection import MapProjection
+
+    projection = MapProjection(lon_0=120.5, lat_0=39.0)
+    coast = Coastline.from_file("bohai.geojson", projection, tolerance=250.0)
+    walls, opens = coast.boundaries((-150e3, -200e3, 150e3, 200e3), open_sides=("east",))
+    state = ice_from_field("ice.nc", diameter=2000.0, projection=projection,
+                           coastline=coast, walls=walls)
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import shapely
+import xarray as xr
+from shapely.geometry import Polygon, box
+from shapely.geometry.base import BaseGeometry
+
+from floedem.boundaries import Walls
+from floedem.errors import InputError
+from floedem.geography import Coastline
+from floedem.neighbours import wall_features_near
+from floedem.projection import MapProjection
+from floedem.scenarios.common import lattice_positions
+from floedem.state import ParticleState
+
+DEFAULT_ICE_DENSITY = 917.0
+"""rho_i (kg m-3), Table 1."""
+
+ICE_EDGE_CONCENTRATION = 0.15
+"""Default threshold: field cells with a lower concentration (-) get no particle (the usual
+15% ice edge)."""
+
+PERCENT = 100.0
+"""A concentration field whose values pass 1 (or whose units say %) is in percent."""
+
+PERCENT_SLACK = 1.0 + 1e-6
+"""Concentrations up to this are still read as fractions (round-off above 1)."""
+
+CONCENTRATION_NAMES = ("siconc", "sic", "ice_conc", "aice", "ci", "concentration")
+THICKNESS_NAMES = ("sithick", "hi", "sea_ice_thickness", "sit", "hice", "thickness")
+CONCENTRATION_STANDARD_NAMES = ("sea_ice_area_fraction",)
+THICKNESS_STANDARD_NAMES = ("sea_ice_thickness",)
+LON_NAMES = ("lon", "longitude", "nav_lon", "x_lon")
+LAT_NAMES = ("lat", "latitude", "nav_lat", "y_lat")
+X_NAMES = ("x", "xc", "projection_x_coordinate")
+Y_NAMES = ("y", "yc", "projection_y_coordinate")
+
+
+# ------------------------------------------------------------------------------ placing --
+def _no_wall_within(position: np.ndarray, diameter: float, walls: Walls | None) -> np.ndarray:
+    """True where no wall segment or end is closer than D/2 to the particle centre."""
+    n = len(position)
+    if walls is None or walls.count == 0 or n == 0:
+        return np.ones(n, dtype=bool)
+    features = np.full((n, 1), -1, dtype=np.int64)
+    counts = np.zeros(n, dtype=np.int64)
+    diameters = np.full(n, float(diameter))
+    wall_features_near(
+        np.ascontiguousarray(position, dtype=np.float64),
+        diameters,
+        np.ones(n, dtype=np.bool_),
+        0.0,
+        walls.segments,
+        walls.vertices(),
+        features,
+        counts,
+    )
+    return counts == 0
+
+
+def _check_positive(name: str, value: float) -> float:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise InputError(f"{name}: {value!r}; must be a finite number > 0")
+    return float(value)
+
+
+def lattice_at_sea(
+    area: BaseGeometry,
+    diameter: float,
+    *,
+    coastline: Coastline | None = None,
+    walls: Walls | None = None,
+    lattice: str = "square",
+) -> np.ndarray:
+    """Lattice centres (m) inside ``area``, off the coastline's land, >= D/2 from ``walls``."""
+    diameter = _check_positive("diameter", diameter)
+    if area.is_empty or area.area <= 0:
+        raise InputError("ice area: empty (it has no area)")
+    x0, y0, x1, y1 = area.bounds
+    if x1 - x0 < diameter or y1 - y0 < diameter:
+        raise InputError(
+            f"ice area: its box {x1 - x0:.6g} m x {y1 - y0:.6g} m is smaller than one particle "
+            f"of diameter {diameter} m"
+        )
+    pts = lattice_positions(x0, x1, y0, y1, diameter, lattice)
+    keep = shapely.contains_xy(area, pts[:, 0], pts[:, 1])
+    if coastline is not None:
+        keep &= ~coastline.on_land(pts[:, 0], pts[:, 1])
+    pts = pts[keep]
+    pts = pts[_no_wall_within(pts, diameter, walls)]
+    if not len(pts):
+        raise InputError(
+            "ice area: no particle fits (the area is on land, narrower than one diameter, or "
+            "closer than D/2 to walls everywhere)"
+        )
+    return pts
+
+
+def _as_polygon(area, name: str = "ice area") -> BaseGeometry:
+    if isinstance(area, BaseGeometry):
+        return area
+    try:
+        return Polygon(np.asarray(area, dtype=float))
+    except (ValueError, TypeError) as exc:
+        raise InputError(
+            f"{name}: {exc}; give a shapely polygon or a list of (x, y) corners (m)"
+        ) from None
+
+
+def ice_in_polygon(
+    area: BaseGeometry | list[tuple[float, float]],
+    diameter: float,
+    concentration: float,
+    thickness: float,
+    *,
+    coastline: Coastline | None = None,
+    walls: Walls | None = None,
+    lattice: str = "square",
+    ice_density: float = DEFAULT_ICE_DENSITY,
+) -> ParticleState:
+    """Particles of uniform D (m), N (-) and h (m) on a lattice over ``area`` (plane, m).
+
+    Example: ``ice_in_polygon([(0, 0), (50e3, 0), (0, 40e3)], 1000.0, 0.8, 0.2,
+    coastline=coast, walls=walls)``.
+    """
+    if not (0 < concentration <= 1):
+        raise InputError(f"concentration: {concentration!r}; allowed range (0, 1]")
+    _check_positive("thickness", thickness)
+    pts = lattice_at_sea(
+        _as_polygon(area), diameter, coastline=coastline, walls=walls, lattice=lattice
+    )
+    return ParticleState.from_floes(pts, diameter, concentration, thickness, ice_density)
+
+
+# ----------------------------------------------------------------------- field reading --
+def _open(path: str | Path | xr.Dataset) -> xr.Dataset:
+    if isinstance(path, xr.Dataset):
+        return path
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"ice field file {str(path)!r} does not exist")
+    try:
+        return xr.load_dataset(path)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"ice field file {str(path)!r}: not readable as NetCDF ({exc})") from None
+
+
+def find_variable(
+    ds: xr.Dataset, names: tuple[str, ...], standard_names: tuple[str, ...], what: str, source: str
+) -> str:
+    """Name of the data variable that holds ``what``: by name, then by CF standard name."""
+    lower = {str(k).lower(): str(k) for k in ds.data_vars}
+    for name in names:
+        if name in lower:
+            return lower[name]
+    for name, var in ds.data_vars.items():
+        if var.attrs.get("standard_name") in standard_names:
+            return str(name)
+    raise InputError(
+        f"ice field {source}: no {what} variable; looked for names {list(names)} and standard "
+        f"names {list(standard_names)}; the file has {sorted(map(str, ds.data_vars))}"
+    )
+
+
+def _axis(ds: xr.Dataset, var: xr.DataArray, names: tuple[str, ...], standard: str) -> str | None:
+    for dim in var.dims:
+        coord = ds[dim] if dim in ds.variables else None
+        if str(dim).lower() in names:
+            return str(dim)
+        if coord is not None and coord.attrs.get("standard_name") == standard:
+            return str(dim)
+    return None
+
+
+def _field_2d(ds: xr.Dataset, name: str, time_index: int, source: str):
+    """(values (ny, nx), x axis name, y axis name, geographic?) of a variable."""
+    var = ds[name]
+    lon = _axis(ds, var, LON_NAMES, "longitude")
+    lat = _axis(ds, var, LAT_NAMES, "latitude")
+    x = _axis(ds, var, X_NAMES, "projection_x_coordinate")
+    y = _axis(ds, var, Y_NAMES, "projection_y_coordinate")
+    if lon and lat:
+        xa, ya, geographic = lon, lat, True
+    elif x and y:
+        xa, ya, geographic = x, y, False
+    else:
+        raise InputError(
+            f"ice field {source}: variable {name!r} has dimensions {list(var.dims)}; it needs "
+            "1-D lon/lat (or x/y in m) axes among them"
+        )
+    for dim in var.dims:
+        if dim in (xa, ya):
+            continue
+        if var.sizes[dim] == 1:
+            var = var.isel({dim: 0})
+        elif "time" in str(dim).lower():
+            if not -var.sizes[dim] <= time_index < var.sizes[dim]:
+                raise InputError(
+                    f"ice field {source}: time_index {time_index} outside the {var.sizes[dim]} "
+                    "times of the file"
+                )
+            var = var.isel({dim: time_index})
+        else:
+            raise InputError(
+                f"ice field {source}: variable {name!r} has an extra dimension {dim!r} of "
+                f"length {var.sizes[dim]}; allowed: lon/lat (or x/y) and time"
+            )
+    var = var.transpose(ya, xa)
+    return var, xa, ya, geographic
+
+
+def _sorted_axes(var: xr.DataArray, xa: str, ya: str):
+    """Axes (increasing) and values of a field, in float."""
+    var = var.sortby(xa).sortby(ya)
+    xs = np.asarray(var[xa].values, dtype=np.float64)
+    ys = np.asarray(var[ya].values, dtype=np.float64)
+    return xs, ys, np.asarray(var.values, dtype=np.float64)
+
+
+def bilinear(xs: np.ndarray, ys: np.ndarray, values: np.ndarray, x, y) -> np.ndarray:
+    """Bilinear interpolation of ``values`` (ny, nx) on increasing axes at points (x, y).
+
+    Points outside the axes' range are NaN; NaN values (a land mask) make their cells NaN.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    out = np.full(x.shape, np.nan)
+    inside = (x >= xs[0]) & (x <= xs[-1]) & (y >= ys[0]) & (y <= ys[-1])
+    if len(xs) < 2 or len(ys) < 2:
+        raise InputError("ice field: needs at least 2 points along each axis")
+    i = np.clip(np.searchsorted(xs, x[inside], side="right") - 1, 0, len(xs) - 2)
+    j = np.clip(np.searchsorted(ys, y[inside], side="right") - 1, 0, len(ys) - 2)
+    tx = (x[inside] - xs[i]) / (xs[i + 1] - xs[i])
+    ty = (y[inside] - ys[j]) / (ys[j + 1] - ys[j])
+    out[inside] = (
+        (1 - tx) * (1 - ty) * values[j, i]
+        + tx * (1 - ty) * values[j, i + 1]
+        + (1 - tx) * ty * values[j + 1, i]
+        + tx * ty * values[j + 1, i + 1]
+    )
+    return out
+
+
+def _as_fraction(values: np.ndarray, units: str) -> np.ndarray:
+    """Concentration as a fraction: values in percent (units % or values above 1) / 100."""
+    finite = values[np.isfinite(values)]
+    if units.strip() in ("%", "percent") or (finite.size and finite.max() > PERCENT_SLACK):
+        return values / PERCENT
+    return values
+
+
+def _field_outline(xs: np.ndarray, ys: np.ndarray, geographic: bool, projection) -> Polygon:
+    """The field's coverage as a polygon in the plane (m)."""
+    if not geographic:
+        return box(xs[0], ys[0], xs[-1], ys[-1])
+    edge_x = np.concatenate([xs, np.full(len(ys), xs[-1]), xs[::-1], np.full(len(ys), xs[0])])
+    edge_y = np.concatenate([np.full(len(xs), ys[0]), ys, np.full(len(xs), ys[-1]), ys[::-1]])
+    px, py = projection.to_plane(edge_x, edge_y)
+    return Polygon(np.column_stack([px, py]))
+
+
+def ice_from_field(
+    path: str | Path | xr.Dataset,
+    diameter: float,
+    *,
+    area: BaseGeometry | list[tuple[float, float]] | None = None,
+    projection: MapProjection | None = None,
+    coastline: Coastline | None = None,
+    walls: Walls | None = None,
+    concentration_name: str | None = None,
+    thickness_name: str | None = None,
+    thickness: float | None = None,
+    threshold: float = ICE_EDGE_CONCENTRATION,
+    time_index: int = 0,
+    lattice: str = "square",
+    ice_density: float = DEFAULT_ICE_DENSITY,
+) -> ParticleState:
+    """Particles with N and h sampled bilinearly from a concentration/thickness field.
+
+    Args:
+        path: NetCDF file (or an open xarray Dataset) with the fields on 1-D lon/lat axes
+            (degrees; needs ``projection``) or x/y axes (plane m).
+        diameter: particle diameter D (m); the lattice spacing.
+        area: ice area (plane m); default the field's whole extent.
+        projection: ties the plane to lon/lat; required for a lon/lat field.
+        coastline, walls: particles are kept off land and at least D/2 from the walls.
+        concentration_name, thickness_name: variable names; default found by common names
+            (siconc, sic, ice_conc, ... / sithick, hi, sea_ice_thickness, ...) or by the CF
+            standard names sea_ice_area_fraction / sea_ice_thickness.
+        thickness: a uniform thickness (m) instead of a thickness variable.
+        threshold: no particle where the concentration (-) is below this (or NaN).
+        time_index: which time of the file, if it has a time axis.
+
+    Concentration may be a fraction or in percent; it is capped at 1.
+    """
+    source = "dataset" if isinstance(path, xr.Dataset) else repr(str(path))
+    ds = _open(path)
+    diameter = _check_positive("diameter", diameter)
+    if not (0 <= threshold < 1):
+        raise InputError(f"threshold: {threshold!r}; allowed range [0, 1) (a fraction)")
+    c_name = concentration_name or find_variable(
+        ds, CONCENTRATION_NAMES, CONCENTRATION_STANDARD_NAMES, "concentration", source
+    )
+    if c_name not in ds:
+        raise InputError(
+            f"ice field {source}: no variable {c_name!r}; it has {sorted(ds.data_vars)}"
+        )
+    conc, xa, ya, geographic = _field_2d(ds, c_name, time_index, source)
+    if geographic and projection is None:
+        raise InputError(f"ice field {source}: on lon/lat axes ({xa!r}, {ya!r}); give a projection")
+    xs, ys, c_values = _sorted_axes(conc, xa, ya)
+    c_values = _as_fraction(c_values, str(ds[c_name].attrs.get("units", "")))
+    if thickness is None:
+        h_name = thickness_name or find_variable(
+            ds, THICKNESS_NAMES, THICKNESS_STANDARD_NAMES, "thickness", source
+        )
+        if h_name not in ds:
+            raise InputError(
+                f"ice field {source}: no variable {h_name!r}; it has {sorted(ds.data_vars)}"
+            )
+        h_var, hx, hy, _ = _field_2d(ds, h_name, time_index, source)
+        hxs, hys, h_values = _sorted_axes(h_var, hx, hy)
+    else:
+        _check_positive("thickness", thickness)
+    outline = _field_outline(xs, ys, geographic, projection)
+    region = outline if area is None else _as_polygon(area)
+    if area is not None and not outline.buffer(diameter * 1e-6).contains(region):
+        raise InputError(
+            f"ice field {source}: the field ({xa} {xs[0]:.6g} to {xs[-1]:.6g}, {ya} {ys[0]:.6g} "
+            f"to {ys[-1]:.6g}) does not cover the whole ice area"
+        )
+    pts = lattice_at_sea(region, diameter, coastline=coastline, walls=walls, lattice=lattice)
+    if geographic:
+        fx, fy = projection.to_lonlat(pts[:, 0], pts[:, 1])
+    else:
+        fx, fy = pts[:, 0], pts[:, 1]
+    n = np.minimum(bilinear(xs, ys, c_values, fx, fy), 1.0)
+    if thickness is None:
+        h = bilinear(hxs, hys, h_values, fx, fy)
+    else:
+        h = np.full(len(pts), float(thickness))
+    keep = np.isfinite(n) & (n >= threshold) & (n > 0) & np.isfinite(h) & (h > 0)
+    if not keep.any():
+        raise InputError(
+            f"ice field {source}: no ice in the ice area (concentration below threshold "
+            f"{threshold} or thickness not > 0 at every particle)"
+        )
+    return ParticleState.from_floes(pts[keep], diameter, n[keep], h[keep], ice_density)
