@@ -12,6 +12,10 @@ state, no ``show``), so they work with any backend, Agg included:
   path of such a file);
 - :func:`animate` writes a film of the run (MP4 with ffmpeg, otherwise GIF);
 - :func:`parse_time` reads times such as "4.5d", "12h", "30min", "90s" or "3600".
+
+Output of a model with a map projection (``lon``/``lat`` variables and the grid-mapping variable
+``crs``) is drawn on the model plane with a longitude/latitude graticule (:func:`plot_graticule`),
+and the axes are labelled in degrees.
 """
 
 from __future__ import annotations
@@ -315,6 +319,81 @@ def plot_particles(
     if values is not None and colorbar:
         _colorbar(ax, disks, label or _label(style))
     return disks
+
+
+GRATICULE_LINES = 5
+"""About this many graticule lines of longitude (and of latitude) across a map."""
+
+GRATICULE_SAMPLES = 64
+"""Points per graticule line and per map edge (the lines are curved in the plane)."""
+
+
+def _degrees(value: float, positive: str, negative: str) -> str:
+    """A tick label such as 120.5°E."""
+    value = round(float(value), 6)
+    return f"{abs(value):g}\N{DEGREE SIGN}{positive if value >= 0 else negative}"
+
+
+def _edge_crossings(along: np.ndarray, degrees: np.ndarray, ticks: np.ndarray):
+    """Where along a map edge (positions ``along``, degrees there) the ticks' values fall."""
+    order = np.argsort(degrees)
+    lo, hi = degrees.min(), degrees.max()
+    inside = [t for t in ticks if lo <= t <= hi]
+    return np.interp(inside, degrees[order], along[order]), inside
+
+
+def plot_graticule(ax: Axes, projection: Any, extent: Sequence[float]) -> LineCollection:
+    """Draw lines of constant longitude and latitude over ``extent`` (x0, x1, y0, y1, m) and
+    label the axes in degrees where the lines meet the bottom and left edges.
+
+    ``projection`` is a :class:`floedem.projection.MapProjection` (anything with
+    ``to_lonlat`` and ``to_plane``).
+    """
+    x0, x1, y0, y1 = (float(v) for v in extent)
+    t = np.linspace(0.0, 1.0, GRATICULE_SAMPLES)
+    xs = x0 + t * (x1 - x0)
+    ys = y0 + t * (y1 - y0)
+    edge_x = np.concatenate([xs, np.full_like(ys, x1), xs, np.full_like(ys, x0)])
+    edge_y = np.concatenate([np.full_like(xs, y0), ys, np.full_like(xs, y1), ys])
+    lon, lat = projection.to_lonlat(edge_x, edge_y)
+    locator = MaxNLocator(nbins=GRATICULE_LINES, steps=[1, 2, 2.5, 5, 10])
+    lons = locator.tick_values(lon.min(), lon.max())
+    lats = locator.tick_values(lat.min(), lat.max())
+    lines = []
+    for value in lons:
+        px, py = projection.to_plane(np.full_like(t, value), lat.min() + t * np.ptp(lat))
+        lines.append(np.column_stack([px, py]) * KM)
+    for value in lats:
+        px, py = projection.to_plane(lon.min() + t * np.ptp(lon), np.full_like(t, value))
+        lines.append(np.column_stack([px, py]) * KM)
+    grid = LineCollection(lines, colors="0.55", linewidths=0.5, linestyles="dotted", zorder=3)
+    ax.add_collection(grid, autolim=False)
+    bottom_lon, _ = projection.to_lonlat(xs, np.full_like(xs, y0))
+    _, left_lat = projection.to_lonlat(np.full_like(ys, x0), ys)
+    at, values = _edge_crossings(xs, bottom_lon, lons)
+    ax.set_xticks(at * KM, [_degrees(v, "E", "W") for v in values])
+    at, values = _edge_crossings(ys, left_lat, lats)
+    ax.set_yticks(at * KM, [_degrees(v, "N", "S") for v in values])
+    ax.set_xlabel("longitude")
+    ax.set_ylabel("latitude")
+    ax.set_xlim(x0 * KM, x1 * KM)
+    ax.set_ylim(y0 * KM, y1 * KM)
+    return grid
+
+
+def map_projection_of(ds: xr.Dataset) -> Any:
+    """The MapProjection of an output dataset with lon/lat and a ``crs`` variable, or None."""
+    if "lon" not in ds or "lat" not in ds or "crs" not in ds:
+        return None
+    wkt = ds["crs"].attrs.get("crs_wkt")
+    if not wkt:
+        return None
+    from floedem.projection import MapProjection
+
+    try:
+        return MapProjection(crs=wkt)
+    except InputError:
+        return None
 
 
 def _segments(segments: np.ndarray, name: str) -> np.ndarray:
@@ -688,6 +767,9 @@ def _draw_frame(
     ax.set_xlim(fr.extent[0] * KM, fr.extent[1] * KM)
     ax.set_ylim(fr.extent[2] * KM, fr.extent[3] * KM)
     _km_axes(ax)
+    projection = map_projection_of(ds)
+    if projection is not None:
+        plot_graticule(ax, projection, fr.extent)
     ax.set_title(f"t = {float(snap['time']) / DAY:.2f} d")
     if colorbar and mappable is not None:  # after the limits: they set its orientation
         _colorbar(ax, mappable, _label(fr.style))
@@ -978,6 +1060,7 @@ __all__ = [
     "field_style",
     "parse_time",
     "plot_contours",
+    "plot_graticule",
     "plot_open_boundaries",
     "plot_particles",
     "plot_velocity",

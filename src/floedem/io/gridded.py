@@ -2,6 +2,8 @@
 
 Written as the run goes, one time record per snapshot, in a CF-style NetCDF file with
 dimensions (time, y, x); see :mod:`floedem.io.grid` for what each field means. Units: SI.
+When the model has a map projection, the file also holds the 2-D ``lon``/``lat`` (degrees) of
+the cell centres and the CF grid-mapping variable ``crs``, which every field names.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 
 import floedem
 from floedem.io.grid import RegularGrid, grid_snapshot
+from floedem.io.netcdf import GRID_MAPPING, write_grid_mapping
 
 if TYPE_CHECKING:
     from floedem.simulation import Simulation
@@ -75,6 +78,20 @@ class GriddedWriter:
             v.long_name = f"cell centre, {name} coordinate"
             v.standard_name = f"projection_{name}_coordinate"
             v[:] = values
+        self.projection = simulation.model.projection
+        if self.projection is not None:
+            write_grid_mapping(ds, self.projection)
+            gx, gy = np.meshgrid(self.grid.x, self.grid.y)
+            lon, lat = self.projection.to_lonlat(gx, gy)
+            for name, values, units in (
+                ("lon", lon, "degrees_east"),
+                ("lat", lat, "degrees_north"),
+            ):
+                v = ds.createVariable(name, "f8", ("y", "x"))
+                v.units = units
+                v.standard_name = "longitude" if name == "lon" else "latitude"
+                v.long_name = f"cell centre, {v.standard_name}"
+                v[:] = values
         ds.Conventions = "CF-1.10"
         ds.title = "floedem gridded fields"
         ds.floedem_version = floedem.__version__
@@ -101,6 +118,9 @@ class GriddedWriter:
                 )
                 for key, value in var.attrs.items():
                     out.setncattr(key, value)
+                if self.projection is not None:
+                    out.grid_mapping = GRID_MAPPING
+                    out.coordinates = "lon lat"
             ds[name][k, :, :] = var.values
         ds.sync()
         self._last = time
@@ -127,6 +147,7 @@ def _records_before(path: Path, time: float | None):
 
     with xr.open_dataset(path) as ds:
         keep = ds.where(ds.time <= time + 1e-9, drop=True).load()
+    keep = keep.drop_vars(["lon", "lat", GRID_MAPPING], errors="ignore")
     return [(float(t), keep.sel(time=t).drop_vars("time")) for t in keep.time.values]
 
 

@@ -2,7 +2,9 @@
 
 Layout: dimensions ``time`` (unlimited) and ``particle``; variables x, y, u, v, diameter,
 concentration, thickness and mass over (time, particle), NaN once a particle has left the model.
-The walls (``wall_segments``) and open boundaries are stored too, for plotting. Global
+The walls (``wall_segments``) and open boundaries are stored too, for plotting. When the model
+has a map projection, ``lon`` and ``lat`` (degrees) of every particle and record are written
+too, with a CF grid-mapping variable ``crs`` that x and y name. Global
 attributes carry the floedem version, the resolved parameters (JSON), the time steps used and
 the number of steps taken. Open with ``xarray.open_dataset``; to read a file while a run is still
 writing it, set ``HDF5_USE_FILE_LOCKING=FALSE`` in the reader's environment.
@@ -22,6 +24,7 @@ import numpy as np
 import floedem
 
 if TYPE_CHECKING:
+    from floedem.projection import MapProjection
     from floedem.simulation import Simulation
 
 PARTICLE_VARIABLES = {
@@ -35,6 +38,34 @@ PARTICLE_VARIABLES = {
     "thickness": ("mean floe thickness of the particle", "m", "sea_ice_thickness"),
     "mass": ("particle mass", "kg", None),
 }
+
+
+LONLAT_VARIABLES = {
+    "lon": ("particle centre, longitude", "degrees_east", "longitude"),
+    "lat": ("particle centre, latitude", "degrees_north", "latitude"),
+}
+"""Variables written only when the model has a map projection."""
+
+GRID_MAPPING = "crs"
+"""Name of the CF grid-mapping variable."""
+
+
+def write_grid_mapping(ds: netCDF4.Dataset, projection: MapProjection) -> None:
+    """Add the CF grid-mapping variable ``crs`` describing the model plane."""
+    var = ds.createVariable(GRID_MAPPING, "i4", ())
+    for key, value in projection.cf_grid_mapping().items():
+        var.setncattr(key, value)
+
+
+def particle_lonlat(projection: MapProjection, x: np.ndarray, y: np.ndarray):
+    """Longitude and latitude (degrees) of particle centres x, y (m), NaN where x or y is."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    ok = np.isfinite(x) & np.isfinite(y)
+    lon = np.full(x.shape, np.nan)
+    lat = np.full(x.shape, np.nan)
+    lon[ok], lat[ok] = projection.to_lonlat(x[ok], y[ok])
+    return lon, lat
 
 
 class NetCDFWriter:
@@ -84,7 +115,12 @@ class NetCDFWriter:
         pid.long_name = "particle index"
         pid.cf_role = "trajectory_id"
         pid[:] = np.arange(n)
-        for name, (long_name, units, standard) in PARTICLE_VARIABLES.items():
+        projection = simulation.model.projection
+        variables = dict(PARTICLE_VARIABLES)
+        if projection is not None:
+            variables.update(LONLAT_VARIABLES)
+            write_grid_mapping(ds, projection)
+        for name, (long_name, units, standard) in variables.items():
             var = ds.createVariable(
                 name,
                 "f8",
@@ -98,6 +134,8 @@ class NetCDFWriter:
             var.units = units
             if standard:
                 var.standard_name = standard
+            if projection is not None and name in ("x", "y"):
+                var.grid_mapping = GRID_MAPPING
         for name, long_name, units in (
             ("step", "steps taken", "1"),
             ("time_step", "time step of the batch that ended at this time", "s"),
@@ -142,6 +180,10 @@ class NetCDFWriter:
         for k, record in enumerate(kept):
             for name, values in record.items():
                 ds[name][k, ...] = values
+            if projection is not None:
+                ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(
+                    projection, record["x"], record["y"]
+                )
             self._last_time = float(record["time"])
         self._update_run_attributes(simulation)
         ds.sync()
@@ -162,8 +204,12 @@ class NetCDFWriter:
             raise RuntimeError("NetCDFWriter.write called before open")
         k = len(ds.dimensions["time"])
         ds["time"][k] = simulation.clock.time
-        for name, values in simulation.model.state.output_fields().items():
+        fields = simulation.model.state.output_fields()
+        for name, values in fields.items():
             ds[name][k, :] = values
+        projection = simulation.model.projection
+        if projection is not None:
+            ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(projection, fields["x"], fields["y"])
         ds["step"][k] = simulation.clock.iteration
         ds["time_step"][k] = simulation.statistics.dt_last
         ds["mass_left"][k] = simulation.model.mass_left()
