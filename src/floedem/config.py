@@ -2,7 +2,7 @@
 
 Sections (units SI; time in days and hours where the key says so):
 
-- ``[run]``: scenario (channel, vortex, jam), preset (channel: table1, ca-0.0015),
+- ``[run]``: scenario (channel, vortex, jam, bohai-example), preset (channel: table1, ca-0.0015),
   neighbour search and skin;
 - ``[time]``: days simulated and the time step ("auto" = T_bc/20 of Eq. 10, "paper", or s);
 - ``[ice]``, ``[contact]``, ``[plasticity]``, ``[drag]``: physical parameters
@@ -39,6 +39,7 @@ from floedem.parameters import (
     ModelParameters,
     PlasticityParameters,
 )
+from floedem.scenarios.bohai import BohaiDomain, BohaiForcing, bohai
 from floedem.scenarios.channel import (
     CHANNEL_PRESETS,
     ChannelDomain,
@@ -62,7 +63,9 @@ class ConfigError(InputError):
 class RunSettings(Settings):
     """What to run."""
 
-    scenario: Literal["channel", "vortex", "jam"] = Field(description="Scenario to run.")
+    scenario: Literal["channel", "vortex", "jam", "bohai-example"] = Field(
+        description="Scenario to run."
+    )
     preset: str | None = Field(None, description="Channel preset: table1 or ca-0.0015.")
     search: Literal["cells", "direct"] = Field(
         "cells", description="Neighbour search: cell list (O(N)) or direct (the paper's O(N^2))."
@@ -137,6 +140,7 @@ SCHEMAS: dict[str, ScenarioSchema] = {
     "channel": ScenarioSchema(ChannelDomain, ChannelForcing, channel, 11.9, 2.4),
     "vortex": ScenarioSchema(VortexDomain, VortexForcing, vortex, 5.0, 6.0),
     "jam": ScenarioSchema(JamDomain, JamForcing, jam, 3.0, 2.4),
+    "bohai-example": ScenarioSchema(BohaiDomain, BohaiForcing, bohai, 3.0, 3.0),
 }
 
 PHYSICS_SECTIONS: dict[str, type[BaseModel]] = {
@@ -202,11 +206,11 @@ class Config:
         }
         if self.run.scenario == "channel":
             kwargs["preset"] = self.run.preset or "table1"
-        if self.run.scenario == "jam" and kwargs["dt"] == "paper":
+        if self.run.scenario in ("jam", "bohai-example") and kwargs["dt"] == "paper":
             raise ConfigError(
                 [
-                    "time.time_step: 'paper' — the jam case is not in the paper; use "
-                    "'auto' or seconds"
+                    f"time.time_step: 'paper' — the {self.run.scenario} case is not in the "
+                    "paper; use 'auto' or seconds"
                 ]
             )
         try:
@@ -433,6 +437,7 @@ def to_toml(data: dict, scenario: str) -> str:
         if model.__doc__:
             table.add(tomlkit.comment(model.__doc__.strip().splitlines()[0]))
         arrays = {}
+        subtables = {}
         for key, info in model.model_fields.items():
             description = info.description or ""
             if key not in values:
@@ -442,12 +447,17 @@ def to_toml(data: dict, scenario: str) -> str:
             if isinstance(value, list) and value and isinstance(value[0], dict):
                 arrays[key] = value
                 continue
+            if isinstance(value, dict):
+                subtables[key] = _commented_table(_settings_model(info.annotation), value)
+                continue
             if isinstance(value, tuple):
                 value = list(value)
             item = tomlkit.item(value)
             item.comment(description)
             table.add(key, item)
         doc.add(name, table)
+        for key, sub in subtables.items():
+            table.add(key, sub)
         for key, rows in arrays.items():
             aot = tomlkit.aot()
             for row in rows:
@@ -458,6 +468,31 @@ def to_toml(data: dict, scenario: str) -> str:
                 )
             table.add(key, aot)
     return tomlkit.dumps(doc)
+
+
+def _settings_model(annotation) -> type[BaseModel] | None:
+    """The settings model in a field's annotation (``Model`` or ``Model | None``)."""
+    for candidate in (annotation, *typing.get_args(annotation)):
+        if isinstance(candidate, type) and issubclass(candidate, BaseModel):
+            return candidate
+    return None
+
+
+def _commented_table(model: type[BaseModel] | None, values: dict):
+    """A TOML sub-table of a nested settings model, each key with its description."""
+    table = tomlkit.table()
+    fields = model.model_fields if model is not None else {}
+    if model is not None and model.__doc__:
+        table.add(tomlkit.comment(model.__doc__.strip().splitlines()[0]))
+    for key, info in fields.items():
+        if key not in values:
+            table.add(tomlkit.comment(f"{key} = (unset)  # {info.description or ''}"))
+    for key, value in values.items():
+        item = tomlkit.item(list(value) if isinstance(value, tuple) else value)
+        if key in fields and fields[key].description:
+            item.comment(fields[key].description)
+        table.add(key, item)
+    return table
 
 
 __all__ = ["DAY", "Config", "ConfigError", "default_config", "load_config", "to_toml"]
