@@ -40,7 +40,7 @@ from floedem.physics.contact import (
     reduced_mass,
     tangential_force,
 )
-from floedem.physics.forcing import drag_rate, field_velocity, tilt_acceleration
+from floedem.physics.forcing import STATUS_OK, drag_rate, field_velocity, tilt_acceleration
 from floedem.physics.plasticity import deformed_floes, shrunk_diameter
 
 
@@ -257,6 +257,30 @@ def has_left(x, y, boundaries):
     return False
 
 
+PROBLEM_WIND = 1
+PROBLEM_CURRENT = 2
+PROBLEM_TILT = 3
+PROBLEM_CODE_BASE = 10
+"""A forcing problem's code is PROBLEM_CODE_BASE * field + status (forcing.STATUS_*)."""
+
+
+@kernel
+def record_forcing_problem(problems, i, wind_status, cur_status, tilt_status, t, x, y):
+    """Write the first forcing problem of particle i: (code, time, x, y) in ``problems[i]``."""
+    if problems[i, 0] != 0.0:
+        return
+    if wind_status != STATUS_OK:
+        code = PROBLEM_CODE_BASE * PROBLEM_WIND + wind_status
+    elif cur_status != STATUS_OK:
+        code = PROBLEM_CODE_BASE * PROBLEM_CURRENT + cur_status
+    else:
+        code = PROBLEM_CODE_BASE * PROBLEM_TILT + tilt_status
+    problems[i, 0] = code
+    problems[i, 1] = t
+    problems[i, 2] = x
+    problems[i, 3] = y
+
+
 @parallel_kernel
 def advance_particles(
     position,
@@ -270,12 +294,19 @@ def advance_particles(
     wind_kind,
     wind_p,
     wind_s,
+    wind_g,
+    wind_l,
     cur_kind,
     cur_p,
     cur_s,
+    cur_g,
+    cur_l,
     tilt_kind,
     tilt_p,
+    tilt_g,
+    tilt_l,
     coriolis,
+    problems,
     c,
     force,
     torque,
@@ -284,8 +315,14 @@ def advance_particles(
     reference,
     skin,
     dt,
+    time,
 ):
-    """Steps 3-5 for every particle; returns how many moved more than skin/2 since the build."""
+    """Steps 3-5 for every particle; returns how many moved more than skin/2 since the build.
+
+    Fields are evaluated at the positions and the time ``time`` of the start of the step; a
+    particle whose forcing is outside its grid, its records or NaN gets zero there and its first
+    such event is written to ``problems`` (see :func:`record_forcing_problem`).
+    """
     limit = (0.5 * skin) ** 2
     moved = 0
     for i in numba.prange(len(mass)):
@@ -299,9 +336,15 @@ def advance_particles(
         area = 0.25 * math.pi * diameter[i] * diameter[i]
         if c.drag_on_floes:
             area *= concentration[i]
-        wu, wv = field_velocity(wind_kind, wind_p, wind_s, i, x, y)
-        cu, cv = field_velocity(cur_kind, cur_p, cur_s, i, x, y)
-        gx, gy = tilt_acceleration(tilt_kind, tilt_p, coriolis[i], cu, cv)
+        wu, wv, wind_status = field_velocity(
+            wind_kind, wind_p, wind_s, wind_g, wind_l, i, x, y, time
+        )
+        cu, cv, cur_status = field_velocity(cur_kind, cur_p, cur_s, cur_g, cur_l, i, x, y, time)
+        gx, gy, tilt_status = tilt_acceleration(
+            tilt_kind, tilt_p, tilt_g, tilt_l, coriolis[i], cu, cv, x, y, time
+        )
+        if wind_status + cur_status + tilt_status != STATUS_OK:
+            record_forcing_problem(problems, i, wind_status, cur_status, tilt_status, time, x, y)
         vx, vy = momentum_update(
             m,
             vx,
@@ -371,8 +414,9 @@ def run_steps(
     vertices,
     open_boundaries,
     work,
+    time,
 ):
-    """Advance ``nsteps`` steps of ``dt`` in compiled code.
+    """Advance ``nsteps`` steps of ``dt`` in compiled code from time ``time`` (s).
 
     Returns (steps done, status, rebuilds, longest partner row, longest wall row); status is
     REBUILD_OVERFLOW when a row outgrew its capacity, after which the caller grows the rows and
@@ -401,7 +445,17 @@ def run_steps(
             rebuilds += 1
         contact_forces(state, lists, segments, vertices, c, dt, work)
         moved = advance_particles(
-            *state, *forcing, c, force, torque, shrink, open_boundaries, reference, skin, dt
+            *state,
+            *forcing,
+            c,
+            force,
+            torque,
+            shrink,
+            open_boundaries,
+            reference,
+            skin,
+            dt,
+            time + step * dt,
         )
     if moved > 0:
         done, longest, longest_wall = rebuild_lists(

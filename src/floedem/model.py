@@ -16,7 +16,17 @@ from pydantic import ValidationError
 
 from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
 from floedem.errors import FloedemWarning, InputError, StabilityError
-from floedem.integrate import REBUILD_OVERFLOW, contact_forces, run_steps, work_arrays
+from floedem.integrate import (
+    PROBLEM_CODE_BASE,
+    PROBLEM_CURRENT,
+    PROBLEM_TILT,
+    PROBLEM_WIND,
+    REBUILD_OVERFLOW,
+    contact_forces,
+    run_steps,
+    work_arrays,
+)
+from floedem.io.forcing_files import GriddedField, SeaSurfaceHeightTilt
 from floedem.neighbours import ContactLists, rebuild_lists
 from floedem.parameters import ModelParameters, kernel_constants
 from floedem.physics.forcing import Field, SurfaceTilt, UniformField
@@ -32,6 +42,9 @@ from floedem.state import ParticleState
 
 DEFAULT_SKIN_FRACTION = 0.1
 """Default Verlet skin as a fraction of the largest initial diameter."""
+
+LANDING = 1.0e-9
+"""Relative slack when counting the steps that start before the next forcing record."""
 
 
 @dataclass(frozen=True)
@@ -59,9 +72,11 @@ class Model:
         walls: wall segments (banks, booms, boxes).
         open_boundaries: segments through which particles may leave.
         wind, current: velocity fields (m/s); default at rest.
-        tilt: sea-surface tilt term; default none.
+        tilt: sea-surface tilt term, a :class:`SurfaceTilt` or a
+            :class:`~floedem.io.forcing_files.SeaSurfaceHeightTilt`; default none.
         coriolis: Coriolis parameter f (1/s), one value or one per particle; default 0 as in
-            both of the paper's cases.
+            both of the paper's cases. "latitude": f = 2 Omega sin(latitude) of each particle
+            from ``projection``, refreshed before every batch of steps.
         search: "cells" (cell list, O(N)) or "direct" (the paper's O(N^2) search).
         skin: Verlet skin (m); default 0.1 of the largest diameter.
         projection: ties the model plane to longitude/latitude (real seas); None for the
@@ -76,8 +91,8 @@ class Model:
         open_boundaries: Sequence[OpenBoundary] = (),
         wind: Field | None = None,
         current: Field | None = None,
-        tilt: SurfaceTilt | None = None,
-        coriolis: float | np.ndarray = 0.0,
+        tilt: SurfaceTilt | SeaSurfaceHeightTilt | None = None,
+        coriolis: float | np.ndarray | str = 0.0,
         search: str = "cells",
         skin: float | None = None,
         projection: MapProjection | None = None,
@@ -107,10 +122,26 @@ class Model:
         for name, value in (("wind", self.wind), ("current", self.current)):
             if not isinstance(value, Field):
                 raise InputError(f"{name}: expected a floedem Field, got {type(value).__name__}")
+        if not isinstance(self.tilt, SurfaceTilt | SeaSurfaceHeightTilt):
+            raise InputError(
+                "tilt: expected a SurfaceTilt or SeaSurfaceHeightTilt, got "
+                f"{type(self.tilt).__name__}"
+            )
+        self.coriolis_from_latitude = isinstance(coriolis, str)
+        if self.coriolis_from_latitude:
+            if coriolis != "latitude":
+                raise InputError(
+                    f"coriolis: {coriolis!r}; allowed a number (1/s), one per particle, or "
+                    "'latitude'"
+                )
+            if projection is None:
+                raise InputError("coriolis = 'latitude' needs projection= (a MapProjection)")
+            coriolis = projection.coriolis(*state.position.T)
         coriolis = np.broadcast_to(np.asarray(coriolis, dtype=np.float64), (state.size,)).copy()
         if not np.isfinite(coriolis).all():
             raise InputError("coriolis: must be finite (1/s)")
         self.coriolis = coriolis
+        self._check_gridded()
         if skin is None:
             skin = DEFAULT_SKIN_FRACTION * float(state.diameter.max())
         if search not in ("cells", "direct"):
@@ -121,6 +152,7 @@ class Model:
         self._work = work_arrays(state.size)
         self._wind_samples = np.zeros((state.size, 2))
         self._current_samples = np.zeros((state.size, 2))
+        self._problems = np.zeros((state.size, 4))
         self.rebuild()
 
     # ------------------------------------------------------------------ kernels' arguments --
@@ -138,23 +170,102 @@ class Model:
             s.active,
         )
 
-    def _forcing_tuple(self, time: float) -> tuple:
-        if self.wind.refresh_interval is not None:
+    def _forcing_tuple(self, time: float, sample: bool = True) -> tuple:
+        if sample and self.wind.refresh_interval is not None:
             self._wind_samples[:] = self.wind.sample(*self.state.position.T, time)
-        if self.current.refresh_interval is not None:
+        if sample and self.current.refresh_interval is not None:
             self._current_samples[:] = self.current.sample(*self.state.position.T, time)
         tilt_kind, tilt_p = self.tilt.kernel_arguments(self.parameters.ice.gravity)
         return (
             self.wind.kind,
             self.wind.parameters(),
             self._wind_samples,
+            *self.wind.kernel_arrays(),
             self.current.kind,
             self.current.parameters(),
             self._current_samples,
+            *self.current.kernel_arrays(),
             tilt_kind,
             tilt_p,
+            *self.tilt.kernel_arrays(),
             self.coriolis,
+            self._problems,
         )
+
+    def _gridded(self) -> list:
+        """The gridded fields (wind, current, SSH tilt) with their roles."""
+        out = []
+        for role, f in (("wind", self.wind), ("current", self.current)):
+            if isinstance(f, GriddedField):
+                out.append((role, f))
+        if isinstance(self.tilt, SeaSurfaceHeightTilt):
+            out.append(("tilt", self.tilt.field))
+        return out
+
+    def _check_gridded(self) -> None:
+        gridded = self._gridded()
+        for role, f in gridded:
+            if f.field_kind == "ssh" and role != "tilt":
+                raise InputError(
+                    f"{role}: an SSH field is not a velocity; pass it as "
+                    "tilt=SeaSurfaceHeightTilt(...)"
+                )
+            if f.projection is not None and f.projection != self.projection:
+                raise InputError(
+                    f"{role}: the forcing files were indexed with projection {f.projection}, the "
+                    f"model has {self.projection}; pass the same projection= to both"
+                )
+        origins = {str(f.origin) for _, f in gridded}
+        if len(origins) > 1:
+            raise InputError(
+                "gridded forcing: wind, current and SSH start at different times "
+                f"({', '.join(sorted(origins))}); pass the same origin= to each from_files"
+            )
+        s = self.state
+        for role, f in gridded:
+            covered = f.covers(*s.position.T) | ~s.active
+            if not covered.all():
+                k = int(np.flatnonzero(~covered)[0])
+                raise InputError(
+                    f"{role}: {int((~covered).sum())} particles at the start lie outside the "
+                    f"forcing grid of {f.file_summary()} ({f.extent_text()}), e.g. one at "
+                    f"{f.where_text(*s.position[k])}; the grid must cover the ice"
+                )
+
+    def check_forcing_time(self, time: float) -> None:
+        """InputError unless every gridded field's records cover model time ``time`` (s)."""
+        for _, f in self._gridded():
+            f.check_time(time)
+
+    def next_forcing_time(self, time: float) -> float | None:
+        """First record time of a gridded field after ``time`` (s), or None."""
+        times = [f.next_record_time(time) for _, f in self._gridded()]
+        times = [t for t in times if t is not None]
+        return min(times) if times else None
+
+    def _prepare_forcing(self, time: float) -> float:
+        """Load the records for steps from ``time``; returns until when they hold (s)."""
+        until = math.inf
+        for _, f in self._gridded():
+            until = min(until, f.prepare(time))
+        if self.coriolis_from_latitude:
+            self.coriolis[:] = self.projection.coriolis(*self.state.position.T)
+        return until
+
+    def _raise_forcing_problem(self) -> None:
+        problems = self._problems
+        bad = np.flatnonzero(problems[:, 0] != 0.0)
+        k = bad[np.argmin(problems[bad, 1])]
+        code = int(problems[k, 0])
+        role = {PROBLEM_WIND: "wind", PROBLEM_CURRENT: "current", PROBLEM_TILT: "tilt"}[
+            code // PROBLEM_CODE_BASE
+        ]
+        field = dict(self._gridded()).get(role)
+        t, x, y = problems[k, 1:]
+        problems[:] = 0.0
+        if field is None:
+            raise InputError(f"{role}: forcing problem {code} at t = {t} s, x = {x}, y = {y} m")
+        raise InputError(field.problem_message(code % PROBLEM_CODE_BASE, t, x, y, bad.size))
 
     @property
     def sampling_interval(self) -> float | None:
@@ -188,12 +299,20 @@ class Model:
     def step(self, nsteps: int, dt: float, time: float = 0.0) -> None:
         """Advance ``nsteps`` steps of ``dt`` seconds from ``time`` (see floedem.integrate)."""
         c = self.contacts
-        forcing = self._forcing_tuple(time)
+        dt = float(dt)
+        time = float(time)
         remaining = int(nsteps)
+        sample = True
         while remaining > 0:
+            until = self._prepare_forcing(time)
+            forcing = self._forcing_tuple(time, sample)
+            sample = False
+            count = remaining
+            if math.isfinite(until):  # no step may start after the second loaded record
+                count = max(1, min(remaining, math.floor((until - time) / dt + LANDING) + 1))
             done, status, rebuilds, longest, longest_wall = run_steps(
-                remaining,
-                float(dt),
+                count,
+                dt,
                 self.state_arrays(),
                 forcing,
                 self.constants,
@@ -206,9 +325,13 @@ class Model:
                 self.vertices,
                 self.open_boundary_rows,
                 self._work,
+                time,
             )
             c.rebuilds += rebuilds
+            if self._problems[:, 0].any():
+                self._raise_forcing_problem()
             remaining -= done
+            time += done * dt
             if status == REBUILD_OVERFLOW:
                 c.grow(longest + longest // 2 + 1, longest_wall + 2)
                 self.rebuild()
@@ -322,7 +445,7 @@ class Model:
             "parameters": self.parameters.model_dump(),
             "wind": self.wind.describe(),
             "current": self.current.describe(),
-            "tilt": {"mode": self.tilt.mode, "gradient": list(self.tilt.gradient)},
+            "tilt": self.tilt.describe(),
             "coriolis_range": [float(self.coriolis.min()), float(self.coriolis.max())],
             "search": self.contacts.method,
             "skin": self.contacts.skin,

@@ -218,6 +218,9 @@ class Simulation:
         sampling = self.model.sampling_interval
         if sampling is not None:
             targets.append(t + sampling if sampling > 0 else t + dt)
+        record = self.model.next_forcing_time(t)
+        if record is not None:  # batches end on forcing records, where the next ones are read
+            targets.append(record)
         target = min(targets) if targets else math.inf
         iterations = [s.next_iteration(self.clock.iteration) for s in self._schedules()]
         if self.stop_iteration is not None:
@@ -275,6 +278,9 @@ class Simulation:
                 signal.signal(signal.SIGINT, previous)
 
     def _run(self, progress: Callable[[Simulation], None] | None) -> RunStatistics:
+        self.model.check_forcing_time(self.clock.time)
+        if self.stop_time is not None:
+            self.model.check_forcing_time(self.stop_time)
         start = wallclock.perf_counter() - self.statistics.wall_seconds
         for writer, _ in self.writers:
             writer.open(self)

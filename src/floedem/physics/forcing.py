@@ -6,6 +6,11 @@ Wind and current are *fields*: a Python object that says how to evaluate the vel
 point and time. Analytic fields (uniform, Flato's vortex) are evaluated inside the compiled time
 step from a kind code and a short parameter vector; a :class:`FunctionField` wraps any Python
 function of (x, y, t) and is sampled at the particles from Python between batches of steps.
+Gridded fields (:mod:`floedem.io.forcing_files`) hand the step two time records of a grid,
+``records`` of shape (2, ny, nx, 2), and are interpolated bilinearly in space and linearly in
+time at each particle inside the compiled step (:func:`gridded_pair`). Every field passes the same
+array types to the kernels (analytic fields pass the small :data:`NO_RECORDS`, :data:`NO_LOOKUP`)
+so that numba compiles one signature whatever the kinds.
 """
 
 from __future__ import annotations
@@ -25,12 +30,46 @@ EARTH_ROTATION_RATE = 7.2921e-5
 FIELD_SAMPLED = 0
 FIELD_UNIFORM = 1
 FIELD_VORTEX = 2
+FIELD_GRIDDED = 3
 
 TILT_NONE = 0
 TILT_GRADIENT = 1
 TILT_GEOSTROPHIC = 2
+TILT_SSH = 3
 
-FIELD_PARAMETER_COUNT = 6
+FIELD_PARAMETER_COUNT = 16
+
+# Slots of a gridded field's parameter vector (model times in s, plane coordinates in m).
+GRID_T0 = 0
+"""Time of the first of the two loaded records (s)."""
+GRID_INV_DT = 1
+"""1 / (time of the second record - time of the first) (1/s)."""
+GRID_X0 = 2
+"""x of index 0 of the grid the particle position is mapped to first (m)."""
+GRID_INV_DX = 3
+"""1 / its spacing in x (1/m)."""
+GRID_Y0 = 4
+GRID_INV_DY = 5
+GRID_LOOKUP = 6
+"""1 if that first grid is a lookup table of fractional source indices (lon/lat files), else 0."""
+GRID_SCALE = 7
+"""Factor applied to the interpolated pair (the SSH tilt puts -g here)."""
+
+STATUS_OK = 0
+STATUS_OUTSIDE = 1
+"""The particle is outside the forcing grid."""
+STATUS_NAN = 2
+"""The forcing is NaN there (land mask, missing data)."""
+STATUS_TIME = 3
+"""The step's time is outside the two loaded records."""
+
+TIME_SLACK = 1.0e-6
+"""Relative slack on the time weight before a step counts as outside its two records."""
+
+NO_RECORDS = np.zeros((2, 2, 2, 2))
+"""Records passed by fields that are not gridded (shape of a 2 x 2 grid, never read)."""
+NO_LOOKUP = np.zeros((2, 2, 2))
+"""Lookup passed by fields and grids that need none (never read)."""
 
 
 def coriolis_parameter(latitude_degrees: float | np.ndarray) -> float | np.ndarray:
@@ -53,15 +92,140 @@ def vortex_velocity(
 
 
 @kernel
+def bilinear(f00: float, f10: float, f01: float, f11: float, sx: float, sy: float) -> float:
+    """Bilinear interpolant of four corner values at fractions (sx, sy) of a cell."""
+    return (1.0 - sy) * ((1.0 - sx) * f00 + sx * f10) + sy * ((1.0 - sx) * f01 + sx * f11)
+
+
+@kernel
+def cell_of(a: float, n: int) -> tuple[int, float]:
+    """Cell index k in [0, n - 2] and fraction a - k of a fractional index a in [0, n - 1]."""
+    k = min(int(a), n - 2)
+    return k, a - k
+
+
+@kernel
+def grid_position(
+    p: np.ndarray, lookup: np.ndarray, nx: int, ny: int, x: float, y: float
+) -> tuple[float, float, bool]:
+    """Fractional index (fi, fj) on an nx x ny source grid of the plane point (x, y) (m).
+
+    A plane grid maps (x, y) affinely; a lon/lat grid maps it affinely onto a fine lookup table
+    of fractional source indices, interpolated bilinearly. The flag is False outside the grid.
+    """
+    ax = (x - p[GRID_X0]) * p[GRID_INV_DX]
+    ay = (y - p[GRID_Y0]) * p[GRID_INV_DY]
+    if p[GRID_LOOKUP] != 0.0:
+        ly = lookup.shape[0]
+        lx = lookup.shape[1]
+        if not (0.0 <= ax <= lx - 1 and 0.0 <= ay <= ly - 1):
+            return 0.0, 0.0, False
+        i, sx = cell_of(ax, lx)
+        j, sy = cell_of(ay, ly)
+        fi = bilinear(
+            lookup[j, i, 0],
+            lookup[j, i + 1, 0],
+            lookup[j + 1, i, 0],
+            lookup[j + 1, i + 1, 0],
+            sx,
+            sy,
+        )
+        fj = bilinear(
+            lookup[j, i, 1],
+            lookup[j, i + 1, 1],
+            lookup[j + 1, i, 1],
+            lookup[j + 1, i + 1, 1],
+            sx,
+            sy,
+        )
+        ax = fi
+        ay = fj
+    inside = 0.0 <= ax <= nx - 1 and 0.0 <= ay <= ny - 1
+    return ax, ay, inside
+
+
+@kernel
+def gridded_pair(
+    p: np.ndarray, records: np.ndarray, lookup: np.ndarray, x: float, y: float, t: float
+) -> tuple[float, float, int]:
+    """Two-component gridded quantity at (x, y) (m), time t (s), times p[GRID_SCALE], and a status.
+
+    Bilinear in space between the four nodes around the point, linear in time between the two
+    records of ``records`` (shape (2, ny, nx, 2)). Outside the grid, outside the records' times
+    or on NaN data the value is 0 and the status says why.
+    """
+    ny = records.shape[1]
+    nx = records.shape[2]
+    fi, fj, inside = grid_position(p, lookup, nx, ny, x, y)
+    if not inside:
+        return 0.0, 0.0, STATUS_OUTSIDE
+    status = STATUS_OK
+    w = (t - p[GRID_T0]) * p[GRID_INV_DT]
+    if w < -TIME_SLACK or w > 1.0 + TIME_SLACK:
+        status = STATUS_TIME
+    w = min(max(w, 0.0), 1.0)
+    i, sx = cell_of(fi, nx)
+    j, sy = cell_of(fj, ny)
+    a0 = bilinear(
+        records[0, j, i, 0],
+        records[0, j, i + 1, 0],
+        records[0, j + 1, i, 0],
+        records[0, j + 1, i + 1, 0],
+        sx,
+        sy,
+    )
+    a1 = bilinear(
+        records[1, j, i, 0],
+        records[1, j, i + 1, 0],
+        records[1, j + 1, i, 0],
+        records[1, j + 1, i + 1, 0],
+        sx,
+        sy,
+    )
+    b0 = bilinear(
+        records[0, j, i, 1],
+        records[0, j, i + 1, 1],
+        records[0, j + 1, i, 1],
+        records[0, j + 1, i + 1, 1],
+        sx,
+        sy,
+    )
+    b1 = bilinear(
+        records[1, j, i, 1],
+        records[1, j, i + 1, 1],
+        records[1, j + 1, i, 1],
+        records[1, j + 1, i + 1, 1],
+        sx,
+        sy,
+    )
+    a = p[GRID_SCALE] * ((1.0 - w) * a0 + w * a1)
+    b = p[GRID_SCALE] * ((1.0 - w) * b0 + w * b1)
+    if math.isnan(a) or math.isnan(b):
+        return 0.0, 0.0, STATUS_NAN
+    return a, b, status
+
+
+@kernel
 def field_velocity(
-    kind: int, p: np.ndarray, sampled: np.ndarray, i: int, x: float, y: float
-) -> tuple[float, float]:
-    """Velocity of a wind or current field at particle ``i`` at (x, y) (m/s)."""
+    kind: int,
+    p: np.ndarray,
+    sampled: np.ndarray,
+    records: np.ndarray,
+    lookup: np.ndarray,
+    i: int,
+    x: float,
+    y: float,
+    t: float,
+) -> tuple[float, float, int]:
+    """Velocity of a wind or current field at particle ``i`` at (x, y), time t (m/s), status."""
     if kind == FIELD_UNIFORM:
-        return p[0], p[1]
+        return p[0], p[1], STATUS_OK
     if kind == FIELD_VORTEX:
-        return vortex_velocity(x, y, p[0], p[1], p[2], p[3])
-    return sampled[i, 0], sampled[i, 1]
+        u, v = vortex_velocity(x, y, p[0], p[1], p[2], p[3])
+        return u, v, STATUS_OK
+    if kind == FIELD_GRIDDED:
+        return gridded_pair(p, records, lookup, x, y, t)
+    return sampled[i, 0], sampled[i, 1], STATUS_OK
 
 
 @kernel
@@ -72,17 +236,29 @@ def drag_rate(density_times_coefficient: float, area: float, du: float, dv: floa
 
 @kernel
 def tilt_acceleration(
-    kind: int, p: np.ndarray, coriolis: float, current_u: float, current_v: float
-) -> tuple[float, float]:
-    """Sea-surface tilt acceleration -g grad(xi) (m/s^2), Eq. (1).
+    kind: int,
+    p: np.ndarray,
+    records: np.ndarray,
+    lookup: np.ndarray,
+    coriolis: float,
+    current_u: float,
+    current_v: float,
+    x: float,
+    y: float,
+    t: float,
+) -> tuple[float, float, int]:
+    """Sea-surface tilt acceleration -g grad(xi) (m/s^2), Eq. (1), and a status.
 
-    Geostrophic tilt uses g grad(xi) = -f k x V_w, so -g grad(xi) = f k x V_w.
+    Geostrophic tilt uses g grad(xi) = -f k x V_w, so -g grad(xi) = f k x V_w; SSH tilt
+    interpolates grad(xi) from gridded records and scales it by p[GRID_SCALE] = -g.
     """
     if kind == TILT_GRADIENT:
-        return p[0], p[1]
+        return p[0], p[1], STATUS_OK
     if kind == TILT_GEOSTROPHIC:
-        return -coriolis * current_v, coriolis * current_u
-    return 0.0, 0.0
+        return -coriolis * current_v, coriolis * current_u, STATUS_OK
+    if kind == TILT_SSH:
+        return gridded_pair(p, records, lookup, x, y, t)
+    return 0.0, 0.0, STATUS_OK
 
 
 class Field:
@@ -106,6 +282,19 @@ class Field:
     def describe(self) -> dict:
         """A JSON-serialisable description, for output metadata."""
         return {"type": type(self).__name__}
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The gridded records and lookup the compiled kernel reads (dummies unless gridded)."""
+        return NO_RECORDS, NO_LOOKUP
+
+    def prepare(self, time: float) -> float:
+        """Make the field ready for steps starting at ``time`` (s); returns until when it stays
+        valid (s): the next record time for gridded fields, infinity otherwise."""
+        return math.inf
+
+    def next_record_time(self, time: float) -> float | None:
+        """First time after ``time`` (s) at which the field changes records, or None."""
+        return None
 
 
 @dataclass(frozen=True)
@@ -263,6 +452,22 @@ class SurfaceTilt:
         if self.mode == "geostrophic":
             return TILT_GEOSTROPHIC, p
         return TILT_NONE, p
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Gridded records and lookup (dummies: this tilt is not gridded)."""
+        return NO_RECORDS, NO_LOOKUP
+
+    def prepare(self, time: float) -> float:
+        """Nothing to load; valid for ever."""
+        return math.inf
+
+    def next_record_time(self, time: float) -> float | None:
+        """None: this tilt never changes records."""
+        return None
+
+    def describe(self) -> dict:
+        """A JSON-serialisable description, for output metadata."""
+        return {"mode": self.mode, "gradient": list(self.gradient)}
 
 
 def _require_finite(owner: str, **values: float) -> None:

@@ -1,0 +1,852 @@
+"""Wind, ocean current and sea-surface height from NetCDF files (reanalysis, ocean models).
+
+Units: m/s for velocities, m for SSH and plane coordinates, degrees for longitude/latitude,
+s for model time (seconds after the field's ``origin``).
+
+Files are opened lazily with xarray (no dask): on construction only the coordinates and times
+are read and an index of (file, time index) per record is kept; the two records bracketing the
+current time are read when the model reaches them, across file boundaries. The compiled step
+interpolates them bilinearly in space and linearly in time at every particle
+(:func:`floedem.physics.forcing.gridded_pair`).
+
+Grids:
+
+- a **projected** grid (coordinates ``x``/``y`` in metres, or standard names
+  ``projection_x_coordinate``/``projection_y_coordinate``) is taken to be in the model plane's
+  coordinates; it must be evenly spaced. Its vector components are taken along x and y unless
+  ``vectors="east_north"`` (then they are rotated with the projection);
+- a **longitude/latitude** grid (``longitude``/``latitude``/``lon``/``lat``, units
+  ``degrees_east``/``degrees_north`` or the standard names) needs a
+  :class:`~floedem.projection.MapProjection`. Eastward/northward components are rotated to the
+  plane's x/y at every source node when a record is read. Once, a lookup table on a regular
+  plane grid ``lookup_refinement`` times finer than the source grid stores the fractional source
+  indices of its nodes; the step interpolates that table bilinearly, then the data bilinearly in
+  source-index space. A field linear in longitude and latitude is thus reproduced to the error of
+  interpolating the smooth map plane -> index on the fine table: below 1e-5 of a source cell in
+  a Bohai-sized domain at the default refinement (see tests/physics/test_forcing_files.py).
+
+The sea-surface tilt -g grad(xi) of Eq. (1) comes from SSH: grad(xi) is computed at the source
+nodes (central differences in index space and the chain rule through the plane positions of the
+nodes, one-sided at the edges) and interpolated like a velocity. NaN data (land masks) under a
+particle is an :class:`~floedem.errors.InputError` raised after the batch in which it happened.
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from floedem._jit import kernel
+from floedem.errors import InputError
+from floedem.physics.forcing import (
+    FIELD_GRIDDED,
+    FIELD_PARAMETER_COUNT,
+    GRID_INV_DT,
+    GRID_INV_DX,
+    GRID_INV_DY,
+    GRID_LOOKUP,
+    GRID_SCALE,
+    GRID_T0,
+    GRID_X0,
+    GRID_Y0,
+    NO_LOOKUP,
+    STATUS_NAN,
+    STATUS_OK,
+    STATUS_OUTSIDE,
+    STATUS_TIME,
+    TILT_SSH,
+    Field,
+    grid_position,
+    gridded_pair,
+)
+from floedem.projection import MapProjection
+
+KINDS = ("wind", "current", "ssh")
+"""What a gridded file can give: wind (u, v), ocean current (u, v), sea-surface height."""
+
+VARIABLE_NAMES: dict[str, dict[str, tuple[tuple[str, ...], tuple[str, ...]]]] = {
+    # kind: {component: (usual variable names, CF standard names)}
+    "wind": {
+        "u": (("u10", "U10", "u10m", "uas", "10u"), ("eastward_wind", "x_wind")),
+        "v": (("v10", "V10", "v10m", "vas", "10v"), ("northward_wind", "y_wind")),
+    },
+    "current": {
+        "u": (
+            ("uo", "ucur", "water_u", "vozocrtx", "u_surface"),
+            (
+                "eastward_sea_water_velocity",
+                "surface_eastward_sea_water_velocity",
+                "sea_water_x_velocity",
+            ),
+        ),
+        "v": (
+            ("vo", "vcur", "water_v", "vomecrty", "v_surface"),
+            (
+                "northward_sea_water_velocity",
+                "surface_northward_sea_water_velocity",
+                "sea_water_y_velocity",
+            ),
+        ),
+    },
+    "ssh": {
+        "ssh": (
+            ("zos", "ssh", "sossheig", "zeta", "sea_surface_height"),
+            (
+                "sea_surface_height_above_geoid",
+                "sea_surface_height_above_sea_level",
+                "sea_surface_height_above_mean_sea_level",
+            ),
+        ),
+    },
+}
+
+COORDINATE_NAMES = {
+    "time": ("time", "valid_time", "time_counter", "t"),
+    "lon": ("longitude", "lon", "nav_lon", "long"),
+    "lat": ("latitude", "lat", "nav_lat"),
+    "x": ("x", "projection_x_coordinate", "easting"),
+    "y": ("y", "projection_y_coordinate", "northing"),
+}
+LONGITUDE_UNITS = ("degrees_east", "degree_east", "degrees_e", "degree_e", "degreese", "degreee")
+LATITUDE_UNITS = ("degrees_north", "degree_north", "degrees_n", "degree_n", "degreesn", "degreen")
+DEPTH_NAMES = ("depth", "deptht", "depthu", "depthv", "lev", "level", "z", "height")
+
+NAME_KEYS = ("u", "v", "ssh", "time", "x", "y", "depth")
+"""Keys of ``names``: variables u, v, ssh and coordinates time, x (or longitude), y (or
+latitude), depth."""
+
+DEFAULT_LOOKUP_REFINEMENT = 4
+"""Lookup nodes per source-grid spacing (lon/lat grids)."""
+MAX_LOOKUP_NODES = 4_000_000
+"""Largest lookup table (nodes); a coarser one is used for larger domains."""
+EVEN_SPACING_TOLERANCE = 1.0e-6
+"""Relative tolerance of the even spacing a projected grid must have."""
+RECORD_TIME_TOLERANCE = 1.0e-3
+"""Slack (s) when comparing a model time with record times."""
+FULL_CIRCLE_DEGREES = 360.0
+HALF_CIRCLE_DEGREES = 180.0
+
+
+# ---------------------------------------------------------------------------- kernels --
+@kernel
+def sample_pairs(p, records, lookup, x, y, t, out, status):
+    """The gridded pair and status at points (x, y) (m), time t (s), as in the step."""
+    for k in range(len(x)):
+        a, b, s = gridded_pair(p, records, lookup, x[k], y[k], t)
+        out[k, 0] = a
+        out[k, 1] = b
+        status[k] = s
+
+
+@kernel
+def inside_grid(p, lookup, nx, ny, x, y, inside):
+    """Whether each point (x, y) (m) lies on the source grid."""
+    for k in range(len(x)):
+        _, _, inside[k] = grid_position(p, lookup, nx, ny, x[k], y[k])
+
+
+# ---------------------------------------------------------------------------- helpers --
+def expand_paths(paths: str | Path | Sequence[str | Path], what: str) -> list[Path]:
+    """Files named by a path, a glob pattern or a list of them, sorted within each pattern."""
+    if isinstance(paths, str | Path):
+        paths = [paths]
+    paths = list(paths)
+    if not paths:
+        raise InputError(f"{what} files: no file given; give a path, a glob or a list of paths")
+    files: list[Path] = []
+    for entry in paths:
+        text = str(entry)
+        if glob.has_magic(text):
+            matches = sorted(glob.glob(text))
+            if not matches:
+                raise InputError(f"{what} files: no file matches {text!r}")
+            files.extend(Path(m) for m in matches)
+        else:
+            path = Path(text)
+            if not path.is_file():
+                raise InputError(f"{what} files: {text!r} not found (or not a file)")
+            files.append(path)
+    return files
+
+
+def open_file(path: Path, what: str) -> xr.Dataset:
+    """Open one NetCDF file lazily; an unreadable file is an InputError naming it."""
+    try:
+        return xr.open_dataset(path, cache=False)
+    except Exception as exc:  # xarray raises many kinds (ValueError, OSError, ...)
+        raise InputError(
+            f"{what} files: cannot read {str(path)!r} as NetCDF ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+def _attribute(da: xr.DataArray, name: str) -> str:
+    return str(da.attrs.get(name, "")).strip().lower()
+
+
+def find_variable(ds: xr.Dataset, kind: str, component: str, given: str | None, path: Path) -> str:
+    """Name of the data variable giving ``component`` of a ``kind`` field in ``ds``."""
+    names, standard = VARIABLE_NAMES[kind][component]
+    available = ", ".join(map(str, ds.data_vars)) or "none"
+    if given is not None:
+        if given not in ds.data_vars:
+            raise InputError(
+                f"{kind} files: {str(path)!r} has no variable {given!r} (names[{component!r}]); "
+                f"its variables are: {available}"
+            )
+        return given
+    for name in names:
+        if name in ds.data_vars:
+            return name
+    for name, da in ds.data_vars.items():
+        if _attribute(da, "standard_name") in standard:
+            return str(name)
+    raise InputError(
+        f"{kind} files: {str(path)!r} has no {kind} {component} variable (looked for names "
+        f"{', '.join(names)} or standard_name {', '.join(standard)}); its variables are: "
+        f"{available}; name the one to use with names={{{component!r}: ...}}"
+    )
+
+
+def _coordinate_candidates(ds: xr.Dataset) -> dict[str, xr.DataArray]:
+    out = {str(k): v for k, v in ds.coords.items()}
+    for k, v in ds.data_vars.items():
+        if v.ndim <= 1:
+            out.setdefault(str(k), v)
+    return out
+
+
+def find_coordinate(ds: xr.Dataset, role: str, given: str | None, path: Path, kind: str) -> str:
+    """Name of the time, lon, lat, x or y coordinate of ``ds`` (None if absent for lon..y)."""
+    candidates = _coordinate_candidates(ds)
+    if given is not None:
+        if given not in ds.variables:
+            raise InputError(
+                f"{kind} files: {str(path)!r} has no coordinate {given!r}; its coordinates are: "
+                f"{', '.join(candidates) or 'none'}"
+            )
+        return given
+    for name in COORDINATE_NAMES[role]:
+        if name in candidates:
+            da = candidates[name]
+            if role in ("x", "y") and _attribute(da, "units") not in ("m", "metre", "meter", ""):
+                continue
+            return name
+    for name, da in candidates.items():
+        standard = _attribute(da, "standard_name")
+        units = _attribute(da, "units").replace(" ", "")
+        if role == "time" and (standard == "time" or _attribute(da, "axis") == "t"):
+            return name
+        if role == "lon" and (standard == "longitude" or units in LONGITUDE_UNITS):
+            return name
+        if role == "lat" and (standard == "latitude" or units in LATITUDE_UNITS):
+            return name
+        if role == "x" and standard == "projection_x_coordinate":
+            return name
+        if role == "y" and standard == "projection_y_coordinate":
+            return name
+    return ""
+
+
+def fractional_index(axis: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Fractional index of ``values`` on an increasing 1-D ``axis``, extrapolated linearly."""
+    n = len(axis)
+    out = np.interp(values, axis, np.arange(n, dtype=float))
+    below = values < axis[0]
+    above = values > axis[-1]
+    out[below] = (values[below] - axis[0]) / (axis[1] - axis[0])
+    out[above] = n - 1 + (values[above] - axis[-1]) / (axis[-1] - axis[-2])
+    return out
+
+
+def to_datetime64(value: object, what: str) -> np.datetime64:
+    """A time given as ISO text, datetime or numpy datetime64, as datetime64[ns]."""
+    if isinstance(value, datetime):
+        value = value.replace(tzinfo=None)
+    try:
+        out = np.datetime64(value, "ns")
+    except (ValueError, TypeError):
+        out = np.datetime64("NaT")
+    if np.isnat(out):
+        raise InputError(f"{what}: {value!r} is not a date and time (give e.g. '2021-01-15T00:00')")
+    return out
+
+
+def format_time(origin: np.datetime64, t: float) -> str:
+    """Model time t (s) as 'YYYY-MM-DDThh:mm:ss (t = ... s)'."""
+    stamp = origin + np.timedelta64(round(t * 1e9), "ns")
+    return f"{np.datetime_as_string(stamp, unit='s')} (t = {t:.6g} s)"
+
+
+# ---------------------------------------------------------------------- the field --
+class GriddedField(Field):
+    """A field read from NetCDF files and interpolated at the particles in the compiled step.
+
+    Use :meth:`from_files`. For ``kind`` "wind" and "current" it is a velocity field (m/s) to
+    pass as ``Model(wind=...)`` or ``Model(current=...)``; for "ssh" it holds grad(xi) and is
+    used through :class:`SeaSurfaceHeightTilt`.
+    """
+
+    kind = FIELD_GRIDDED
+
+    def __init__(
+        self,
+        field_kind: str,
+        files: list[Path],
+        variables: tuple[str, ...],
+        coordinates: dict[str, str],
+        projection: MapProjection | None,
+        origin: np.datetime64 | None,
+        scale: float,
+        vectors: str,
+        lookup_refinement: int,
+    ) -> None:
+        self.field_kind = field_kind
+        self.files = files
+        self.variables = variables
+        self.coordinates = coordinates
+        self.projection = projection
+        self.scale = float(scale)
+        self.vectors = vectors
+        self._open: OrderedDict[int, xr.Dataset] = OrderedDict()
+        first = self._dataset(0)
+        self._grid_from(first, lookup_refinement)
+        self._index_records(origin)
+        self.records = np.zeros((2, self.ny, self.nx, 2))
+        self._loaded: tuple[int, int] | None = None
+
+    # ------------------------------------------------------------------ construction --
+    @classmethod
+    def from_files(
+        cls,
+        paths: str | Path | Sequence[str | Path],
+        kind: str,
+        projection: MapProjection | None = None,
+        names: Mapping[str, str] | None = None,
+        scale: float = 1.0,
+        origin: str | np.datetime64 | datetime | None = None,
+        vectors: str = "auto",
+        lookup_refinement: int = DEFAULT_LOOKUP_REFINEMENT,
+    ) -> GriddedField:
+        """Index NetCDF forcing files (nothing but coordinates and times is read yet).
+
+        Args:
+            paths: a file, a glob pattern ("era5/2021-01-*.nc") or a list of them.
+            kind: "wind", "current" or "ssh".
+            projection: the model's map projection; required for lon/lat grids (and for
+                ``vectors="east_north"`` on a projected grid).
+            names: variable and coordinate names where the usual ones are not found; keys
+                among u, v, ssh, time, x (or longitude), y (or latitude), depth.
+            scale: factor applied to the data (e.g. 0.01 for SSH in cm).
+            origin: date and time of model time 0; default the first record's time. Wind,
+                current and SSH of one model must share it.
+            vectors: "auto" (east/north on lon/lat grids, x/y on projected ones),
+                "east_north" or "grid".
+            lookup_refinement: lookup nodes per source spacing (lon/lat grids).
+        """
+        if kind not in KINDS:
+            raise InputError(f"gridded field kind: {kind!r}; allowed {', '.join(KINDS)}")
+        names = dict(names or {})
+        unknown = sorted(set(names) - set(NAME_KEYS))
+        if unknown:
+            raise InputError(
+                f"{kind} files: unknown names key(s) {', '.join(unknown)}; allowed: "
+                f"{', '.join(NAME_KEYS)}"
+            )
+        if not (math.isfinite(scale) and scale != 0.0):
+            raise InputError(f"{kind} files: scale = {scale!r}; must be a finite number != 0")
+        if vectors not in ("auto", "east_north", "grid"):
+            raise InputError(
+                f"{kind} files: vectors = {vectors!r}; allowed 'auto', 'east_north', 'grid'"
+            )
+        if int(lookup_refinement) != lookup_refinement or lookup_refinement < 1:
+            raise InputError(
+                f"{kind} files: lookup_refinement = {lookup_refinement!r}; must be an integer >= 1"
+            )
+        files = expand_paths(paths, kind)
+        ds = open_file(files[0], kind)
+        try:
+            components = ("ssh",) if kind == "ssh" else ("u", "v")
+            variables = tuple(
+                find_variable(ds, kind, c, names.get(c), files[0]) for c in components
+            )
+            coordinates = cls._coordinates(ds, names, files[0], kind)
+        finally:
+            ds.close()
+        return cls(
+            kind,
+            files,
+            variables,
+            coordinates,
+            projection,
+            None if origin is None else to_datetime64(origin, f"{kind} origin"),
+            scale,
+            vectors,
+            int(lookup_refinement),
+        )
+
+    @staticmethod
+    def _coordinates(ds: xr.Dataset, names: dict, path: Path, kind: str) -> dict[str, str]:
+        time = find_coordinate(ds, "time", names.get("time"), path, kind)
+        if not time:
+            raise InputError(
+                f"{kind} files: {str(path)!r} has no time coordinate (looked for "
+                f"{', '.join(COORDINATE_NAMES['time'])} or standard_name time); name it with "
+                "names={'time': ...}"
+            )
+        out = {"time": time}
+        given_x, given_y = names.get("x"), names.get("y")
+        lon = find_coordinate(ds, "lon", given_x, path, kind)
+        lat = find_coordinate(ds, "lat", given_y, path, kind)
+        if lon and lat and given_x is None:
+            out.update(x=lon, y=lat, grid="lonlat")
+        else:
+            x = find_coordinate(ds, "x", given_x, path, kind)
+            y = find_coordinate(ds, "y", given_y, path, kind)
+            if not (x and y):
+                raise InputError(
+                    f"{kind} files: {str(path)!r} has no horizontal coordinates (looked for "
+                    "longitude/latitude, lon/lat (degrees_east/north) or x/y in metres "
+                    "(projection_x/y_coordinate)); its coordinates are: "
+                    f"{', '.join(_coordinate_candidates(ds))}; name them with "
+                    "names={'x': ..., 'y': ...}"
+                )
+            units = _attribute(ds[x], "units").replace(" ", "")
+            degrees = units in LONGITUDE_UNITS or _attribute(ds[x], "standard_name") == "longitude"
+            grid = "lonlat" if degrees or x in COORDINATE_NAMES["lon"] else "plane"
+            out.update(x=x, y=y, grid=grid)
+        for role in ("x", "y"):
+            if ds[out[role]].ndim != 1:
+                raise InputError(
+                    f"{kind} files: {str(path)!r}: coordinate {out[role]!r} is "
+                    f"{ds[out[role]].ndim}-D; only grids with 1-D coordinates are supported"
+                )
+        if ds[time].ndim != 1:
+            raise InputError(f"{kind} files: {str(path)!r}: time coordinate {time!r} is not 1-D")
+        out["depth"] = names.get("depth", "")
+        return out
+
+    def _grid_from(self, ds: xr.Dataset, refinement: int) -> None:
+        c = self.coordinates
+        x = np.asarray(ds[c["x"]].values, dtype=float)
+        y = np.asarray(ds[c["y"]].values, dtype=float)
+        where = f"{self.field_kind} files: {str(self.files[0])!r}"
+        for name, axis in ((c["x"], x), (c["y"], y)):
+            if len(axis) < 2:
+                raise InputError(f"{where}: coordinate {name!r} needs at least 2 values")
+            steps = np.diff(axis)
+            if not (np.isfinite(axis).all() and ((steps > 0).all() or (steps < 0).all())):
+                raise InputError(
+                    f"{where}: coordinate {name!r} must be finite and strictly monotonic"
+                )
+        self.x_dim = ds[c["x"]].dims[0]
+        self.y_dim = ds[c["y"]].dims[0]
+        self.time_dim = ds[c["time"]].dims[0]
+        self.flip_x = bool(x[1] < x[0])
+        self.flip_y = bool(y[1] < y[0])
+        x = x[::-1] if self.flip_x else x
+        y = y[::-1] if self.flip_y else y
+        self.x_axis, self.y_axis = x, y
+        self.nx, self.ny = len(x), len(y)
+        self.lonlat = c["grid"] == "lonlat"
+        east_north = self.vectors == "east_north" or (self.vectors == "auto" and self.lonlat)
+        if (self.lonlat or east_north) and self.projection is None:
+            raise InputError(
+                f"{where}: a longitude/latitude grid (or east/north vectors) needs the model's "
+                "map projection: pass projection=MapProjection(...)"
+            )
+        p = np.zeros(FIELD_PARAMETER_COUNT)
+        p[GRID_SCALE] = 1.0
+        if self.lonlat:
+            lon_grid, lat_grid = np.meshgrid(x, y)
+            node_x, node_y = self.projection.to_plane(lon_grid, lat_grid)
+            self.lookup, (x0, y0, h) = self._lookup_table(node_x, node_y, refinement)
+            p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x0, 1.0 / h, y0, 1.0 / h
+            p[GRID_LOOKUP] = 1.0
+        else:
+            for name, axis in ((c["x"], x), (c["y"], y)):
+                steps = np.diff(axis)
+                if np.ptp(steps) > EVEN_SPACING_TOLERANCE * abs(steps.mean()):
+                    raise InputError(
+                        f"{where}: projected coordinate {name!r} is not evenly spaced "
+                        f"(spacing {steps.min():.6g} to {steps.max():.6g} m); regrid it"
+                    )
+            dx = (x[-1] - x[0]) / (self.nx - 1)
+            dy = (y[-1] - y[0]) / (self.ny - 1)
+            p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x[0], 1.0 / dx, y[0], 1 / dy
+            node_x, node_y = np.meshgrid(x, y)
+            self.lookup = NO_LOOKUP
+            if east_north:
+                lon_grid, lat_grid = self.projection.to_lonlat(node_x, node_y)
+        self.p = p
+        self.axes = None
+        if east_north:
+            self.axes = self.projection.east_north_axes(lon_grid, lat_grid)
+        # Jacobian of the source index (i, j) with respect to the plane (x, y), for grad(xi)
+        dxdi, dxdj = np.gradient(node_x, axis=1), np.gradient(node_x, axis=0)
+        dydi, dydj = np.gradient(node_y, axis=1), np.gradient(node_y, axis=0)
+        det = dxdi * dydj - dxdj * dydi
+        self.index_gradient = (dydj / det, -dxdj / det, -dydi / det, dxdi / det)
+
+    def _lookup_table(
+        self, node_x: np.ndarray, node_y: np.ndarray, refinement: int
+    ) -> tuple[np.ndarray, tuple[float, float, float]]:
+        """Fractional source indices on a regular plane grid covering the source grid."""
+        spacing = min(
+            np.hypot(np.diff(node_x, axis=1), np.diff(node_y, axis=1)).min(),
+            np.hypot(np.diff(node_x, axis=0), np.diff(node_y, axis=0)).min(),
+        )
+        x0, x1 = float(node_x.min()), float(node_x.max())
+        y0, y1 = float(node_y.min()), float(node_y.max())
+        h = spacing / refinement
+        nodes = (math.ceil((x1 - x0) / h) + 1) * (math.ceil((y1 - y0) / h) + 1)
+        if nodes > MAX_LOOKUP_NODES:
+            h *= math.sqrt(nodes / MAX_LOOKUP_NODES)
+        xl = x0 + h * np.arange(math.ceil((x1 - x0) / h) + 1)
+        yl = y0 + h * np.arange(math.ceil((y1 - y0) / h) + 1)
+        lon, lat = self.projection.to_lonlat(*np.meshgrid(xl, yl))
+        centre = 0.5 * (self.x_axis[0] + self.x_axis[-1])
+        lon = centre + np.mod(lon - centre + HALF_CIRCLE_DEGREES, FULL_CIRCLE_DEGREES)
+        lon -= HALF_CIRCLE_DEGREES
+        table = np.empty((len(yl), len(xl), 2))
+        table[..., 0] = fractional_index(self.x_axis, lon)
+        table[..., 1] = fractional_index(self.y_axis, lat)
+        return np.ascontiguousarray(table), (x0, y0, h)
+
+    def _index_records(self, origin: np.datetime64 | None) -> None:
+        files, steps, stamps = [], [], []
+        c = self.coordinates
+        for f, path in enumerate(self.files):
+            ds = self._dataset(f)
+            for role in ("time", "x", "y"):
+                if c[role] not in ds.variables:
+                    raise InputError(
+                        f"{self.field_kind} files: {str(path)!r} has no coordinate "
+                        f"{c[role]!r} (found in {str(self.files[0])!r})"
+                    )
+            for v in self.variables:
+                if v not in ds.data_vars:
+                    raise InputError(
+                        f"{self.field_kind} files: {str(path)!r} has no variable {v!r}; its "
+                        f"variables are: {', '.join(map(str, ds.data_vars))}"
+                    )
+            if len(ds[c["x"]]) != self.nx or len(ds[c["y"]]) != self.ny:
+                raise InputError(
+                    f"{self.field_kind} files: {str(path)!r} has a {len(ds[c['y']])} x "
+                    f"{len(ds[c['x']])} grid, {str(self.files[0])!r} a {self.ny} x {self.nx} "
+                    "one; all files must share the grid"
+                )
+            values = ds[c["time"]].values
+            if not np.issubdtype(values.dtype, np.datetime64):
+                raise InputError(
+                    f"{self.field_kind} files: {str(path)!r}: time {c['time']!r} does not decode "
+                    "to dates (needs CF units 'seconds/hours/days since ...' and a standard "
+                    "calendar)"
+                )
+            files.extend([f] * len(values))
+            steps.extend(range(len(values)))
+            stamps.append(values.astype("datetime64[ns]"))
+        stamps = np.concatenate(stamps)
+        order = np.argsort(stamps, kind="stable")
+        stamps = stamps[order]
+        keep = np.concatenate([[True], np.diff(stamps) > np.timedelta64(0, "ns")])
+        order = order[keep]
+        self.record_file = np.asarray(files)[order]
+        self.record_step = np.asarray(steps)[order]
+        self.record_stamps = stamps[keep]
+        if len(self.record_stamps) < 2:
+            raise InputError(
+                f"{self.field_kind} files: {len(self.record_stamps)} time record(s) in "
+                f"{self.file_summary()}; at least 2 are needed to interpolate in time"
+            )
+        self.origin = self.record_stamps[0] if origin is None else origin
+        self.times = (self.record_stamps - self.origin) / np.timedelta64(1, "s")
+
+    # -------------------------------------------------------------------- reading --
+    def _dataset(self, f: int) -> xr.Dataset:
+        if f in self._open:
+            self._open.move_to_end(f)
+            return self._open[f]
+        ds = open_file(self.files[f], self.field_kind)
+        self._open[f] = ds
+        while len(self._open) > 2:
+            _, old = self._open.popitem(last=False)
+            old.close()
+        return ds
+
+    def close(self) -> None:
+        """Close the open files (they are reopened when needed)."""
+        while self._open:
+            _, ds = self._open.popitem()
+            ds.close()
+
+    def _read(self, variable: str, k: int) -> np.ndarray:
+        f = int(self.record_file[k])
+        ds = self._dataset(f)
+        da = ds[variable]
+        path = str(self.files[f])
+        where = f"{self.field_kind} files: {path!r}, variable {variable!r}"
+        needed = (self.time_dim, self.y_dim, self.x_dim)
+        missing = [d for d in needed if d not in da.dims]
+        if missing:
+            raise InputError(
+                f"{where}: dimensions {da.dims}; it needs {', '.join(map(str, needed))}"
+            )
+        selection = {self.time_dim: int(self.record_step[k])}
+        for dim in da.dims:
+            if dim in needed:
+                continue
+            selection[dim] = self._surface_index(ds, dim, where)
+        values = np.asarray(da.isel(selection).transpose(self.y_dim, self.x_dim).values, float)
+        if self.flip_y:
+            values = values[::-1]
+        if self.flip_x:
+            values = values[:, ::-1]
+        return values
+
+    def _surface_index(self, ds: xr.Dataset, dim: str, where: str) -> int:
+        size = ds.sizes[dim]
+        if size == 1:
+            return 0
+        depth_like = dim == self.coordinates["depth"] or str(dim).lower() in DEPTH_NAMES
+        if dim in ds.variables:
+            da = ds[dim]
+            depth_like = depth_like or _attribute(da, "axis") == "z"
+            depth_like = depth_like or _attribute(da, "standard_name") == "depth"
+            depth_like = depth_like or "positive" in da.attrs
+            if depth_like and np.issubdtype(da.dtype, np.number):
+                return int(np.argmin(np.abs(np.asarray(da.values, float))))
+        if depth_like:
+            return 0
+        raise InputError(
+            f"{where}: extra dimension {dim!r} of size {size} is neither a depth nor of size 1; "
+            "select one level first (or name the depth with names={'depth': ...})"
+        )
+
+    def _load(self, k: int) -> np.ndarray:
+        """Record k as (ny, nx, 2): plane x/y components, or grad(xi) for SSH (scaled)."""
+        out = np.empty((self.ny, self.nx, 2))
+        if self.field_kind == "ssh":
+            xi = self.scale * self._read(self.variables[0], k)
+            di_dx, di_dy, dj_dx, dj_dy = self.index_gradient
+            dxi_di = np.gradient(xi, axis=1)
+            dxi_dj = np.gradient(xi, axis=0)
+            out[..., 0] = dxi_di * di_dx + dxi_dj * dj_dx
+            out[..., 1] = dxi_di * di_dy + dxi_dj * dj_dy
+            return out
+        u = self.scale * self._read(self.variables[0], k)
+        v = self.scale * self._read(self.variables[1], k)
+        if self.axes is not None:
+            ex, ey, nx, ny = self.axes
+            u, v = u * ex + v * nx, u * ey + v * ny
+        out[..., 0] = u
+        out[..., 1] = v
+        return out
+
+    # ------------------------------------------------------------ Field interface --
+    def parameters(self) -> np.ndarray:
+        return self.p
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.records, self.lookup
+
+    def time_span(self) -> tuple[float, float]:
+        """First and last record times (s of model time)."""
+        return float(self.times[0]), float(self.times[-1])
+
+    def check_time(self, time: float) -> None:
+        """InputError unless the records cover model time ``time`` (s)."""
+        first, last = self.time_span()
+        if not (first - RECORD_TIME_TOLERANCE <= time <= last + RECORD_TIME_TOLERANCE):
+            raise InputError(
+                f"{self.label}: the run reaches {format_time(self.origin, time)}, outside the "
+                f"forcing records {format_time(self.origin, first)} to "
+                f"{format_time(self.origin, last)} of {self.file_summary()}; give files that "
+                "cover the whole run (or a shorter run)"
+            )
+
+    def prepare(self, time: float) -> float:
+        """Load the two records bracketing ``time`` (s); returns the second record's time."""
+        time = float(time)
+        self.check_time(time)
+        k = int(np.searchsorted(self.times, time + RECORD_TIME_TOLERANCE, side="right")) - 1
+        k = min(max(k, 0), len(self.times) - 2)
+        if self._loaded != (k, k + 1):
+            if self._loaded is not None and self._loaded[1] == k:
+                self.records[0] = self.records[1]
+            else:
+                self.records[0] = self._load(k)
+            self.records[1] = self._load(k + 1)
+            self._loaded = (k, k + 1)
+            self.p[GRID_T0] = self.times[k]
+            self.p[GRID_INV_DT] = 1.0 / (self.times[k + 1] - self.times[k])
+        return float(self.times[k + 1])
+
+    def next_record_time(self, time: float) -> float | None:
+        """First record time after ``time`` (s), or None after the last."""
+        k = int(np.searchsorted(self.times, time + RECORD_TIME_TOLERANCE, side="right"))
+        return float(self.times[k]) if k < len(self.times) else None
+
+    def covers(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether each plane point (x, y) (m) lies on the source grid."""
+        x = np.ascontiguousarray(x, dtype=float)
+        y = np.ascontiguousarray(y, dtype=float)
+        inside = np.zeros(len(x), dtype=np.bool_)
+        inside_grid(self.p, self.lookup, self.nx, self.ny, x, y, inside)
+        return inside
+
+    def sample_with_status(
+        self, x: np.ndarray, y: np.ndarray, t: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Interpolated pair (n, 2) and status (n,) at (x, y) (m), time t (s), as in the step."""
+        self.prepare(t)
+        x = np.ascontiguousarray(np.atleast_1d(x), dtype=float)
+        y = np.ascontiguousarray(np.atleast_1d(y), dtype=float)
+        out = np.empty((len(x), 2))
+        status = np.empty(len(x), dtype=np.int64)
+        sample_pairs(self.p, self.records, self.lookup, x, y, float(t), out, status)
+        return out, status
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
+        """Velocity (m/s) (grad(xi) for SSH) at (x, y) (m), time t (s); shape (n, 2)."""
+        out, status = self.sample_with_status(x, y, t)
+        bad = np.flatnonzero(status != STATUS_OK)
+        if bad.size:
+            k = bad[0]
+            raise InputError(
+                self.problem_message(
+                    int(status[k]),
+                    t,
+                    float(np.atleast_1d(x)[k]),
+                    float(np.atleast_1d(y)[k]),
+                    bad.size,
+                )
+            )
+        return out
+
+    # ----------------------------------------------------------------- messages --
+    @property
+    def label(self) -> str:
+        """'wind', 'current' or 'ssh' and its variables, for messages."""
+        return f"{self.field_kind} ({', '.join(self.variables)})"
+
+    def file_summary(self) -> str:
+        """The files, briefly."""
+        if len(self.files) == 1:
+            return repr(str(self.files[0]))
+        return f"{len(self.files)} files {str(self.files[0])!r} ... {str(self.files[-1])!r}"
+
+    def extent_text(self) -> str:
+        """The grid's extent, for messages."""
+        unit = "degrees" if self.lonlat else "m"
+        return (
+            f"{self.coordinates['x']} {self.x_axis[0]:.6g} to {self.x_axis[-1]:.6g}, "
+            f"{self.coordinates['y']} {self.y_axis[0]:.6g} to {self.y_axis[-1]:.6g} {unit}"
+        )
+
+    def where_text(self, x: float, y: float) -> str:
+        """A plane point, with its lon/lat when there is a projection."""
+        text = f"x = {x:.6g} m, y = {y:.6g} m"
+        if self.projection is not None:
+            lon, lat = self.projection.to_lonlat(x, y)
+            text += f" (lon {float(lon):.5f}, lat {float(lat):.5f})"
+        return text
+
+    def problem_message(self, status: int, t: float, x: float, y: float, count: int) -> str:
+        """What went wrong with the forcing at one point, for an InputError."""
+        when = format_time(self.origin, t)
+        where = self.where_text(x, y)
+        others = f" ({count} particles in all)" if count > 1 else ""
+        if status == STATUS_OUTSIDE:
+            return (
+                f"{self.label}: a particle at {where} is outside the forcing grid of "
+                f"{self.file_summary()} ({self.extent_text()}) at {when}{others}; the grid must "
+                "cover the ice for the whole run"
+            )
+        if status == STATUS_NAN:
+            return (
+                f"{self.label}: NaN forcing under the ice at {where} at {when}{others} in "
+                f"{self.file_summary()} (a land mask or missing data); keep the ice where the "
+                "field is defined"
+            )
+        if status == STATUS_TIME:
+            return (
+                f"{self.label}: the step at {when} is outside the two records loaded; step the "
+                "model through Model.step or a Simulation, which load records as they go"
+            )
+        return f"{self.label}: forcing problem {status} at {where} at {when}"
+
+    def describe(self) -> dict:
+        return {
+            "type": "gridded",
+            "kind": self.field_kind,
+            "files": [str(f) for f in self.files],
+            "variables": list(self.variables),
+            "grid": "lonlat" if self.lonlat else "plane",
+            "origin": str(np.datetime_as_string(self.origin, unit="s")),
+            "scale": self.scale,
+        }
+
+
+class SeaSurfaceHeightTilt:
+    """Sea-surface tilt -g grad(xi) of Eq. (1) from gridded sea-surface height xi (m).
+
+    Pass it as ``Model(tilt=...)``; build it with :meth:`from_files` (the same files as the
+    current, or others).
+    """
+
+    mode = "ssh"
+    gradient = (0.0, 0.0)
+
+    def __init__(self, field: GriddedField) -> None:
+        if not isinstance(field, GriddedField) or field.field_kind != "ssh":
+            raise InputError("SeaSurfaceHeightTilt: needs a GriddedField of kind 'ssh'")
+        self.field = field
+
+    @classmethod
+    def from_files(
+        cls,
+        paths: str | Path | Sequence[str | Path],
+        projection: MapProjection | None = None,
+        names: Mapping[str, str] | None = None,
+        scale: float = 1.0,
+        origin: str | np.datetime64 | datetime | None = None,
+        lookup_refinement: int = DEFAULT_LOOKUP_REFINEMENT,
+    ) -> SeaSurfaceHeightTilt:
+        """Index SSH files; arguments as :meth:`GriddedField.from_files` (``names['ssh']``)."""
+        return cls(
+            GriddedField.from_files(
+                paths,
+                "ssh",
+                projection=projection,
+                names=names,
+                scale=scale,
+                origin=origin,
+                lookup_refinement=lookup_refinement,
+            )
+        )
+
+    def kernel_arguments(self, gravity: float) -> tuple[int, np.ndarray]:
+        """TILT_SSH and the SSH grid's parameters, scaled by -g."""
+        p = self.field.parameters().copy()
+        p[GRID_SCALE] = -gravity
+        return TILT_SSH, p
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.field.kernel_arrays()
+
+    def prepare(self, time: float) -> float:
+        return self.field.prepare(time)
+
+    def next_record_time(self, time: float) -> float | None:
+        return self.field.next_record_time(time)
+
+    def describe(self) -> dict:
+        """A JSON-serialisable description, for output metadata."""
+        return {"mode": "ssh", "field": self.field.describe()}
