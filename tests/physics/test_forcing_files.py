@@ -111,7 +111,7 @@ def test_gridded_current_acts_in_the_step_as_the_analytic_field(plane_current, r
     u = linear_u(positions[:, 0], positions[:, 1], t0)
     v = linear_v(positions[:, 0], positions[:, 1], t0)
     speed = np.hypot(u, v)
-    area = 0.25 * math.pi * s.diameter**2 * s.concentration
+    area = 0.25 * math.pi * s.diameter**2  # drag_area = "particle" (the default)
     k = model.parameters.ice.water_density * C_W * area
     factor = dt * k * speed / (s.mass + dt * k * speed)
     np.testing.assert_allclose(s.velocity[:, 0], factor * u, rtol=1e-12)
@@ -212,8 +212,8 @@ def era5_file(tmp_path):
     return path
 
 
-LONLAT_TOLERANCE = 2.0e-5
-"""m/s for winds of about 5-10 m/s: the lookup and the rotation at nodes (module docstring)."""
+LONLAT_TOLERANCE = 1.0e-5
+"""m/s for winds of 2-10 m/s: the error of the lookup table (forcing_files docstring)."""
 
 
 def test_lonlat_grid_reproduces_a_field_linear_in_lon_lat(era5_file, rng) -> None:
@@ -247,7 +247,7 @@ def test_lonlat_wind_in_the_step(era5_file, rng) -> None:
     model.step(1, dt, t0)
     u, v = PROJECTION.rotate_to_plane(lon, lat, era5_u(lon, lat, t0), era5_v(lon, lat, t0))
     speed = np.hypot(u, v)
-    area = 0.25 * math.pi * s.diameter**2 * s.concentration
+    area = 0.25 * math.pi * s.diameter**2  # drag_area = "particle" (the default)
     k = model.parameters.ice.air_density * C_A * area
     factor = dt * k * speed / (s.mass + dt * k * speed)
     np.testing.assert_allclose(

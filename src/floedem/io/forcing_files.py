@@ -18,12 +18,16 @@ Grids:
 - a **longitude/latitude** grid (``longitude``/``latitude``/``lon``/``lat``, units
   ``degrees_east``/``degrees_north`` or the standard names) needs a
   :class:`~floedem.projection.MapProjection`. Eastward/northward components are rotated to the
-  plane's x/y at every source node when a record is read. Once, a lookup table on a regular
-  plane grid ``lookup_refinement`` times finer than the source grid stores the fractional source
-  indices of its nodes; the step interpolates that table bilinearly, then the data bilinearly in
-  source-index space. A field linear in longitude and latitude is thus reproduced to the error of
-  interpolating the smooth map plane -> index on the fine table: below 1e-5 of a source cell in
-  a Bohai-sized domain at the default refinement (see tests/physics/test_forcing_files.py).
+  plane's x/y at the particle. Once, a lookup table on a regular plane grid
+  ``lookup_refinement`` times finer than the source grid stores, at each of its nodes, the
+  fractional source indices and the east and north unit vectors in the plane; the step
+  interpolates that table bilinearly, then the data bilinearly in source-index space, and turns
+  the east/north pair to x/y. A field linear in longitude and latitude is thus reproduced to the
+  error of interpolating the smooth map (plane -> index, rotation) on the fine table, which falls
+  as refinement^-2: on a 0.25 degree grid over the Bohai, 1.5e-6 m/s for winds of 2-10 m/s at
+  the default refinement 8 (5e-6 at 4, 4e-5 at 1; tests/physics/test_forcing_files.py). Points
+  within a lookup cell of the grid's edge are interpolated from indices extrapolated past it, so
+  coverage is exact. The lookup has at most MAX_LOOKUP_NODES nodes (coarser for huge domains).
 
 The sea-surface tilt -g grad(xi) of Eq. (1) comes from SSH: grad(xi) is computed at the source
 nodes (central differences in index space and the chain rule through the plane positions of the
@@ -52,10 +56,12 @@ from floedem.physics.forcing import (
     GRID_INV_DX,
     GRID_INV_DY,
     GRID_LOOKUP,
+    GRID_ROTATE,
     GRID_SCALE,
     GRID_T0,
     GRID_X0,
     GRID_Y0,
+    LOOKUP_CHANNELS,
     NO_LOOKUP,
     STATUS_NAN,
     STATUS_OK,
@@ -122,9 +128,9 @@ NAME_KEYS = ("u", "v", "ssh", "time", "x", "y", "depth")
 """Keys of ``names``: variables u, v, ssh and coordinates time, x (or longitude), y (or
 latitude), depth."""
 
-DEFAULT_LOOKUP_REFINEMENT = 4
+DEFAULT_LOOKUP_REFINEMENT = 8
 """Lookup nodes per source-grid spacing (lon/lat grids)."""
-MAX_LOOKUP_NODES = 4_000_000
+MAX_LOOKUP_NODES = 1_000_000
 """Largest lookup table (nodes); a coarser one is used for larger domains."""
 EVEN_SPACING_TOLERANCE = 1.0e-6
 """Relative tolerance of the even spacing a projected grid must have."""
@@ -149,7 +155,7 @@ def sample_pairs(p, records, lookup, x, y, t, out, status):
 def inside_grid(p, lookup, nx, ny, x, y, inside):
     """Whether each point (x, y) (m) lies on the source grid."""
     for k in range(len(x)):
-        _, _, inside[k] = grid_position(p, lookup, nx, ny, x[k], y[k])
+        inside[k] = grid_position(p, lookup, nx, ny, x[k], y[k])[2]
 
 
 # ---------------------------------------------------------------------------- helpers --
@@ -469,6 +475,7 @@ class GriddedField(Field):
             self.lookup, (x0, y0, h) = self._lookup_table(node_x, node_y, refinement)
             p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x0, 1.0 / h, y0, 1.0 / h
             p[GRID_LOOKUP] = 1.0
+            p[GRID_ROTATE] = 1.0 if east_north and self.field_kind != "ssh" else 0.0
         else:
             for name, axis in ((c["x"], x), (c["y"], y)):
                 steps = np.diff(axis)
@@ -485,8 +492,8 @@ class GriddedField(Field):
             if east_north:
                 lon_grid, lat_grid = self.projection.to_lonlat(node_x, node_y)
         self.p = p
-        self.axes = None
-        if east_north:
+        self.axes = None  # east/north unit vectors at the nodes, where rotated on reading
+        if east_north and not self.lonlat:
             self.axes = self.projection.east_north_axes(lon_grid, lat_grid)
         # Jacobian of the source index (i, j) with respect to the plane (x, y), for grad(xi)
         dxdi, dxdj = np.gradient(node_x, axis=1), np.gradient(node_x, axis=0)
@@ -514,9 +521,11 @@ class GriddedField(Field):
         centre = 0.5 * (self.x_axis[0] + self.x_axis[-1])
         lon = centre + np.mod(lon - centre + HALF_CIRCLE_DEGREES, FULL_CIRCLE_DEGREES)
         lon -= HALF_CIRCLE_DEGREES
-        table = np.empty((len(yl), len(xl), 2))
+        table = np.empty((len(yl), len(xl), LOOKUP_CHANNELS))
         table[..., 0] = fractional_index(self.x_axis, lon)
         table[..., 1] = fractional_index(self.y_axis, lat)
+        for k, axis in enumerate(self.projection.east_north_axes(lon, lat)):
+            table[..., 2 + k] = axis
         return np.ascontiguousarray(table), (x0, y0, h)
 
     def _index_records(self, origin: np.datetime64 | None) -> None:

@@ -54,6 +54,12 @@ GRID_LOOKUP = 6
 """1 if that first grid is a lookup table of fractional source indices (lon/lat files), else 0."""
 GRID_SCALE = 7
 """Factor applied to the interpolated pair (the SSH tilt puts -g here)."""
+GRID_ROTATE = 8
+"""1 if the pair is eastward/northward and is turned to the plane's x/y at the particle with the
+east and north unit vectors stored in the lookup, else 0."""
+
+LOOKUP_CHANNELS = 6
+"""A lookup node holds fi, fj (fractional source indices), then east (ex, ey), north (nx, ny)."""
 
 STATUS_OK = 0
 STATUS_OUTSIDE = 1
@@ -68,7 +74,7 @@ TIME_SLACK = 1.0e-6
 
 NO_RECORDS = np.zeros((2, 2, 2, 2))
 """Records passed by fields that are not gridded (shape of a 2 x 2 grid, never read)."""
-NO_LOOKUP = np.zeros((2, 2, 2))
+NO_LOOKUP = np.zeros((2, 2, LOOKUP_CHANNELS))
 """Lookup passed by fields and grids that need none (never read)."""
 
 
@@ -105,43 +111,40 @@ def cell_of(a: float, n: int) -> tuple[int, float]:
 
 
 @kernel
+def lookup_value(lookup: np.ndarray, i: int, j: int, sx: float, sy: float, k: int) -> float:
+    """Channel k of the lookup table, interpolated bilinearly in cell (i, j)."""
+    return bilinear(
+        lookup[j, i, k], lookup[j, i + 1, k], lookup[j + 1, i, k], lookup[j + 1, i + 1, k], sx, sy
+    )
+
+
+@kernel
 def grid_position(
     p: np.ndarray, lookup: np.ndarray, nx: int, ny: int, x: float, y: float
-) -> tuple[float, float, bool]:
+) -> tuple[float, float, bool, int, int, float, float]:
     """Fractional index (fi, fj) on an nx x ny source grid of the plane point (x, y) (m).
 
     A plane grid maps (x, y) affinely; a lon/lat grid maps it affinely onto a fine lookup table
-    of fractional source indices, interpolated bilinearly. The flag is False outside the grid.
+    of fractional source indices, interpolated bilinearly. Returns (fi, fj, inside, and the
+    lookup cell and fractions, for :func:`lookup_value`); inside is False off the grid.
     """
     ax = (x - p[GRID_X0]) * p[GRID_INV_DX]
     ay = (y - p[GRID_Y0]) * p[GRID_INV_DY]
+    i = 0
+    j = 0
+    sx = 0.0
+    sy = 0.0
     if p[GRID_LOOKUP] != 0.0:
         ly = lookup.shape[0]
         lx = lookup.shape[1]
         if not (0.0 <= ax <= lx - 1 and 0.0 <= ay <= ly - 1):
-            return 0.0, 0.0, False
+            return 0.0, 0.0, False, i, j, sx, sy
         i, sx = cell_of(ax, lx)
         j, sy = cell_of(ay, ly)
-        fi = bilinear(
-            lookup[j, i, 0],
-            lookup[j, i + 1, 0],
-            lookup[j + 1, i, 0],
-            lookup[j + 1, i + 1, 0],
-            sx,
-            sy,
-        )
-        fj = bilinear(
-            lookup[j, i, 1],
-            lookup[j, i + 1, 1],
-            lookup[j + 1, i, 1],
-            lookup[j + 1, i + 1, 1],
-            sx,
-            sy,
-        )
-        ax = fi
-        ay = fj
+        ax = lookup_value(lookup, i, j, sx, sy, 0)
+        ay = lookup_value(lookup, i, j, sx, sy, 1)
     inside = 0.0 <= ax <= nx - 1 and 0.0 <= ay <= ny - 1
-    return ax, ay, inside
+    return ax, ay, inside, i, j, sx, sy
 
 
 @kernel
@@ -151,12 +154,13 @@ def gridded_pair(
     """Two-component gridded quantity at (x, y) (m), time t (s), times p[GRID_SCALE], and a status.
 
     Bilinear in space between the four nodes around the point, linear in time between the two
-    records of ``records`` (shape (2, ny, nx, 2)). Outside the grid, outside the records' times
-    or on NaN data the value is 0 and the status says why.
+    records of ``records`` (shape (2, ny, nx, 2)); east/north pairs are then turned to the
+    plane's x/y (p[GRID_ROTATE]). Outside the grid, outside the records' times or on NaN data
+    the value is 0 and the status says why.
     """
     ny = records.shape[1]
     nx = records.shape[2]
-    fi, fj, inside = grid_position(p, lookup, nx, ny, x, y)
+    fi, fj, inside, li, lj, lsx, lsy = grid_position(p, lookup, nx, ny, x, y)
     if not inside:
         return 0.0, 0.0, STATUS_OUTSIDE
     status = STATUS_OK
@@ -166,42 +170,29 @@ def gridded_pair(
     w = min(max(w, 0.0), 1.0)
     i, sx = cell_of(fi, nx)
     j, sy = cell_of(fj, ny)
+    r = records
     a0 = bilinear(
-        records[0, j, i, 0],
-        records[0, j, i + 1, 0],
-        records[0, j + 1, i, 0],
-        records[0, j + 1, i + 1, 0],
-        sx,
-        sy,
+        r[0, j, i, 0], r[0, j, i + 1, 0], r[0, j + 1, i, 0], r[0, j + 1, i + 1, 0], sx, sy
     )
     a1 = bilinear(
-        records[1, j, i, 0],
-        records[1, j, i + 1, 0],
-        records[1, j + 1, i, 0],
-        records[1, j + 1, i + 1, 0],
-        sx,
-        sy,
+        r[1, j, i, 0], r[1, j, i + 1, 0], r[1, j + 1, i, 0], r[1, j + 1, i + 1, 0], sx, sy
     )
     b0 = bilinear(
-        records[0, j, i, 1],
-        records[0, j, i + 1, 1],
-        records[0, j + 1, i, 1],
-        records[0, j + 1, i + 1, 1],
-        sx,
-        sy,
+        r[0, j, i, 1], r[0, j, i + 1, 1], r[0, j + 1, i, 1], r[0, j + 1, i + 1, 1], sx, sy
     )
     b1 = bilinear(
-        records[1, j, i, 1],
-        records[1, j, i + 1, 1],
-        records[1, j + 1, i, 1],
-        records[1, j + 1, i + 1, 1],
-        sx,
-        sy,
+        r[1, j, i, 1], r[1, j, i + 1, 1], r[1, j + 1, i, 1], r[1, j + 1, i + 1, 1], sx, sy
     )
     a = p[GRID_SCALE] * ((1.0 - w) * a0 + w * a1)
     b = p[GRID_SCALE] * ((1.0 - w) * b0 + w * b1)
     if math.isnan(a) or math.isnan(b):
         return 0.0, 0.0, STATUS_NAN
+    if p[GRID_ROTATE] != 0.0:
+        ex = lookup_value(lookup, li, lj, lsx, lsy, 2)
+        ey = lookup_value(lookup, li, lj, lsx, lsy, 3)
+        nx_ = lookup_value(lookup, li, lj, lsx, lsy, 4)
+        ny_ = lookup_value(lookup, li, lj, lsx, lsy, 5)
+        return a * ex + b * nx_, a * ey + b * ny_, status
     return a, b, status
 
 
