@@ -40,7 +40,15 @@ from floedem.physics.contact import (
     reduced_mass,
     tangential_force,
 )
-from floedem.physics.forcing import STATUS_OK, drag_rate, field_velocity, tilt_acceleration
+from floedem.physics.forcing import (
+    FIELD_GRIDDED,
+    STATUS_OK,
+    TILT_SSH,
+    drag_rate,
+    field_velocity,
+    gridded_pair,
+    tilt_acceleration,
+)
 from floedem.physics.plasticity import deformed_floes, shrunk_diameter
 
 
@@ -336,14 +344,23 @@ def advance_particles(
         area = 0.25 * math.pi * diameter[i] * diameter[i]
         if c.drag_on_floes:
             area *= concentration[i]
-        wu, wv, wind_status = field_velocity(
-            wind_kind, wind_p, wind_s, wind_g, wind_l, i, x, y, time
-        )
-        cu, cv, cur_status = field_velocity(cur_kind, cur_p, cur_s, cur_g, cur_l, i, x, y, time)
-        gx, gy, tilt_status = tilt_acceleration(
-            tilt_kind, tilt_p, tilt_g, tilt_l, coriolis[i], cu, cv, x, y, time
-        )
-        if wind_status + cur_status + tilt_status != STATUS_OK:
+        # gridded fields apart, so that the analytic path stays small and inlined
+        wind_status = STATUS_OK
+        cur_status = STATUS_OK
+        tilt_status = STATUS_OK
+        if wind_kind == FIELD_GRIDDED:
+            wu, wv, wind_status = gridded_pair(wind_p, wind_g, wind_l, x, y, time)
+        else:
+            wu, wv = field_velocity(wind_kind, wind_p, wind_s, i, x, y)
+        if cur_kind == FIELD_GRIDDED:
+            cu, cv, cur_status = gridded_pair(cur_p, cur_g, cur_l, x, y, time)
+        else:
+            cu, cv = field_velocity(cur_kind, cur_p, cur_s, i, x, y)
+        if tilt_kind == TILT_SSH:
+            gx, gy, tilt_status = gridded_pair(tilt_p, tilt_g, tilt_l, x, y, time)
+        else:
+            gx, gy = tilt_acceleration(tilt_kind, tilt_p, coriolis[i], cu, cv)
+        if wind_status != STATUS_OK or cur_status != STATUS_OK or tilt_status != STATUS_OK:
             record_forcing_problem(problems, i, wind_status, cur_status, tilt_status, time, x, y)
         vx, vy = momentum_update(
             m,

@@ -198,25 +198,19 @@ def gridded_pair(
 
 @kernel
 def field_velocity(
-    kind: int,
-    p: np.ndarray,
-    sampled: np.ndarray,
-    records: np.ndarray,
-    lookup: np.ndarray,
-    i: int,
-    x: float,
-    y: float,
-    t: float,
-) -> tuple[float, float, int]:
-    """Velocity of a wind or current field at particle ``i`` at (x, y), time t (m/s), status."""
+    kind: int, p: np.ndarray, sampled: np.ndarray, i: int, x: float, y: float
+) -> tuple[float, float]:
+    """Velocity of an analytic or sampled wind or current field at particle ``i`` at (x, y) (m/s).
+
+    Gridded fields are evaluated by :func:`gridded_pair` instead (see
+    :func:`floedem.integrate.advance_particles`), which keeps this analytic path small enough
+    to be inlined in the particle loop.
+    """
     if kind == FIELD_UNIFORM:
-        return p[0], p[1], STATUS_OK
+        return p[0], p[1]
     if kind == FIELD_VORTEX:
-        u, v = vortex_velocity(x, y, p[0], p[1], p[2], p[3])
-        return u, v, STATUS_OK
-    if kind == FIELD_GRIDDED:
-        return gridded_pair(p, records, lookup, x, y, t)
-    return sampled[i, 0], sampled[i, 1], STATUS_OK
+        return vortex_velocity(x, y, p[0], p[1], p[2], p[3])
+    return sampled[i, 0], sampled[i, 1]
 
 
 @kernel
@@ -227,29 +221,18 @@ def drag_rate(density_times_coefficient: float, area: float, du: float, dv: floa
 
 @kernel
 def tilt_acceleration(
-    kind: int,
-    p: np.ndarray,
-    records: np.ndarray,
-    lookup: np.ndarray,
-    coriolis: float,
-    current_u: float,
-    current_v: float,
-    x: float,
-    y: float,
-    t: float,
-) -> tuple[float, float, int]:
-    """Sea-surface tilt acceleration -g grad(xi) (m/s^2), Eq. (1), and a status.
+    kind: int, p: np.ndarray, coriolis: float, current_u: float, current_v: float
+) -> tuple[float, float]:
+    """Sea-surface tilt acceleration -g grad(xi) (m/s^2), Eq. (1), of the non-gridded modes.
 
-    Geostrophic tilt uses g grad(xi) = -f k x V_w, so -g grad(xi) = f k x V_w; SSH tilt
-    interpolates grad(xi) from gridded records and scales it by p[GRID_SCALE] = -g.
+    Geostrophic tilt uses g grad(xi) = -f k x V_w, so -g grad(xi) = f k x V_w. SSH tilt
+    (TILT_SSH) is -g grad(xi) interpolated by :func:`gridded_pair`, with p[GRID_SCALE] = -g.
     """
     if kind == TILT_GRADIENT:
-        return p[0], p[1], STATUS_OK
+        return p[0], p[1]
     if kind == TILT_GEOSTROPHIC:
-        return -coriolis * current_v, coriolis * current_u, STATUS_OK
-    if kind == TILT_SSH:
-        return gridded_pair(p, records, lookup, x, y, t)
-    return 0.0, 0.0, STATUS_OK
+        return -coriolis * current_v, coriolis * current_u
+    return 0.0, 0.0
 
 
 class Field:
