@@ -4,6 +4,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from floedem.boundaries import OpenBoundary, Walls
 from floedem.errors import FloedemError, FloedemWarning, InputError, SimulationError, StabilityError
+from floedem.io.forcing_files import GriddedField, SeaSurfaceHeightTilt
 from floedem.model import Model
 from floedem.parameters import (
     ContactParameters,
@@ -26,6 +27,7 @@ __all__ = [
     "FloedemError",
     "FloedemWarning",
     "FunctionField",
+    "GriddedField",
     "IceParameters",
     "InputError",
     "Model",
@@ -33,6 +35,7 @@ __all__ = [
     "OpenBoundary",
     "ParticleState",
     "PlasticityParameters",
+    "SeaSurfaceHeightTilt",
     "SimulationError",
     "StabilityError",
     "SurfaceTilt",
