@@ -281,12 +281,22 @@ def test_coriolis_follows_each_particles_latitude() -> None:
 
 
 def test_lonlat_ssh_balances_coriolis_from_latitude(tmp_path) -> None:
-    """Eastward current U with xi = (2 Omega U R / g) cos(lat): -g grad(xi) = f(lat) k x V at
-    every latitude, so ice moving with the current keeps its velocity (to the accuracy of the
-    tmerc scale, central differences and the lookup)."""
+    """Eastward current U with d xi/d lat = -(2 Omega U / g) M(lat) sin(lat), M the meridional
+    radius of curvature of the WGS 84 ellipsoid: -g grad(xi) = f(lat) k x V at every latitude, so
+    ice moving with the current keeps its velocity (to the accuracy of the central differences
+    of the SSH on a 0.1 degree grid, the tmerc scale factor and the lookup)."""
     speed = 0.3
-    radius = 6371.0e3
     g = 9.81
+    semi_major, flattening = 6378137.0, 1 / 298.257223563
+    e2 = flattening * (2 - flattening)
+    fine = np.radians(np.linspace(36.0, 42.0, 60001))
+    meridional = semi_major * (1 - e2) / (1 - e2 * np.sin(fine) ** 2) ** 1.5
+    slope = -2 * EARTH_ROTATION_RATE * speed / g * meridional * np.sin(fine)
+    xi_fine = np.concatenate([[0.0], np.cumsum(0.5 * (slope[1:] + slope[:-1]) * np.diff(fine))])
+
+    def ssh(LON, LAT, T):
+        return np.interp(np.radians(LAT), fine, xi_fine)
+
     lon = np.arange(118.0, 122.01, 0.1)
     lat = np.arange(37.0, 41.01, 0.1)
     path = tmp_path / "cmems.nc"
@@ -297,9 +307,7 @@ def test_lonlat_ssh_balances_coriolis_from_latitude(tmp_path) -> None:
         hours(0, 1),
         uo=lambda LON, LAT, T: np.full_like(LON, speed),
         vo=lambda LON, LAT, T: np.zeros_like(LON),
-        zos=lambda LON, LAT, T: (
-            2 * EARTH_ROTATION_RATE * speed * radius / g * np.cos(np.radians(LAT))
-        ),
+        zos=ssh,
     )
     plat = np.array([37.8, 39.0, 40.2])
     plon = np.array([119.0, 120.0, 121.0])
@@ -319,9 +327,10 @@ def test_lonlat_ssh_balances_coriolis_from_latitude(tmp_path) -> None:
     )
     dt, n = 30.0, 120
     model.step(n, dt)
-    # an unbalanced Coriolis force would change the velocity by f U n dt ~ 0.1 m/s here
+    # an unbalanced Coriolis force would change the velocity by f U n dt ~ 0.1 m/s here; what
+    # is left (8e-5 of it) is the tmerc scale factor k - 1 ~ 1e-4 at 1 degree off the meridian
     imbalance = np.abs(state.velocity - v0).max() / (1e-4 * speed * n * dt)
-    assert imbalance < 2e-3
+    assert imbalance < 2e-4
 
 
 def test_geostrophic_tilt_mode_works_with_a_gridded_current(plane_current) -> None:
