@@ -170,7 +170,7 @@ def write_ice(land: Polygon, island: Polygon) -> None:
     lon = np.round(np.arange(119.1, 122.71, 0.1), 2)
     lat = np.round(np.arange(38.5, 41.21, 0.1), 2)
     mask = land_mask(lon, lat, land, island)
-    lon2, lat2 = np.meshgrid(lon, lat)
+    _, lat2 = np.meshgrid(lon, lat)
     cover = np.clip((lat2 - 39.9) / 0.5, 0.0, 1.0)
     siconc = np.where(mask, np.nan, 0.9 * cover)
     sithick = np.where(mask | (cover == 0), np.nan, 0.1 + 0.25 * cover)

@@ -6,6 +6,11 @@ Wind and current are *fields*: a Python object that says how to evaluate the vel
 point and time. Analytic fields (uniform, Flato's vortex) are evaluated inside the compiled time
 step from a kind code and a short parameter vector; a :class:`FunctionField` wraps any Python
 function of (x, y, t) and is sampled at the particles from Python between batches of steps.
+Gridded fields (:mod:`floedem.io.forcing_files`) hand the step two time records of a grid,
+``records`` of shape (2, ny, nx, 2), and are interpolated bilinearly in space and linearly in
+time at each particle inside the compiled step (:func:`gridded_pair`). Every field passes the same
+array types to the kernels (analytic fields pass the small :data:`NO_RECORDS`, :data:`NO_LOOKUP`)
+so that numba compiles one signature whatever the kinds.
 """
 
 from __future__ import annotations
@@ -25,12 +30,52 @@ EARTH_ROTATION_RATE = 7.2921e-5
 FIELD_SAMPLED = 0
 FIELD_UNIFORM = 1
 FIELD_VORTEX = 2
+FIELD_GRIDDED = 3
 
 TILT_NONE = 0
 TILT_GRADIENT = 1
 TILT_GEOSTROPHIC = 2
+TILT_SSH = 3
 
-FIELD_PARAMETER_COUNT = 6
+FIELD_PARAMETER_COUNT = 16
+
+# Slots of a gridded field's parameter vector (model times in s, plane coordinates in m).
+GRID_T0 = 0
+"""Time of the first of the two loaded records (s)."""
+GRID_INV_DT = 1
+"""1 / (time of the second record - time of the first) (1/s)."""
+GRID_X0 = 2
+"""x of index 0 of the grid the particle position is mapped to first (m)."""
+GRID_INV_DX = 3
+"""1 / its spacing in x (1/m)."""
+GRID_Y0 = 4
+GRID_INV_DY = 5
+GRID_LOOKUP = 6
+"""1 if that first grid is a lookup table of fractional source indices (lon/lat files), else 0."""
+GRID_SCALE = 7
+"""Factor applied to the interpolated pair (the SSH tilt puts -g here)."""
+GRID_ROTATE = 8
+"""1 if the pair is eastward/northward and is turned to the plane's x/y at the particle with the
+east and north unit vectors stored in the lookup, else 0."""
+
+LOOKUP_CHANNELS = 6
+"""A lookup node holds fi, fj (fractional source indices), then east (ex, ey), north (nx, ny)."""
+
+STATUS_OK = 0
+STATUS_OUTSIDE = 1
+"""The particle is outside the forcing grid."""
+STATUS_NAN = 2
+"""The forcing is NaN there (land mask, missing data)."""
+STATUS_TIME = 3
+"""The step's time is outside the two loaded records."""
+
+TIME_SLACK = 1.0e-6
+"""Relative slack on the time weight before a step counts as outside its two records."""
+
+NO_RECORDS = np.zeros((2, 2, 2, 2))
+"""Records passed by fields that are not gridded (shape of a 2 x 2 grid, never read)."""
+NO_LOOKUP = np.zeros((2, 2, LOOKUP_CHANNELS))
+"""Lookup passed by fields and grids that need none (never read)."""
 
 
 def coriolis_parameter(latitude_degrees: float | np.ndarray) -> float | np.ndarray:
@@ -53,10 +98,114 @@ def vortex_velocity(
 
 
 @kernel
+def bilinear(f00: float, f10: float, f01: float, f11: float, sx: float, sy: float) -> float:
+    """Bilinear interpolant of four corner values at fractions (sx, sy) of a cell."""
+    return (1.0 - sy) * ((1.0 - sx) * f00 + sx * f10) + sy * ((1.0 - sx) * f01 + sx * f11)
+
+
+@kernel
+def cell_of(a: float, n: int) -> tuple[int, float]:
+    """Cell index k in [0, n - 2] and fraction a - k of a fractional index a in [0, n - 1]."""
+    k = min(int(a), n - 2)
+    return k, a - k
+
+
+@kernel
+def lookup_value(lookup: np.ndarray, i: int, j: int, sx: float, sy: float, k: int) -> float:
+    """Channel k of the lookup table, interpolated bilinearly in cell (i, j)."""
+    return bilinear(
+        lookup[j, i, k], lookup[j, i + 1, k], lookup[j + 1, i, k], lookup[j + 1, i + 1, k], sx, sy
+    )
+
+
+@kernel
+def grid_position(
+    p: np.ndarray, lookup: np.ndarray, nx: int, ny: int, x: float, y: float
+) -> tuple[float, float, bool, int, int, float, float]:
+    """Fractional index (fi, fj) on an nx x ny source grid of the plane point (x, y) (m).
+
+    A plane grid maps (x, y) affinely; a lon/lat grid maps it affinely onto a fine lookup table
+    of fractional source indices, interpolated bilinearly. Returns (fi, fj, inside, and the
+    lookup cell and fractions, for :func:`lookup_value`); inside is False off the grid.
+    """
+    ax = (x - p[GRID_X0]) * p[GRID_INV_DX]
+    ay = (y - p[GRID_Y0]) * p[GRID_INV_DY]
+    i = 0
+    j = 0
+    sx = 0.0
+    sy = 0.0
+    if p[GRID_LOOKUP] != 0.0:
+        ly = lookup.shape[0]
+        lx = lookup.shape[1]
+        if not (0.0 <= ax <= lx - 1 and 0.0 <= ay <= ly - 1):
+            return 0.0, 0.0, False, i, j, sx, sy
+        i, sx = cell_of(ax, lx)
+        j, sy = cell_of(ay, ly)
+        ax = lookup_value(lookup, i, j, sx, sy, 0)
+        ay = lookup_value(lookup, i, j, sx, sy, 1)
+    inside = 0.0 <= ax <= nx - 1 and 0.0 <= ay <= ny - 1
+    return ax, ay, inside, i, j, sx, sy
+
+
+@kernel
+def gridded_pair(
+    p: np.ndarray, records: np.ndarray, lookup: np.ndarray, x: float, y: float, t: float
+) -> tuple[float, float, int]:
+    """Two-component gridded quantity at (x, y) (m), time t (s), times p[GRID_SCALE], and a status.
+
+    Bilinear in space between the four nodes around the point, linear in time between the two
+    records of ``records`` (shape (2, ny, nx, 2)); east/north pairs are then turned to the
+    plane's x/y (p[GRID_ROTATE]). Outside the grid, outside the records' times or on NaN data
+    the value is 0 and the status says why.
+    """
+    ny = records.shape[1]
+    nx = records.shape[2]
+    fi, fj, inside, li, lj, lsx, lsy = grid_position(p, lookup, nx, ny, x, y)
+    if not inside:
+        return 0.0, 0.0, STATUS_OUTSIDE
+    status = STATUS_OK
+    w = (t - p[GRID_T0]) * p[GRID_INV_DT]
+    if w < -TIME_SLACK or w > 1.0 + TIME_SLACK:
+        status = STATUS_TIME
+    w = min(max(w, 0.0), 1.0)
+    i, sx = cell_of(fi, nx)
+    j, sy = cell_of(fj, ny)
+    r = records
+    a0 = bilinear(
+        r[0, j, i, 0], r[0, j, i + 1, 0], r[0, j + 1, i, 0], r[0, j + 1, i + 1, 0], sx, sy
+    )
+    a1 = bilinear(
+        r[1, j, i, 0], r[1, j, i + 1, 0], r[1, j + 1, i, 0], r[1, j + 1, i + 1, 0], sx, sy
+    )
+    b0 = bilinear(
+        r[0, j, i, 1], r[0, j, i + 1, 1], r[0, j + 1, i, 1], r[0, j + 1, i + 1, 1], sx, sy
+    )
+    b1 = bilinear(
+        r[1, j, i, 1], r[1, j, i + 1, 1], r[1, j + 1, i, 1], r[1, j + 1, i + 1, 1], sx, sy
+    )
+    a = p[GRID_SCALE] * ((1.0 - w) * a0 + w * a1)
+    b = p[GRID_SCALE] * ((1.0 - w) * b0 + w * b1)
+    if math.isnan(a) or math.isnan(b):
+        return 0.0, 0.0, STATUS_NAN
+    if p[GRID_ROTATE] != 0.0:
+        ex = lookup_value(lookup, li, lj, lsx, lsy, 2)
+        ey = lookup_value(lookup, li, lj, lsx, lsy, 3)
+        nx_ = lookup_value(lookup, li, lj, lsx, lsy, 4)
+        ny_ = lookup_value(lookup, li, lj, lsx, lsy, 5)
+        return a * ex + b * nx_, a * ey + b * ny_, status
+    return a, b, status
+
+
+@kernel
 def field_velocity(
     kind: int, p: np.ndarray, sampled: np.ndarray, i: int, x: float, y: float
 ) -> tuple[float, float]:
-    """Velocity of a wind or current field at particle ``i`` at (x, y) (m/s)."""
+    """Velocity of an analytic or sampled wind or current field at particle ``i`` at (x, y) (m/s).
+
+    Gridded fields are evaluated by :func:`gridded_pair` instead (see
+    :func:`floedem.integrate.advance_particles`), which keeps this analytic path small enough
+    to be inlined in the particle loop.
+    """
     if kind == FIELD_UNIFORM:
         return p[0], p[1]
     if kind == FIELD_VORTEX:
@@ -74,9 +223,10 @@ def drag_rate(density_times_coefficient: float, area: float, du: float, dv: floa
 def tilt_acceleration(
     kind: int, p: np.ndarray, coriolis: float, current_u: float, current_v: float
 ) -> tuple[float, float]:
-    """Sea-surface tilt acceleration -g grad(xi) (m/s^2), Eq. (1).
+    """Sea-surface tilt acceleration -g grad(xi) (m/s^2), Eq. (1), of the non-gridded modes.
 
-    Geostrophic tilt uses g grad(xi) = -f k x V_w, so -g grad(xi) = f k x V_w.
+    Geostrophic tilt uses g grad(xi) = -f k x V_w, so -g grad(xi) = f k x V_w. SSH tilt
+    (TILT_SSH) is -g grad(xi) interpolated by :func:`gridded_pair`, with p[GRID_SCALE] = -g.
     """
     if kind == TILT_GRADIENT:
         return p[0], p[1]
@@ -106,6 +256,19 @@ class Field:
     def describe(self) -> dict:
         """A JSON-serialisable description, for output metadata."""
         return {"type": type(self).__name__}
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The gridded records and lookup the compiled kernel reads (dummies unless gridded)."""
+        return NO_RECORDS, NO_LOOKUP
+
+    def prepare(self, time: float) -> float:
+        """Make the field ready for steps starting at ``time`` (s); returns until when it stays
+        valid (s): the next record time for gridded fields, infinity otherwise."""
+        return math.inf
+
+    def next_record_time(self, time: float) -> float | None:
+        """First time after ``time`` (s) at which the field changes records, or None."""
+        return None
 
 
 @dataclass(frozen=True)
@@ -263,6 +426,22 @@ class SurfaceTilt:
         if self.mode == "geostrophic":
             return TILT_GEOSTROPHIC, p
         return TILT_NONE, p
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Gridded records and lookup (dummies: this tilt is not gridded)."""
+        return NO_RECORDS, NO_LOOKUP
+
+    def prepare(self, time: float) -> float:
+        """Nothing to load; valid for ever."""
+        return math.inf
+
+    def next_record_time(self, time: float) -> float | None:
+        """None: this tilt never changes records."""
+        return None
+
+    def describe(self) -> dict:
+        """A JSON-serialisable description, for output metadata."""
+        return {"mode": self.mode, "gradient": list(self.gradient)}
 
 
 def _require_finite(owner: str, **values: float) -> None:

@@ -53,7 +53,9 @@ class BohaiDomain(Settings):
         default_factory=lambda: example_file("ice.nc"),
         description="NetCDF ice concentration and thickness (siconc/sithick or CF names).",
     )
-    concentration_name: str | None = Field(None, description="Concentration variable; unset: detected.")
+    concentration_name: str | None = Field(
+        None, description="Concentration variable; unset: detected."
+    )
     thickness_name: str | None = Field(None, description="Thickness variable; unset: detected.")
     diameter: float = Field(2000.0, gt=0, description="Particle diameter D (m).")
     concentration_threshold: float = Field(
@@ -97,8 +99,7 @@ class BohaiForcing(Settings):
             np.datetime64(self.start)
         except ValueError:
             raise ValueError(
-                f"start = {self.start!r}: not an ISO 8601 date and time (e.g. "
-                f"{EXAMPLE_START!r})"
+                f"start = {self.start!r}: not an ISO 8601 date and time (e.g. {EXAMPLE_START!r})"
             ) from None
         return self
 
