@@ -46,6 +46,10 @@ from floedem.physics.forcing import SurfaceTilt
 from floedem.projection import MapProjection
 from floedem.scenarios.common import Settings
 
+DEFAULT_LAND_FILL = 2
+"""Grid cells of "sea over land" fill by default: ocean-model files mask land with NaN, and ice
+touching the coast samples grid cells with a land corner."""
+
 
 class ForcingFileSettings(Settings):
     """NetCDF files of a vector field: where they are and, optionally, what things are called."""
@@ -70,6 +74,12 @@ class ForcingFileSettings(Settings):
         ge=1,
         le=64,
         description="Lookup nodes per source grid spacing (lon/lat grids).",
+    )
+    land_fill: int = Field(
+        DEFAULT_LAND_FILL,
+        ge=0,
+        le=64,
+        description="Grid cells the data are extended into missing (NaN, land) nodes; 0: none.",
     )
 
     @field_validator("files")
@@ -109,6 +119,7 @@ class ForcingFileSettings(Settings):
             origin=origin,
             vectors=self.vectors,
             lookup_refinement=self.lookup_refinement,
+            land_fill=self.land_fill,
         )
 
 
@@ -166,6 +177,7 @@ class CurrentFileSettings(ForcingFileSettings):
             scale=self.ssh_scale,
             origin=origin,
             lookup_refinement=self.lookup_refinement,
+            land_fill=self.land_fill,
         )
 
 

@@ -7,7 +7,7 @@ Two ways to place the ice:
   a NetCDF file, on a longitude/latitude or projected (x, y in m) rectilinear grid.
 
 Either way the particles (diameter D) sit on a square or hexagonal lattice of spacing D (as
-:func:`floedem.scenarios.common.lattice_positions`), are kept only inside the ice area, off land
+:func:`lattice_positions`), are kept only inside the ice area, off land
 and at least D/2 from every wall, and get the mass rho_i h N pi D^2/4.
 
 Example::
@@ -37,9 +37,9 @@ from shapely.geometry.base import BaseGeometry
 from floedem.boundaries import Walls
 from floedem.errors import InputError
 from floedem.geography import Coastline
+from floedem.io.forcing_files import fill_missing
 from floedem.neighbours import wall_features_near
 from floedem.projection import MapProjection
-from floedem.scenarios.common import lattice_positions
 from floedem.state import ParticleState
 
 DEFAULT_ICE_DENSITY = 917.0
@@ -66,6 +66,46 @@ Y_NAMES = ("y", "yc", "projection_y_coordinate")
 
 
 # ------------------------------------------------------------------------------ placing --
+def lattice_positions(
+    x_min: float,
+    x_max: float,
+    y_min: float,
+    y_max: float,
+    spacing: float,
+    kind: str = "square",
+    jitter: float = 0.0,
+    seed: int = 0,
+) -> np.ndarray:
+    """Centres of a lattice filling the rectangle, disks of diameter ``spacing`` inside it.
+
+    ``kind`` is "square" (the paper's) or "hexagonal"; ``jitter`` moves each centre by a uniform
+    random offset of at most that many metres in x and y (seeded, reproducible).
+    """
+    if not (spacing > 0 and math.isfinite(spacing)):
+        raise InputError(f"lattice spacing: {spacing!r}; must be > 0 m")
+    if kind not in ("square", "hexagonal"):
+        raise InputError(f"lattice: {kind!r}; allowed 'square' or 'hexagonal'")
+    if x_max - x_min < spacing or y_max - y_min < spacing:
+        raise InputError(
+            f"lattice: the area [{x_min}, {x_max}] x [{y_min}, {y_max}] m is smaller than one "
+            f"particle of diameter {spacing} m"
+        )
+    r = 0.5 * spacing
+    row_step = spacing if kind == "square" else spacing * math.sqrt(3.0) / 2.0
+    ny = math.floor((y_max - y_min - spacing) / row_step + 1e-9) + 1
+    rows = []
+    for k in range(ny):
+        shift = r if (kind == "hexagonal" and k % 2) else 0.0
+        nx = math.floor((x_max - x_min - spacing - shift) / spacing + 1e-9) + 1
+        xs = x_min + r + shift + spacing * np.arange(nx)
+        rows.append(np.column_stack([xs, np.full(nx, y_min + r + k * row_step)]))
+    pts = np.vstack(rows)
+    if jitter:
+        rng = np.random.default_rng(seed)
+        pts = pts + rng.uniform(-jitter, jitter, size=pts.shape)
+    return pts
+
+
 def _no_wall_within(position: np.ndarray, diameter: float, walls: Walls | None) -> np.ndarray:
     """True where no wall segment or end is closer than D/2 to the particle centre."""
     n = len(position)
@@ -303,6 +343,7 @@ def ice_from_field(
     time_index: int = 0,
     lattice: str = "square",
     ice_density: float = DEFAULT_ICE_DENSITY,
+    land_fill: int = 0,
 ) -> ParticleState:
     """Particles with N and h sampled bilinearly from a concentration/thickness field.
 
@@ -319,6 +360,8 @@ def ice_from_field(
         thickness: a uniform thickness (m) instead of a thickness variable.
         threshold: no particle where the concentration (-) is below this (or NaN).
         time_index: which time of the file, if it has a time axis.
+        land_fill: extend the fields this many grid cells into NaN nodes (a land mask), so
+            that ice reaches the coast (see :func:`floedem.io.forcing_files.fill_missing`).
 
     Concentration may be a fraction or in percent; it is capped at 1.
     """
@@ -338,6 +381,7 @@ def ice_from_field(
     if geographic and projection is None:
         raise InputError(f"ice field {source}: on lon/lat axes ({xa!r}, {ya!r}); give a projection")
     xs, ys, c_values = _sorted_axes(conc, xa, ya)
+    c_values = fill_missing(c_values, land_fill)
     c_values = _as_fraction(c_values, str(ds[c_name].attrs.get("units", "")))
     if thickness is None:
         h_name = thickness_name or find_variable(
@@ -349,6 +393,7 @@ def ice_from_field(
             )
         h_var, hx, hy, _ = _field_2d(ds, h_name, time_index, source)
         hxs, hys, h_values = _sorted_axes(h_var, hx, hy)
+        h_values = fill_missing(h_values, land_fill)
     else:
         _check_positive("thickness", thickness)
     outline = _field_outline(xs, ys, geographic, projection)

@@ -47,7 +47,13 @@ def invoke(*args: str):
 
 @pytest.mark.parametrize(
     "scenario, preset",
-    [("channel", None), ("channel", "ca-0.0015"), ("vortex", None), ("jam", None)],
+    [
+        ("channel", None),
+        ("channel", "ca-0.0015"),
+        ("vortex", None),
+        ("jam", None),
+        ("bohai-example", None),
+    ],
 )
 def test_show_config_round_trip(tmp_path, scenario: str, preset: str | None) -> None:
     args = ["show-config", scenario] + (["--preset", preset] if preset else [])

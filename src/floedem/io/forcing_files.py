@@ -271,6 +271,34 @@ def fractional_index(axis: np.ndarray, values: np.ndarray) -> np.ndarray:
     return out
 
 
+def fill_missing(values: np.ndarray, cells: int) -> np.ndarray:
+    """Extend a 2-D field ``cells`` grid cells into its NaN nodes ("sea over land").
+
+    Each pass gives every NaN node with a finite neighbour (of its 8) the mean of those
+    neighbours; nodes farther than ``cells`` from data stay NaN.
+    """
+    out = np.array(values, dtype=float)
+    for _ in range(cells):
+        missing = ~np.isfinite(out)
+        if not missing.any() or missing.all():
+            break
+        padded = np.pad(out, 1, constant_values=np.nan)
+        total = np.zeros_like(out)
+        count = np.zeros_like(out)
+        ny, nx = out.shape
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if dy == 0 and dx == 0:
+                    continue
+                shifted = padded[1 + dy : 1 + dy + ny, 1 + dx : 1 + dx + nx]
+                ok = np.isfinite(shifted)
+                total += np.where(ok, shifted, 0.0)
+                count += ok
+        fill = missing & (count > 0)
+        out[fill] = total[fill] / count[fill]
+    return out
+
+
 def to_datetime64(value: object, what: str) -> np.datetime64:
     """A time given as ISO text, datetime or numpy datetime64, as datetime64[ns]."""
     if isinstance(value, datetime):
@@ -312,8 +340,10 @@ class GriddedField(Field):
         scale: float,
         vectors: str,
         lookup_refinement: int,
+        land_fill: int = 0,
     ) -> None:
         self.field_kind = field_kind
+        self.land_fill = int(land_fill)
         self.files = files
         self.variables = variables
         self.coordinates = coordinates
@@ -339,6 +369,7 @@ class GriddedField(Field):
         origin: str | np.datetime64 | datetime | None = None,
         vectors: str = "auto",
         lookup_refinement: int = DEFAULT_LOOKUP_REFINEMENT,
+        land_fill: int = 0,
     ) -> GriddedField:
         """Index NetCDF forcing files (nothing but coordinates and times is read yet).
 
@@ -355,6 +386,10 @@ class GriddedField(Field):
             vectors: "auto" (east/north on lon/lat grids, x/y on projected ones),
                 "east_north" or "grid".
             lookup_refinement: lookup nodes per source spacing (lon/lat grids).
+            land_fill: extend the data this many grid cells into missing (NaN) nodes, e.g.
+                an ocean model's land mask, so that ice next to the coast sees the nearest
+                sea values (see :func:`fill_missing`); 0 leaves NaN as it is (an error under
+                the ice).
         """
         if kind not in KINDS:
             raise InputError(f"gridded field kind: {kind!r}; allowed {', '.join(KINDS)}")
@@ -371,6 +406,8 @@ class GriddedField(Field):
             raise InputError(
                 f"{kind} files: vectors = {vectors!r}; allowed 'auto', 'east_north', 'grid'"
             )
+        if int(land_fill) != land_fill or land_fill < 0:
+            raise InputError(f"{kind} files: land_fill = {land_fill!r}; must be an integer >= 0")
         if int(lookup_refinement) != lookup_refinement or lookup_refinement < 1:
             raise InputError(
                 f"{kind} files: lookup_refinement = {lookup_refinement!r}; must be an integer >= 1"
@@ -395,6 +432,7 @@ class GriddedField(Field):
             scale,
             vectors,
             int(lookup_refinement),
+            int(land_fill),
         )
 
     @staticmethod
@@ -617,7 +655,7 @@ class GriddedField(Field):
             values = values[::-1]
         if self.flip_x:
             values = values[:, ::-1]
-        return values
+        return fill_missing(values, self.land_fill)
 
     def _surface_index(self, ds: xr.Dataset, dim: str, where: str) -> int:
         size = ds.sizes[dim]
@@ -827,6 +865,7 @@ class SeaSurfaceHeightTilt:
         scale: float = 1.0,
         origin: str | np.datetime64 | datetime | None = None,
         lookup_refinement: int = DEFAULT_LOOKUP_REFINEMENT,
+        land_fill: int = 0,
     ) -> SeaSurfaceHeightTilt:
         """Index SSH files; arguments as :meth:`GriddedField.from_files` (``names['ssh']``)."""
         return cls(
@@ -838,6 +877,7 @@ class SeaSurfaceHeightTilt:
                 scale=scale,
                 origin=origin,
                 lookup_refinement=lookup_refinement,
+                land_fill=land_fill,
             )
         )
 

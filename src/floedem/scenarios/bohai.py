@@ -18,10 +18,12 @@ import math
 from importlib.resources import files
 from typing import Literal
 
+import numpy as np
 from pydantic import Field, model_validator
+from shapely.geometry import Polygon
 
 from floedem.errors import InputError
-from floedem.forcing_settings import CurrentFileSettings, WindFileSettings
+from floedem.forcing_settings import DEFAULT_LAND_FILL, CurrentFileSettings, WindFileSettings
 from floedem.geography import Coastline, default_tolerance
 from floedem.initial_ice import ICE_EDGE_CONCENTRATION, ice_from_field
 from floedem.model import Model
@@ -57,7 +59,13 @@ class BohaiDomain(Settings):
         None, description="Concentration variable; unset: detected."
     )
     thickness_name: str | None = Field(None, description="Thickness variable; unset: detected.")
-    diameter: float = Field(2000.0, gt=0, description="Particle diameter D (m).")
+    diameter: float = Field(3000.0, gt=0, description="Particle diameter D (m).")
+    land_fill: int = Field(
+        DEFAULT_LAND_FILL,
+        ge=0,
+        le=64,
+        description="Grid cells the ice field is extended into missing (NaN, land) nodes.",
+    )
     concentration_threshold: float = Field(
         ICE_EDGE_CONCENTRATION,
         ge=0,
@@ -67,6 +75,11 @@ class BohaiDomain(Settings):
     lattice: Literal["square", "hexagonal"] = Field("square", description="Particle lattice.")
     simplify_tolerance: float | None = Field(
         None, gt=0, description="Coastline simplification (m); unset: a quarter of D."
+    )
+    region: tuple[float, float, float, float] | None = Field(
+        None,
+        description="Model sea as a lon/lat box (lon_min, lat_min, lon_max, lat_max) (deg); "
+        "unset: the coastline file's lon/lat bounding box.",
     )
     lon_0: float = Field(120.9, ge=-180, le=360, description="Projection centre, longitude (deg).")
     lat_0: float = Field(39.85, gt=-90, lt=90, description="Projection centre, latitude (deg).")
@@ -93,8 +106,6 @@ class BohaiForcing(Settings):
 
     @model_validator(mode="after")
     def _start_is_a_date(self) -> BohaiForcing:
-        import numpy as np
-
         try:
             np.datetime64(self.start)
         except ValueError:
@@ -102,6 +113,40 @@ class BohaiForcing(Settings):
                 f"start = {self.start!r}: not an ISO 8601 date and time (e.g. {EXAMPLE_START!r})"
             ) from None
         return self
+
+
+BOX_EDGE_POINTS = 64
+"""Points per edge of a lon/lat box drawn in the plane (its edges are curves there)."""
+
+
+def lonlat_bounds(coast: Coastline, projection: MapProjection) -> tuple[float, ...]:
+    """The lon/lat bounding box (lon_min, lat_min, lon_max, lat_max) of a coastline (deg)."""
+    points = [np.asarray(g.coords) for g in coast.open_lines + coast.lines]
+    for polygon in coast.land.geoms:
+        points.append(np.asarray(polygon.exterior.coords))
+    xy = np.vstack(points)
+    lon, lat = projection.to_lonlat(xy[:, 0], xy[:, 1])
+    return float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max())
+
+
+def lonlat_box(projection: MapProjection, bounds: tuple[float, ...]) -> Polygon:
+    """A lon/lat box (lon_min, lat_min, lon_max, lat_max) as a polygon in the plane (m)."""
+    lon_min, lat_min, lon_max, lat_max = bounds
+    if not (lon_min < lon_max and lat_min < lat_max):
+        raise InputError(
+            f"domain.region = {tuple(bounds)}: needs lon_min < lon_max and lat_min < lat_max"
+        )
+    t = np.linspace(0.0, 1.0, BOX_EDGE_POINTS, endpoint=False)
+    lon = np.concatenate(
+        [lon_min + t * (lon_max - lon_min), np.full_like(t, lon_max),
+         lon_max - t * (lon_max - lon_min), np.full_like(t, lon_min)]
+    )  # fmt: skip
+    lat = np.concatenate(
+        [np.full_like(t, lat_min), lat_min + t * (lat_max - lat_min),
+         np.full_like(t, lat_max), lat_max - t * (lat_max - lat_min)]
+    )  # fmt: skip
+    x, y = projection.to_plane(lon, lat)
+    return Polygon(np.column_stack([x, y]))
 
 
 def bohai(
@@ -130,10 +175,11 @@ def bohai(
     tolerance = domain.simplify_tolerance or default_tolerance(domain.diameter)
     coast = Coastline.from_file(domain.coastline, projection, tolerance=tolerance)
     walls = coast.walls()
+    region = lonlat_box(projection, domain.region or lonlat_bounds(coast, projection))
     state = ice_from_field(
         domain.ice_file,
         domain.diameter,
-        area=coast.sea_polygon(coast.bounds()),
+        area=coast.sea_polygon(region),
         projection=projection,
         coastline=coast,
         walls=walls,
@@ -142,6 +188,7 @@ def bohai(
         threshold=domain.concentration_threshold,
         lattice=domain.lattice,
         ice_density=parameters.ice.ice_density,
+        land_fill=domain.land_fill,
     )
     start = forcing.start
     wind = forcing.wind_file.field(projection, origin=start)

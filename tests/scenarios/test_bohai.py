@@ -1,0 +1,84 @@
+"""The real-sea example: everything from files, a short span in CI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+
+from floedem.cli import main
+from floedem.config import ConfigError, load_config
+from floedem.geography import Coastline
+from floedem.projection import MapProjection
+from floedem.scenarios.bohai import BohaiDomain, example_file
+
+SHORT_DAYS = 0.02
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bohai") / "bohai.nc"
+    result = CliRunner().invoke(
+        main,
+        ["run", "bohai-example", "--days", str(SHORT_DAYS), "--out", str(out), "--quiet"],
+    )
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(out) as ds:
+        yield ds.load()
+
+
+def test_example_runs_and_carries_map_coordinates(short_run):
+    ds = short_run
+    domain = BohaiDomain()
+    projection = MapProjection(lon_0=domain.lon_0, lat_0=domain.lat_0)
+    lon, lat = projection.to_lonlat(ds.x.values[-1], ds.y.values[-1])
+    ok = np.isfinite(ds.x.values[-1])
+    np.testing.assert_allclose(ds.lon.values[-1][ok], lon[ok], atol=1e-9)
+    np.testing.assert_allclose(ds.lat.values[-1][ok], lat[ok], atol=1e-9)
+    assert float(ds.time[-1]) == pytest.approx(SHORT_DAYS * 86400.0)
+    assert ds.sizes["particle"] > 500
+
+
+def test_example_keeps_ice_at_sea_and_mass(short_run):
+    ds = short_run
+    domain = BohaiDomain()
+    projection = MapProjection(lon_0=domain.lon_0, lat_0=domain.lat_0)
+    coast = Coastline.from_file(example_file("coast.geojson"), projection)
+    for k in range(ds.sizes["time"]):
+        x, y = ds.x.values[k], ds.y.values[k]
+        ok = np.isfinite(x)
+        assert not coast.on_land(x[ok], y[ok]).any()
+    mass = ds.mass.values
+    total0 = np.nansum(mass[0])
+    # mass in the model plus mass that left, per record (particles that left are NaN)
+    for k in range(ds.sizes["time"]):
+        inside = np.nansum(mass[k])
+        left = float(ds.mass_left.values[k])
+        assert inside + left == pytest.approx(total0, rel=1e-12)
+
+
+def test_example_ice_moves_with_the_forcing(short_run):
+    """Ice starts at rest; within 0.02 d the pack drifts (wind ~10 m/s, tide ~0.45 m/s)."""
+    ds = short_run
+    speed = np.hypot(ds.u.values[-1], ds.v.values[-1])
+    assert np.nanmedian(speed) > 0.05
+
+
+def test_bad_forcing_file_is_named(tmp_path):
+    data = {
+        "run": {"scenario": "bohai-example"},
+        "forcing": {"wind_file": {"files": str(tmp_path / "missing_*.nc")}},
+    }
+    with pytest.raises(ConfigError, match="missing_"):
+        load_config(data).build()
+
+
+def test_no_current_means_ocean_at_rest():
+    config = load_config(
+        {"run": {"scenario": "bohai-example"}, "forcing": {"current_file": "none"}}
+    )
+    assert config.forcing.current_file is None
+    case = config.build()
+    assert case.model.current.describe()["type"] == "uniform"
+    assert case.model.tilt.mode == "none"
