@@ -32,6 +32,8 @@ def concentration_factor(concentration: float, max_concentration: float, exponen
     An integral j (the paper's 15) is raised by repeated squaring, several times faster than
     the general power, which matters in the innermost loop.
     """
+    if concentration == max_concentration:  # fully packed floes, common in ridged ice
+        return 1.0
     x = concentration / max_concentration
     n = int(exponent)
     if n == exponent and 0 <= n <= MAX_INTEGER_EXPONENT:
