@@ -328,6 +328,15 @@ def _field_outline(xs: np.ndarray, ys: np.ndarray, geographic: bool, projection)
     return Polygon(np.column_stack([px, py]))
 
 
+def _read_field(ds: xr.Dataset, name: str, time_index: int, source: str, land_fill: int):
+    """One 2-D field on increasing axes, NaN nodes filled: (xs, ys, values, (xa, ya, lonlat))."""
+    if name not in ds:
+        raise InputError(f"ice field {source}: no variable {name!r}; it has {sorted(ds.data_vars)}")
+    var, xa, ya, geographic = _field_2d(ds, name, time_index, source)
+    xs, ys, values = _sorted_axes(var, xa, ya)
+    return xs, ys, fill_missing(values, land_fill), (xa, ya, geographic)
+
+
 def ice_from_field(
     path: str | Path | xr.Dataset,
     diameter: float,
@@ -373,27 +382,15 @@ def ice_from_field(
     c_name = concentration_name or find_variable(
         ds, CONCENTRATION_NAMES, CONCENTRATION_STANDARD_NAMES, "concentration", source
     )
-    if c_name not in ds:
-        raise InputError(
-            f"ice field {source}: no variable {c_name!r}; it has {sorted(ds.data_vars)}"
-        )
-    conc, xa, ya, geographic = _field_2d(ds, c_name, time_index, source)
+    xs, ys, c_values, (xa, ya, geographic) = _read_field(ds, c_name, time_index, source, land_fill)
     if geographic and projection is None:
         raise InputError(f"ice field {source}: on lon/lat axes ({xa!r}, {ya!r}); give a projection")
-    xs, ys, c_values = _sorted_axes(conc, xa, ya)
-    c_values = fill_missing(c_values, land_fill)
     c_values = _as_fraction(c_values, str(ds[c_name].attrs.get("units", "")))
     if thickness is None:
         h_name = thickness_name or find_variable(
             ds, THICKNESS_NAMES, THICKNESS_STANDARD_NAMES, "thickness", source
         )
-        if h_name not in ds:
-            raise InputError(
-                f"ice field {source}: no variable {h_name!r}; it has {sorted(ds.data_vars)}"
-            )
-        h_var, hx, hy, _ = _field_2d(ds, h_name, time_index, source)
-        hxs, hys, h_values = _sorted_axes(h_var, hx, hy)
-        h_values = fill_missing(h_values, land_fill)
+        hxs, hys, h_values, _ = _read_field(ds, h_name, time_index, source, land_fill)
     else:
         _check_positive("thickness", thickness)
     outline = _field_outline(xs, ys, geographic, projection)

@@ -82,3 +82,39 @@ def test_no_current_means_ocean_at_rest():
     case = config.build()
     assert case.model.current.describe()["type"] == "uniform"
     assert case.model.tilt.mode == "none"
+
+
+def test_ice_from_a_lonlat_polygon_with_uniform_values():
+    corners = [(121.2, 40.2), (121.8, 40.2), (121.8, 40.6), (121.2, 40.6)]
+    config = load_config(
+        {
+            "run": {"scenario": "bohai-example"},
+            "domain": {
+                "ice_file": "none",
+                "ice_polygon": corners,
+                "ice_concentration": 0.7,
+                "ice_thickness": 0.3,
+            },
+        }
+    )
+    model = config.build().model
+    state = model.state
+    lon, lat = model.projection.to_lonlat(*state.position.T)
+    assert (lon > 121.2).all() and (lon < 121.8).all()
+    assert (lat > 40.2).all() and (lat < 40.6).all()
+    np.testing.assert_allclose(state.concentration, 0.7)
+    np.testing.assert_allclose(state.thickness, 0.3)
+    # the box is about 51 km x 44 km; a square lattice of 3 km disks, minus the rim
+    width = 0.6 * 111.2e3 * np.cos(np.radians(40.4))
+    height = 0.4 * 111.2e3
+    expected = (width // 3000.0) * (height // 3000.0)
+    assert abs(state.size - expected) <= 0.15 * expected
+
+
+def test_two_ice_sources_are_refused():
+    data = {
+        "run": {"scenario": "bohai-example"},
+        "domain": {"ice_polygon": [(121.2, 40.2), (121.8, 40.2), (121.8, 40.6)]},
+    }
+    with pytest.raises(ConfigError, match="either as ice_file or as ice_polygon"):
+        load_config(data)

@@ -25,7 +25,7 @@ from shapely.geometry import Polygon
 from floedem.errors import InputError
 from floedem.forcing_settings import DEFAULT_LAND_FILL, CurrentFileSettings, WindFileSettings
 from floedem.geography import Coastline, default_tolerance
-from floedem.initial_ice import ICE_EDGE_CONCENTRATION, ice_from_field
+from floedem.initial_ice import ICE_EDGE_CONCENTRATION, ice_from_field, ice_in_polygon
 from floedem.model import Model
 from floedem.parameters import ModelParameters
 from floedem.projection import MapProjection
@@ -51,9 +51,21 @@ class BohaiDomain(Settings):
         description="Coastline file (GeoJSON or shapefile, lon/lat): land polygons, and lines "
         "with property boundary = 'open' for the open sea.",
     )
-    ice_file: str = Field(
+    ice_file: str | None = Field(
         default_factory=lambda: example_file("ice.nc"),
-        description="NetCDF ice concentration and thickness (siconc/sithick or CF names).",
+        description="NetCDF ice concentration and thickness (siconc/sithick or CF names); "
+        "unset: uniform ice in ice_polygon.",
+    )
+    ice_polygon: list[tuple[float, float]] | None = Field(
+        None,
+        description="Instead of ice_file: the ice edge as (lon, lat) corners (deg), with "
+        "uniform ice_concentration and ice_thickness inside.",
+    )
+    ice_concentration: float = Field(
+        0.8, gt=0, le=1, description="Concentration N (-) of the ice in ice_polygon."
+    )
+    ice_thickness: float = Field(
+        0.2, gt=0, description="Thickness h (m) of the ice in ice_polygon."
     )
     concentration_name: str | None = Field(
         None, description="Concentration variable; unset: detected."
@@ -86,6 +98,17 @@ class BohaiDomain(Settings):
     crs: str | None = Field(
         None, description="A projected CRS instead (EPSG code, PROJ string); unset: lon_0/lat_0."
     )
+
+    @model_validator(mode="after")
+    def _one_ice_source(self) -> BohaiDomain:
+        if (self.ice_file is None) == (self.ice_polygon is None):
+            raise ValueError(
+                "give the initial ice either as ice_file or as ice_polygon (set the other to "
+                "'none')"
+            )
+        if self.ice_polygon is not None and len(self.ice_polygon) < 3:
+            raise ValueError(f"ice_polygon: {len(self.ice_polygon)} corners; needs at least 3")
+        return self
 
 
 class BohaiForcing(Settings):
@@ -176,20 +199,35 @@ def bohai(
     coast = Coastline.from_file(domain.coastline, projection, tolerance=tolerance)
     walls = coast.walls()
     region = lonlat_box(projection, domain.region or lonlat_bounds(coast, projection))
-    state = ice_from_field(
-        domain.ice_file,
-        domain.diameter,
-        area=coast.sea_polygon(region),
-        projection=projection,
-        coastline=coast,
-        walls=walls,
-        concentration_name=domain.concentration_name,
-        thickness_name=domain.thickness_name,
-        threshold=domain.concentration_threshold,
-        lattice=domain.lattice,
-        ice_density=parameters.ice.ice_density,
-        land_fill=domain.land_fill,
-    )
+    sea = coast.sea_polygon(region)
+    if domain.ice_polygon is not None:
+        lon, lat = np.asarray(domain.ice_polygon, dtype=float).T
+        x, y = projection.to_plane(lon, lat)
+        state = ice_in_polygon(
+            Polygon(np.column_stack([x, y])).intersection(sea),
+            domain.diameter,
+            domain.ice_concentration,
+            domain.ice_thickness,
+            coastline=coast,
+            walls=walls,
+            lattice=domain.lattice,
+            ice_density=parameters.ice.ice_density,
+        )
+    else:
+        state = ice_from_field(
+            domain.ice_file,
+            domain.diameter,
+            area=sea,
+            projection=projection,
+            coastline=coast,
+            walls=walls,
+            concentration_name=domain.concentration_name,
+            thickness_name=domain.thickness_name,
+            threshold=domain.concentration_threshold,
+            lattice=domain.lattice,
+            ice_density=parameters.ice.ice_density,
+            land_fill=domain.land_fill,
+        )
     start = forcing.start
     wind = forcing.wind_file.field(projection, origin=start)
     current = tilt = None
