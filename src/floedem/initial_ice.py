@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
-import xarray as xr
 from shapely.geometry import Polygon, box
 from shapely.geometry.base import BaseGeometry
 
@@ -41,6 +41,9 @@ from floedem.io.forcing_files import fill_missing
 from floedem.neighbours import wall_features_near
 from floedem.projection import MapProjection
 from floedem.state import ParticleState
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 DEFAULT_ICE_DENSITY = 917.0
 """rho_i (kg m-3), Table 1."""
@@ -203,6 +206,8 @@ def ice_in_polygon(
 
 # ----------------------------------------------------------------------- field reading --
 def _open(path: str | Path | xr.Dataset) -> xr.Dataset:
+    import xarray as xr  # here, so that runs without an ice field do not load xarray
+
     if isinstance(path, xr.Dataset):
         return path
     path = Path(path)
@@ -374,7 +379,7 @@ def ice_from_field(
 
     Concentration may be a fraction or in percent; it is capped at 1.
     """
-    source = "dataset" if isinstance(path, xr.Dataset) else repr(str(path))
+    source = repr(str(path)) if isinstance(path, (str, Path)) else "dataset"
     ds = _open(path)
     diameter = _check_positive("diameter", diameter)
     if not (0 <= threshold < 1):

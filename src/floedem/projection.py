@@ -11,12 +11,15 @@ components by :meth:`MapProjection.rotate_to_plane`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyproj
 
 from floedem.errors import InputError
 from floedem.physics.forcing import coriolis_parameter
+
+if TYPE_CHECKING:
+    import pyproj
 
 DERIVATIVE_STEP_DEGREES = 1.0e-4
 """Step (degrees) of the finite differences that find east and north in the plane."""
@@ -40,6 +43,8 @@ class MapProjection:
     _crs: pyproj.CRS = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        import pyproj  # here, so that a model without a map does not load it
+
         if self.crs is None:
             if self.lon_0 is None or self.lat_0 is None:
                 raise InputError(

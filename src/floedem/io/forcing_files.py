@@ -43,9 +43,9 @@ from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from floedem._jit import kernel
 from floedem.errors import InputError
@@ -73,6 +73,9 @@ from floedem.physics.forcing import (
     gridded_pair,
 )
 from floedem.projection import MapProjection
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 KINDS = ("wind", "current", "ssh")
 """What a gridded file can give: wind (u, v), ocean current (u, v), sea-surface height."""
@@ -184,6 +187,8 @@ def expand_paths(paths: str | Path | Sequence[str | Path], what: str) -> list[Pa
 
 def open_file(path: Path, what: str) -> xr.Dataset:
     """Open one NetCDF file lazily; an unreadable file is an InputError naming it."""
+    import xarray as xr  # here, so that a model without gridded forcing does not load xarray
+
     try:
         return xr.open_dataset(path, cache=False)
     except Exception as exc:  # xarray raises many kinds (ValueError, OSError, ...)

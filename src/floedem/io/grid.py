@@ -55,13 +55,15 @@ import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from floedem._jit import kernel
 from floedem.errors import InputError
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 SAMPLE_POINTS = 65
 """Points per disk used to spread a particle's volume over the cells it overlaps."""
@@ -555,6 +557,8 @@ def _ice_density(attrs: Mapping[str, Any]) -> float:
 
 def _as_snapshot(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], Any]:
     """Particle arrays (name -> array, with a leading time axis or not), attrs, time coord."""
+    import xarray as xr  # here, as in grid_snapshot: a run's start-up does not load xarray
+
     if isinstance(source, xr.Dataset):
         missing = [name for name in _REQUIRED if name not in source]
         if missing:
@@ -634,6 +638,8 @@ def grid_snapshot(
         a time dimension; coordinates x and y (m, cell centres). See the module docstring for
         what each field means.
     """
+    import xarray as xr
+
     grid = _check_grid(grid)
     arrays, attrs, time = _as_snapshot(ds_or_snapshot)
     reach = _reach(kernel_radius, arrays["diameter"].ravel(), grid)

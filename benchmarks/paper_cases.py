@@ -1,0 +1,69 @@
+"""End-to-end wall time of the paper's two cases, at the paper's time step and the automatic one.
+
+    python benchmarks/paper_cases.py                          # all four runs (about an hour)
+    python benchmarks/paper_cases.py --cases vortex           # vortex only (under a minute)
+    python benchmarks/paper_cases.py --cases channel --dt paper
+
+Each run is what ``floedem run CASE --dt paper|auto`` does: the scenario's configuration is
+built, snapshots are written to NetCDF at the scenario's output interval (into a temporary
+folder) and the whole span is run; the wall time counts building, stepping and writing, not
+the interpreter's start-up (``benchmarks/startup.py`` measures that). A run that stops with an
+error (the channel at the paper's 1.83 s becomes unstable as the ice ridges) reports how far
+it got and why.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+
+from floedem.config import load_config
+from floedem.errors import FloedemError
+from floedem.runner import build_simulation
+from floedem.scenarios.common import DAY
+
+
+def one_run(case: str, dt: str, days: float | None, folder: Path) -> str:
+    """Run one case; a line with its wall time, steps, ns per particle-step and end time."""
+    overrides = [f'time.time_step="{dt}"', f'output.path="{folder / f"{case}-{dt}.nc"}"']
+    if days is not None:
+        overrides.append(f"time.days={days!r}")
+    start = time.perf_counter()
+    config = load_config({"run": {"scenario": case}}, overrides)
+    sim, scenario = build_simulation(config)
+    error = ""
+    try:
+        stats = sim.run()
+    except FloedemError as exc:
+        stats = sim.statistics
+        error = f" stopped: {type(exc).__name__}: {exc}"
+    wall = time.perf_counter() - start
+    ns = 1e9 * stats.wall_seconds / max(stats.particle_steps, 1)
+    return (
+        f"case={case} dt={dt} particles={scenario.model.state.size} "
+        f"threads={numba.get_num_threads()} target_days={scenario.stop_time / DAY:.2f} "
+        f"reached_days={sim.clock.time / DAY:.3f} steps={stats.steps} "
+        f"dt_range={stats.dt_min:.4g}-{stats.dt_max:.4g} wall_s={wall:.1f} "
+        f"ns_per_particle_step={ns:.1f}{error}"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", nargs="+", choices=["vortex", "channel"], default=None)
+    parser.add_argument("--dt", nargs="+", choices=["paper", "auto"], default=["paper", "auto"])
+    parser.add_argument("--days", type=float, default=None, help="shorter span (default: the case's)")
+    args = parser.parse_args()
+    print(f"# {numba.config.NUMBA_NUM_THREADS} cores, {numba.get_num_threads()} threads", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        for case in args.cases or ["vortex", "channel"]:
+            for dt in args.dt:
+                print(one_run(case, dt, args.days, Path(tmp)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
