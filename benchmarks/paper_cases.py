@@ -56,9 +56,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", nargs="+", choices=["vortex", "channel"], default=None)
     parser.add_argument("--dt", nargs="+", choices=["paper", "auto"], default=["paper", "auto"])
-    parser.add_argument("--days", type=float, default=None, help="shorter span (default: the case's)")
+    parser.add_argument("--days", type=float, default=None, help="days (default: the case's)")
     args = parser.parse_args()
-    print(f"# {numba.config.NUMBA_NUM_THREADS} cores, {numba.get_num_threads()} threads", flush=True)
+    cores = numba.config.NUMBA_NUM_THREADS
+    print(f"# {cores} cores, {numba.get_num_threads()} threads", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         for case in args.cases or ["vortex", "channel"]:
             for dt in args.dt:
