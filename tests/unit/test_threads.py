@@ -1,4 +1,4 @@
-"""Results do not depend on the number of threads (the force loop is a gather)."""
+"""Results do not depend on the number of threads (every particle loop is a gather)."""
 
 from __future__ import annotations
 
@@ -6,24 +6,40 @@ import numba
 import numpy as np
 import pytest
 
-from floedem import Model, ParticleState, UniformField, Walls
+from floedem import Model, ModelParameters, ParticleState, PlasticityParameters, UniformField, Walls
 from floedem.scenarios.common import lattice_positions
 
 
-@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads")
-def test_bitwise_identical_on_one_and_two_threads() -> None:
-    pos = lattice_positions(0, 20e3, 0, 10e3, 1000.0, "hexagonal", jitter=20.0, seed=3)
-    results = []
-    for threads in (1, 2):
-        numba.set_num_threads(threads)
+def _run(threads: int, plastic: bool) -> Model:
+    numba.set_num_threads(threads)
+    try:
+        pos = lattice_positions(0, 20e3, 0, 10e3, 1000.0, "hexagonal", jitter=20.0, seed=3)
         state = ParticleState.from_floes(pos, 1000.0, 0.8, 0.2)
         model = Model(
-            state, walls=Walls.box(-10.0, -10.0, 25e3, 10e3), wind=UniformField(10.0, 1.0)
+            state,
+            ModelParameters(plasticity=PlasticityParameters(enabled=plastic)),
+            walls=Walls.box(-10.0, -10.0, 25e3, 10e3),
+            wind=UniformField(10.0, 1.0),
         )
         model.step(3000, model.time_step_limits().automatic)
-        results.append(state)
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    one, two = results
-    assert (one.diameter < 1000.0).any()  # contacts yielded: the whole law was exercised
-    for name in ("position", "velocity", "angular_velocity", "diameter", "thickness"):
-        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return model
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads")
+@pytest.mark.parametrize("plastic", [True, False], ids=["plastic", "elastic"])
+def test_bitwise_identical_on_one_and_two_threads(plastic: bool) -> None:
+    one, two = _run(1, plastic), _run(2, plastic)
+    if plastic:  # contacts yielded: the whole law was exercised
+        assert (one.state.diameter < 1000.0).any()
+    else:  # a jammed pack: live tangential springs are compared below
+        assert (one.state.diameter == 1000.0).all()
+        assert (one.contacts.lists[2] != 0.0).any()
+    assert one.contacts.rebuilds > 1
+    assert one.contacts.rebuilds == two.contacts.rebuilds
+    for name in ("position", "velocity", "angular_velocity", "diameter", "concentration"):
+        assert np.array_equal(getattr(one.state, name), getattr(two.state, name)), name
+    assert np.array_equal(one.state.thickness, two.state.thickness)
+    for a, b in zip(one.contacts.lists, two.contacts.lists, strict=True):
+        assert np.array_equal(a, b)  # partner rows, counts and the tangential springs
