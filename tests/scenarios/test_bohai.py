@@ -118,3 +118,36 @@ def test_two_ice_sources_are_refused():
     }
     with pytest.raises(ConfigError, match="either as ice_file or as ice_polygon"):
         load_config(data)
+
+
+def test_resumed_example_equals_the_uninterrupted_run(tmp_path):
+    """Stopped at a checkpoint and resumed, the gridded-forcing run gives the same bits."""
+    fields = ("x", "y", "u", "v", "diameter", "concentration", "thickness")
+    common = [
+        "--quiet",
+        "--output-interval",
+        "0.12",
+        "--set",
+        "output.checkpoint_interval_hours=0.24",
+    ]
+
+    def run(name: str, days: float):
+        out = tmp_path / f"{name}.nc"
+        args = ["run", "bohai-example", "--days", str(days), "--out", str(out), *common]
+        result = CliRunner().invoke(main, args)
+        assert result.exit_code == 0, result.output
+        return out
+
+    full = run("full", 2 * SHORT_DAYS)
+    part = run("part", SHORT_DAYS)
+    checkpoint = part.with_name("part.checkpoint.npz")
+    assert checkpoint.exists()
+    result = CliRunner().invoke(
+        main, ["resume", str(checkpoint), "--days", str(2 * SHORT_DAYS), "--quiet"]
+    )
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(full) as a, xr.open_dataset(part) as b:
+        assert a.sizes["time"] > 2
+        assert np.array_equal(a.time.values, b.time.values)
+        for name in fields:
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
