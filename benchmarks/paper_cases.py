@@ -1,6 +1,6 @@
 """End-to-end wall time of the paper's two cases, at the paper's time step and the automatic one.
 
-    python benchmarks/paper_cases.py                          # all four runs (about an hour)
+    python benchmarks/paper_cases.py                          # all four runs (about 30 minutes)
     python benchmarks/paper_cases.py --cases vortex           # vortex only (under a minute)
     python benchmarks/paper_cases.py --cases channel --dt paper
 
@@ -42,7 +42,7 @@ def one_run(case: str, dt: str, days: float | None, folder: Path) -> str:
         stats = sim.statistics
         error = f" stopped: {type(exc).__name__}: {exc}"
     wall = time.perf_counter() - start
-    ns = 1e9 * stats.wall_seconds / max(stats.particle_steps, 1)
+    ns = stats.ns_per_particle_step
     return (
         f"case={case} dt={dt} particles={scenario.model.state.size} "
         f"threads={numba.get_num_threads()} target_days={scenario.stop_time / DAY:.2f} "

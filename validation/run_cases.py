@@ -84,7 +84,7 @@ def run(name: str) -> dict:
         "steps": stats.steps,
         "particles": case.model.state.size,
         "threads": numba.get_num_threads(),
-        "ns_per_particle_step": 1e9 * stats.wall_seconds / max(stats.particle_steps, 1),
+        "ns_per_particle_step": stats.ns_per_particle_step,
         "dt_min": stats.dt_min,
         "dt_max": stats.dt_max,
         "simulated_days": sim.clock.time / DAY,

@@ -147,7 +147,7 @@ def _execute(config: Config, quiet: bool, checkpoint: dict | None = None) -> Non
             + (f"; resume with: floedem resume {ck}" if ck is not None and ck.exists() else "")
         )
         sys.exit(EXIT_INTERRUPTED)
-    ns = 1e9 * stats.wall_seconds / max(stats.particle_steps, 1)
+    ns = stats.ns_per_particle_step
     console.print(
         f"{config.run.scenario}: {stats.steps:,} steps to t = {sim.clock.time / DAY:.3f} d in "
         f"{stats.wall_seconds:.1f} s ({ns:.1f} ns per particle-step, dt "

@@ -379,7 +379,9 @@ def ice_from_field(
 
     Concentration may be a fraction or in percent; it is capped at 1.
     """
-    source = repr(str(path)) if isinstance(path, (str, Path)) else "dataset"
+    import xarray as xr  # a field is read here: xarray is needed from now on
+
+    source = "dataset" if isinstance(path, xr.Dataset) else repr(str(path))
     ds = _open(path)
     diameter = _check_positive("diameter", diameter)
     if not (0 <= threshold < 1):

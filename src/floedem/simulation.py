@@ -127,6 +127,11 @@ class RunStatistics:
         self.dt_last = dt
         self.particle_steps += nsteps * active
 
+    @property
+    def ns_per_particle_step(self) -> float:
+        """Stepping wall time per particle-step (ns); 0 before the first step."""
+        return 1e9 * self.wall_seconds / max(self.particle_steps, 1)
+
 
 class Simulation:
     """Advance a :class:`Model` to a stop time, calling writers and callbacks on schedules.

@@ -38,8 +38,8 @@ def test_bitwise_identical_on_one_and_two_threads(plastic: bool) -> None:
         assert (one.contacts.lists[2] != 0.0).any()
     assert one.contacts.rebuilds > 1
     assert one.contacts.rebuilds == two.contacts.rebuilds
-    for name in ("position", "velocity", "angular_velocity", "diameter", "concentration"):
+    fields = ("position", "velocity", "angular_velocity", "diameter", "concentration", "thickness")
+    for name in fields:
         assert np.array_equal(getattr(one.state, name), getattr(two.state, name)), name
-    assert np.array_equal(one.state.thickness, two.state.thickness)
     for a, b in zip(one.contacts.lists, two.contacts.lists, strict=True):
         assert np.array_equal(a, b)  # partner rows, counts and the tangential springs
