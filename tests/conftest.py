@@ -17,12 +17,13 @@ def parameters(
     plastic: bool = False,
     air_drag: float = 0.0,
     water_drag: float = 0.0,
+    reading: str = "continuum",
     **contact: object,
 ) -> ModelParameters:
     """Table 1 parameters with drag and plasticity switched as asked (both off by default)."""
     return ModelParameters(
         contact=ContactParameters(**contact),
-        plasticity=PlasticityParameters(enabled=plastic),
+        plasticity=PlasticityParameters(enabled=plastic, reading=reading),
         drag=DragParameters(air_drag_coefficient=air_drag, water_drag_coefficient=water_drag),
     )
 

@@ -13,12 +13,12 @@ import numpy as np
 from floedem._jit import kernel
 from floedem.integrate import contact_response
 from floedem.model import Model
-from floedem.physics.contact import reduced_mass
+from floedem.physics.contact import contact_length, reduced_mass
 
 
 @kernel
 def _pair_forces(
-    position, velocity, spin, mass, diameter, concentration, thickness, active, lists, c
+    position, velocity, spin, mass, diameter, concentration, thickness, active, width, lists, c
 ):
     partners, counts, springs = lists[0], lists[1], lists[2]
     n = len(mass)
@@ -56,7 +56,7 @@ def _pair_forces(
                 reduced_mass(mass[i], mass[j]),
                 0.5 * (thickness[i] + thickness[j]),
                 0.5 * (concentration[i] + concentration[j]),
-                0.5 * (diameter[i] + diameter[j]),
+                contact_length(c.length_from_width, diameter[i], diameter[j], width[i], width[j]),
                 springs[i, a],
                 0.0,
                 c.friction_coefficient,

@@ -76,13 +76,60 @@ class ContactParameters(_Settings):
     )
 
 
+PLASTICITY_READINGS = {
+    # reading: (contact length, overlap split, merge ratio)
+    "continuum": ("width", "strength", 0.5),
+    "paper-literal": ("mean-diameter", "equal", 0.0),
+}
+"""The two readings of Sec. 2.3 and the choices each makes (docs/model.md, Sec. 4)."""
+
+
 class PlasticityParameters(_Settings):
-    """Plastic limit of the normal force and particle deformation, Eqs. (3), (9), Sec. 2.3."""
+    """Plastic limit of the normal force and particle deformation, Eqs. (3), (9), Sec. 2.3.
+
+    ``reading`` picks a whole reading of the paper's ridging; each of its three choices can be
+    overridden on its own (for comparisons): ``contact_length``, ``overlap_split`` and
+    ``merge_ratio``, which default to the reading's.
+    """
 
     enabled: bool = Field(True, description="Cap F_n at F_p and deform particles (Sec. 2.3).")
     friction_angle: float = Field(
         46.0, ge=0, lt=90, description="Internal friction angle phi of the ice (degrees), Eq. (9)."
     )
+    reading: Literal["continuum", "paper-literal"] = Field(
+        "continuum",
+        description="Reading of Sec. 2.3: 'continuum' (ours: contact length from the "
+        "undeformed widths, the weaker side yields, crushed particles merge) or "
+        "'paper-literal' (mean diameter, half the plastic overlap to each side, no merging).",
+    )
+    contact_length: Literal["width", "mean-diameter"] | None = Field(
+        None,
+        description="Contact length D~ of Eq. (3): 'width' (the smaller undeformed width of the "
+        "pair, the particle's own at a wall) or 'mean-diameter' (the pair's mean current D, the "
+        "particle's own D at a wall); None: the reading's.",
+    )
+    overlap_split: Literal["strength", "equal"] | None = Field(
+        None,
+        description="How a pair shares the plastic overlap: 'strength' (each side in inverse "
+        "proportion to its own plastic limit, so the weaker yields more) or 'equal' (half "
+        "each); None: the reading's.",
+    )
+    merge_ratio: float | None = Field(
+        None,
+        ge=0,
+        lt=1,
+        description="A yielding particle smaller than this fraction of its partner's diameter "
+        "is crushed into it (mass and momentum kept); 0: never; None: the reading's.",
+    )
+
+    def resolved(self) -> tuple[str, str, float]:
+        """(contact length, overlap split, merge ratio) after applying the reading."""
+        length, split, ratio = PLASTICITY_READINGS[self.reading]
+        return (
+            self.contact_length or length,
+            self.overlap_split or split,
+            ratio if self.merge_ratio is None else self.merge_ratio,
+        )
 
 
 class DragParameters(_Settings):
@@ -137,6 +184,9 @@ class KernelConstants(NamedTuple):
     rotation: bool
     plastic: bool
     plastic_stress_factor: float  # K_p * gamma_e (N/m^3): sigma_p = factor * h * (N/N_max)^j
+    length_from_width: bool  # contact length from undeformed widths (else mean diameter)
+    split_by_strength: bool  # plastic overlap shared by strength (else half each)
+    merge_ratio: float  # crush a yielding particle below this fraction of its partner's D
     ice_density: float
     gravity: float
     air_drag: float  # rho_a * C_a (kg/m^3)
@@ -147,6 +197,7 @@ class KernelConstants(NamedTuple):
 def kernel_constants(parameters: ModelParameters) -> KernelConstants:
     """Resolve a :class:`ModelParameters` into the constants the kernels use."""
     p = parameters
+    length, split, ratio = p.plasticity.resolved()
     return KernelConstants(
         elastic_modulus=p.contact.elastic_modulus,
         stiffness_exponent=p.contact.stiffness_exponent,
@@ -163,6 +214,9 @@ def kernel_constants(parameters: ModelParameters) -> KernelConstants:
         plastic=p.plasticity.enabled,
         plastic_stress_factor=passive_pressure_coefficient(p.plasticity.friction_angle)
         * buoyant_weight_factor(p.ice),
+        length_from_width=length == "width",
+        split_by_strength=split == "strength",
+        merge_ratio=ratio,
         ice_density=p.ice.ice_density,
         gravity=p.ice.gravity,
         air_drag=p.ice.air_density * p.drag.air_drag_coefficient,

@@ -2,7 +2,10 @@
 
 Each particle is a disk that stands for an assembly of floes (Li et al. 2014, Sec. 2.3): its
 diameter D, concentration N (the fraction of the disk covered by floes) and mean floe
-thickness h may change, its mass m never does, and m = rho_i h N pi D^2 / 4 always holds.
+thickness h may change, its mass m never does, and m = rho_i h N pi D^2 / 4 always holds. Its
+undeformed width W is the diameter it had before any ridging: the width of the strip of ice
+whose load it carries, which ridging shortens along the load but does not narrow (docs/model.md,
+Sec. 4).
 
 Units: m, m/s, rad/s, kg. Positions have shape (n, 2); all other per-particle arrays (n,).
 """
@@ -24,6 +27,7 @@ _FLOAT_FIELDS = (
     "diameter",
     "concentration",
     "thickness",
+    "width",
 )
 
 
@@ -46,7 +50,9 @@ class ParticleState:
         diameter: (n,) particle diameters D (m); they only shrink.
         concentration: (n,) ice concentration N (-), 0 < N <= N_max.
         thickness: (n,) mean floe thickness h (m).
-        active: (n,) False once a particle has left through an open boundary.
+        active: (n,) False once a particle has left through an open boundary (or, with mass
+            0, been crushed into a neighbour).
+        width: (n,) undeformed width W (m), the diameter before any ridging; default D.
     """
 
     position: np.ndarray
@@ -57,8 +63,11 @@ class ParticleState:
     concentration: np.ndarray
     thickness: np.ndarray
     active: np.ndarray = field(default=None)  # type: ignore[assignment]
+    width: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
+        if self.width is None:
+            self.width = np.array(self.diameter, dtype=np.float64, copy=True)
         for name in _FLOAT_FIELDS:
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float64))
         n = len(self.mass)
@@ -136,6 +145,12 @@ class ParticleState:
         if self.active.shape != (n,):
             raise InputError(f"active: shape {self.active.shape}, expected ({n},)")
         _check_range("diameter", self.diameter, "> 0 m", self.diameter > 0)
+        _check_range(
+            "width",
+            self.width,
+            ">= the particle's diameter (the undeformed width; D only shrinks)",
+            self.width >= self.diameter * (1.0 - 1e-12),
+        )
         _check_range("thickness", self.thickness, "> 0 m", self.thickness > 0)
         _check_range(
             "concentration",

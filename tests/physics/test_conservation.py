@@ -26,4 +26,8 @@ def test_momentum_conserved_to_round_off(rng: np.random.Generator) -> None:
     assert np.all(state.diameter <= diameter)  # some shrank: plasticity was active
     assert (state.diameter < diameter).sum() > 10
     assert np.max(np.abs(model.momentum() - p0)) / scale < 1e-13
-    assert np.array_equal(state.mass, mass0)
+    # mass moves between particles only when a crushed particle merges into its partner
+    crushed = ~state.active
+    assert np.all(state.mass[crushed] == 0.0)
+    assert np.all(state.mass[~crushed] >= mass0[~crushed])
+    assert abs(state.mass.sum() - mass0.sum()) <= 1e-12 * mass0.sum()

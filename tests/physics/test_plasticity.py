@@ -26,12 +26,16 @@ def plastic_limit(h: float, n: float, d: float) -> float:
     return h * n * d * sigma
 
 
-def test_pressed_pair_yields_then_thickens() -> None:
+@pytest.mark.parametrize("reading", ["continuum", "paper-literal"])
+def test_pressed_pair_yields_then_thickens(reading: str) -> None:
+    """Two equal particles pressed together: the force is capped at F_p, whose contact length is
+    the undeformed width (continuum) or the current mean diameter (paper-literal)."""
     speed = 0.32
     pos = np.array([[-500.0, 0.0], [500.0, 0.0]])
     state = ParticleState.from_floes(pos, 1000.0, 0.8, 0.2)
     current = FunctionField(lambda x, y, t: (-speed * np.sign(x), 0.0 * y))
-    model = Model(state, parameters(plastic=True, water_drag=0.0045), current=current)
+    params = parameters(plastic=True, water_drag=0.0045, reading=reading)
+    model = Model(state, params, current=current)
     m0 = state.mass.copy()
     assert 0.8 * math.pi / 4 * 1e6 * RHO_W * 0.0045 * speed**2 > plastic_limit(0.2, 1.0, 894.0)
     history = []
@@ -41,7 +45,7 @@ def test_pressed_pair_yields_then_thickens() -> None:
         force, _, demand = sim.model.contact_forces()
         h = s.thickness.mean()
         n = s.concentration.mean()
-        d = s.diameter.mean()
+        d = s.diameter.mean() if reading == "paper-literal" else 1000.0
         history.append(
             (
                 np.hypot(*force[0]),
@@ -67,7 +71,7 @@ def test_pressed_pair_yields_then_thickens() -> None:
     # both shrink alike (symmetric), and only shrink
     assert np.all(np.diff(diameter[:, 0]) <= 0)
     assert np.array_equal(diameter[:, 0], diameter[:, 1])
-    assert diameter[-1, 0] < 0.85 * 1000.0
+    assert diameter[-1, 0] < (0.85 if reading == "paper-literal" else 0.95) * 1000.0
     # N reaches N_max = 1 before h grows; h grows afterwards
     grown = thick[:, 0] > 0.2 * (1 + 1e-12)
     assert grown.any() and not grown.all()
@@ -117,3 +121,96 @@ def test_several_yielding_contacts_take_the_largest_demand() -> None:
     elastic = plastic_limit(h, n, d) / (1e7 * h * n**J)
     assert demand[0] == pytest.approx((4.0 - elastic) / 2, rel=1e-9)
     assert demand[1] == pytest.approx((2.0 - elastic) / 2, rel=1e-9)
+
+
+K_P_GAMMA = math.tan(math.pi / 4 + math.radians(PHI) / 2) ** 2 * (1 - RHO_I / RHO_W) * RHO_I * G / 2
+
+
+@pytest.mark.parametrize("reading", ["continuum", "paper-literal"])
+def test_wall_contact_length_is_the_undeformed_width(reading: str) -> None:
+    """A ridged particle (D < W) at a wall yields at h N W sigma_p (continuum) or h N D sigma_p
+    (paper-literal): the width is what carries the load of the strip behind it."""
+    h, d, w = 0.8, 500.0, 1000.0
+    state = ParticleState.from_floes([[0.0, d / 2 - 3.0]], d, 1.0, h)
+    state.width[:] = w
+    walls = Walls().add_polyline([(-1e5, 0.0), (1e5, 0.0)])
+    model = Model(state, parameters(plastic=True, reading=reading), walls=walls)
+    force, _, demand = model.contact_forces()
+    length = w if reading == "continuum" else d
+    assert force[0, 1] == pytest.approx(plastic_limit(h, 1.0, length), rel=1e-12)
+    assert demand[0] == pytest.approx(3.0 - plastic_limit(h, 1.0, length) / (1e7 * h), rel=1e-9)
+
+
+def test_pair_contact_length_is_the_smaller_width() -> None:
+    """Between unequal particles the contact is no wider than the narrower one."""
+    h, n = 0.3, 1.0
+    d_small, d_big = 400.0, 1200.0
+    gap = 0.5 * (d_small + d_big) - 5.0
+    state = ParticleState.from_floes([[0.0, 0.0], [gap, 0.0]], [d_small, d_big], n, h)
+    force, _, _ = Model(state, parameters(plastic=True)).contact_forces()
+    assert -force[0, 0] == pytest.approx(plastic_limit(h, n, d_small), rel=1e-12)
+    assert force[1, 0] == pytest.approx(plastic_limit(h, n, d_small), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("reading", "h_i", "h_j"), [("continuum", 0.2, 0.6), ("paper-literal", 0.2, 0.6)]
+)
+def test_plastic_overlap_shared_by_strength(reading: str, h_i: float, h_j: float) -> None:
+    """The thinner (weaker) side takes the larger share of delta_p, in inverse proportion to its
+    own plastic limit h^2 N (N/N_max)^j; paper-literal: half each."""
+    d, overlap = 1000.0, 4.0
+    state = ParticleState.from_floes([[0.0, 0.0], [d - overlap, 0.0]], d, 1.0, [h_i, h_j])
+    _, _, demand = Model(state, parameters(plastic=True, reading=reading)).contact_forces()
+    h = 0.5 * (h_i + h_j)
+    plastic = overlap - plastic_limit(h, 1.0, d) / (1e7 * h)
+    assert plastic > 0
+    share_i = h_j**2 / (h_i**2 + h_j**2) if reading == "continuum" else 0.5
+    assert demand[0] == pytest.approx(share_i * plastic, rel=1e-9)
+    assert demand[1] == pytest.approx((1 - share_i) * plastic, rel=1e-9)
+    assert demand[0] + demand[1] == pytest.approx(plastic, rel=1e-9)
+
+
+@pytest.mark.parametrize("reading", ["continuum", "paper-literal"])
+def test_crushed_particle_merges_into_its_partner(reading: str) -> None:
+    """A yielding particle below merge_ratio of its partner's D is crushed into it: the total
+    mass, the total momentum and the partner's diameter are kept, m = rho_i h N pi D^2/4 holds."""
+    d_small, d_big = 100.0, 1000.0
+    gap = 0.5 * (d_small + d_big) - 4.0
+    velocity = np.array([[0.3, 0.1], [-0.2, 0.05]])
+    state = ParticleState.from_floes(
+        [[0.0, 0.0], [gap, 0.0]], [d_small, d_big], 0.9, 0.3, velocity=velocity
+    )
+    model = Model(state, parameters(plastic=True, reading=reading))
+    twin_state = state.copy()
+    twin_params = parameters(plastic=True, reading=reading)
+    twin_params = twin_params.model_copy(
+        update={"plasticity": twin_params.plasticity.model_copy(update={"merge_ratio": 0.0})}
+    )
+    twin = Model(twin_state, twin_params)
+    mass0 = state.mass.sum()
+    momentum0 = model.momentum()
+    model.step(1, 0.01)
+    twin.step(1, 0.01)
+    big0 = (twin_state.diameter[1], twin_state.concentration[1], twin_state.thickness[1])
+    if reading == "paper-literal":
+        assert state.active.all()
+        return
+    assert not state.active[0] and state.mass[0] == 0.0
+    assert state.mass.sum() == pytest.approx(mass0, rel=1e-15)
+    assert model.momentum() == pytest.approx(momentum0, rel=1e-12)
+    assert state.diameter[1] == big0[0]
+    assert state.concentration[1] > big0[1] and state.thickness[1] == big0[2]
+    assert twin_state.active.all()
+    expected = RHO_I * state.thickness[1] * state.concentration[1] * math.pi / 4 * big0[0] ** 2
+    assert state.mass[1] == pytest.approx(expected, rel=1e-12)
+
+
+def test_no_merge_between_similar_sizes() -> None:
+    """Particles within merge_ratio of each other's size ridge, they are not crushed."""
+    d = np.array([600.0, 1000.0])
+    state = ParticleState.from_floes([[0.0, 0.0], [800.0 - 4.0, 0.0]], d, 0.9, 0.3)
+    model = Model(state, parameters(plastic=True))
+    _, _, demand = model.contact_forces()
+    assert demand[0] > 0
+    model.step(1, 0.01)
+    assert state.active.all()

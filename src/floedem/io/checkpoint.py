@@ -29,7 +29,10 @@ STATE_FIELDS = (
     "concentration",
     "thickness",
     "active",
+    "width",
 )
+OPTIONAL_STATE_FIELDS = {"width": "diameter"}
+"""Fields that checkpoints written before they existed lack, and what stands in for them."""
 LIST_FIELDS = ("partners", "counts", "springs", "wall_features", "wall_counts", "wall_springs")
 STATISTICS_FIELDS = (
     "steps",
@@ -94,7 +97,10 @@ def restore(simulation: Simulation, data: dict[str, np.ndarray]) -> None:
             f"checkpoint has {len(data['state_mass'])} particles but the configuration builds {n}"
         )
     for k in STATE_FIELDS:
-        np.copyto(getattr(model.state, k), data[f"state_{k}"])
+        key = f"state_{k}"
+        if key not in data and k in OPTIONAL_STATE_FIELDS:
+            key = f"state_{OPTIONAL_STATE_FIELDS[k]}"
+        np.copyto(getattr(model.state, k), data[key])
     model.contacts.restore(*(data[f"lists_{k}"] for k in LIST_FIELDS))
     np.copyto(model.contacts.reference, data["lists_reference"])
     model.contacts.rebuilds = int(data["lists_rebuilds"])

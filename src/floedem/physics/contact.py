@@ -119,6 +119,43 @@ def tangential_force(
 
 
 @kernel
+def contact_length(
+    from_width: bool, diameter_i: float, diameter_j: float, width_i: float, width_j: float
+) -> float:
+    """Contact length D~ of Eq. (3) for a pair (m): the smaller undeformed width W (ours), or the
+    mean diameter (the paper's suggestion)."""
+    if from_width:
+        return min(width_i, width_j)
+    return 0.5 * (diameter_i + diameter_j)
+
+
+@kernel
+def wall_contact_length(from_width: bool, diameter: float, width: float) -> float:
+    """Contact length D~ of Eq. (3) against a wall (m): the particle's undeformed width W (ours),
+    or its current diameter (the paper-literal reading)."""
+    return width if from_width else diameter
+
+
+@kernel
+def side_strength(thickness: float, concentration: float, factor: float) -> float:
+    """One side's plastic limit per unit contact length and per K_p gamma_e, h^2 N (N/N_max)^j,
+    Eqs. (3) and (9) with that side's own h and N (m^2)."""
+    return thickness * thickness * concentration * factor
+
+
+@kernel
+def overlap_share(by_strength: bool, strength_i: float, strength_j: float) -> float:
+    """Share of a pair's plastic overlap taken by side i as a radius reduction (-), Sec. 2.3.
+
+    By strength (ours): in inverse proportion to each side's own plastic limit, so the weaker
+    side ridges more and equal sides take half each; otherwise half each (paper-literal).
+    """
+    if by_strength and strength_i + strength_j > 0.0:
+        return strength_j / (strength_i + strength_j)
+    return 0.5
+
+
+@kernel
 def plastic_overlap(overlap: float, limit: float, stiffness: float) -> float:
     """Plastic part of the overlap delta_p = delta - F_p / K_n (m), zero if negative, Sec. 2.3."""
     excess = overlap - limit / stiffness
