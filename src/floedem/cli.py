@@ -12,6 +12,7 @@ from pathlib import Path
 
 import click
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 import floedem
@@ -19,7 +20,7 @@ from floedem.commands.figures import animate as animate_command
 from floedem.commands.figures import info as info_command
 from floedem.commands.figures import plot as plot_command
 from floedem.config import SCHEMAS, Config, ConfigError, load_config
-from floedem.errors import FloedemError, FloedemWarning
+from floedem.errors import FloedemError, FloedemWarning, SimulationError
 from floedem.scenarios import SCENARIOS
 from floedem.scenarios.common import DAY
 from floedem.simulation import Simulation
@@ -27,6 +28,8 @@ from floedem.simulation import Simulation
 console = Console(stderr=True, soft_wrap=True)
 
 EXIT_INPUT = 2
+EXIT_RUN_FAILED = 3
+"""The run started but its state went wrong (floedem.safety); the output keeps what was done."""
 EXIT_INTERRUPTED = 130
 
 
@@ -78,7 +81,7 @@ class _ProgressBar:
 
 def _fail(problems: str | list[str]) -> None:
     for line in [problems] if isinstance(problems, str) else problems:
-        console.print(f"[red]error:[/red] {line}", highlight=False)
+        console.print(f"[red]error:[/red] {escape(line)}", highlight=False)
     sys.exit(EXIT_INPUT)
 
 
@@ -123,17 +126,24 @@ def _load(target: str, preset: str | None, overrides: list[str]) -> Config:
     return load_config(source, overrides)
 
 
-def _execute(config: Config, quiet: bool, checkpoint: dict | None = None) -> None:
+def _execute(
+    config: Config, quiet: bool, checkpoint: dict | None = None, clear_overlaps: bool = False
+) -> None:
     """Run a configuration (or resume it) with a progress bar and a closing summary."""
     from floedem.runner import build_simulation
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FloedemWarning)
         sim, case = build_simulation(
-            config, {"command": " ".join(["floedem", *sys.argv[1:]])}, checkpoint
+            config, {"command": " ".join(["floedem", *sys.argv[1:]])}, checkpoint, clear_overlaps
         )
     for w in caught:
-        console.print(f"[yellow]warning:[/yellow] {w.message}", highlight=False)
+        console.print(f"[yellow]warning:[/yellow] {escape(str(w.message))}", highlight=False)
+    if "initial_overlaps_cleared" in case.metadata:
+        console.print(
+            f"initial overlaps cleared: {case.metadata['initial_overlaps_cleared']}",
+            highlight=False,
+        )
     out = config.output.path
     interactive = console.is_terminal and not quiet
     try:
@@ -147,6 +157,14 @@ def _execute(config: Config, quiet: bool, checkpoint: dict | None = None) -> Non
             + (f"; resume with: floedem resume {ck}" if ck is not None and ck.exists() else "")
         )
         sys.exit(EXIT_INTERRUPTED)
+    except SimulationError as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False)
+        console.print(
+            f"the run stopped; the snapshots written before it are in {out} (its run_status "
+            "attribute says why)",
+            highlight=False,
+        )
+        sys.exit(EXIT_RUN_FAILED)
     ns = stats.ns_per_particle_step
     console.print(
         f"{config.run.scenario}: {stats.steps:,} steps to t = {sim.clock.time / DAY:.3f} d in "
@@ -201,6 +219,12 @@ _set_option = click.option(
 )
 @click.option("--preset", default=None, help="Channel preset: table1 (default) or ca-0.0015.")
 @click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
+@click.option(
+    "--clear-overlaps",
+    is_flag=True,
+    help="Push ice that starts overlapping walls or other particles clear (particles centred "
+    "on a wall line are removed) instead of refusing the run.",
+)
 def run(
     target: str,
     settings: tuple[str, ...],
@@ -210,6 +234,7 @@ def run(
     output_interval: float | None,
     preset: str | None,
     quiet: bool,
+    clear_overlaps: bool,
 ) -> None:
     """Run TARGET: a scenario name (see `floedem list`) or a TOML configuration file.
 
@@ -218,7 +243,7 @@ def run(
     """
     try:
         config = _load(target, preset, _overrides(settings, days, out, dt, output_interval))
-        _execute(config, quiet)
+        _execute(config, quiet, clear_overlaps=clear_overlaps)
     except ConfigError as exc:
         _fail(exc.problems)
     except FloedemError as exc:

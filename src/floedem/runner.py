@@ -15,15 +15,27 @@ from floedem.config import Config, ConfigError, load_config
 from floedem.io.checkpoint import CheckpointWriter, read_checkpoint, restore
 from floedem.io.gridded import GriddedWriter
 from floedem.io.netcdf import NetCDFWriter
+from floedem.safety import clear_initial_overlaps
 from floedem.scenarios.common import Scenario
 from floedem.simulation import Simulation, TimeInterval
 
 
 def build_simulation(
-    config: Config, metadata: dict | None = None, checkpoint: dict | None = None
+    config: Config,
+    metadata: dict | None = None,
+    checkpoint: dict | None = None,
+    clear_overlaps: bool = False,
 ) -> tuple[Simulation, Scenario]:
-    """The Simulation a configuration describes, with its writers; resumed from ``checkpoint``."""
+    """The Simulation a configuration describes, with its writers; resumed from ``checkpoint``.
+
+    ``clear_overlaps`` pushes ice that starts overlapping walls or other particles clear
+    (:func:`floedem.safety.clear_initial_overlaps`) instead of refusing it; what was done is
+    recorded as ``initial_overlaps_cleared`` in the scenario's metadata (and so in the output).
+    A resumed run is never changed.
+    """
     case = config.build()
+    if clear_overlaps and checkpoint is None:
+        case.metadata["initial_overlaps_cleared"] = clear_initial_overlaps(case.model).summary()
     sim = Simulation(
         case.model, dt=case.dt, stop_time=case.stop_time, batch_steps=config.time.batch_steps
     )

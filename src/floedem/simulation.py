@@ -20,6 +20,13 @@ import numpy as np
 
 from floedem.errors import InputError, SimulationError
 from floedem.model import Model
+from floedem.safety import (
+    RunningLimits,
+    check_initial_overlaps,
+    check_running_state,
+    running_limits,
+    speed_limit,
+)
 
 DEFAULT_BATCH_STEPS = 1000
 """Longest batch of steps run in compiled code between two checks from Python."""
@@ -185,6 +192,10 @@ class Simulation:
         self._interrupted = False
         self.status = "not started"
         """"running", "finished", or why the run stopped early (the exception)."""
+        self.state_failed = False
+        """True once the state check has stopped the run: writers then keep the last good
+        snapshot and do not write the broken state."""
+        self._limits: RunningLimits | None = None
 
     def add_writer(self, writer: Writer, schedule: Schedule) -> None:
         """Attach an output writer called on ``schedule``."""
@@ -250,14 +261,23 @@ class Simulation:
             if first or cb.schedule.due(t, it):
                 cb.action(self)
 
-    def _check_state(self) -> None:
-        s = self.model.state
-        a = s.active
-        if not (np.isfinite(s.position[a]).all() and np.isfinite(s.velocity[a]).all()):
-            raise SimulationError(
-                f"NaN or infinite position or velocity at t = {self.clock.time:.6g} s "
-                f"(step {self.clock.iteration}); the time step may be too large"
+    def _check_state(self, dt: float | None = None) -> None:
+        """SimulationError naming the particle if the state has gone wrong (floedem.safety):
+        a NaN or infinite value, a speed far above free drift, a particle outside the domain."""
+        if self._limits is None:
+            self._limits = running_limits(self.model)
+        try:
+            check_running_state(
+                self.model,
+                self.clock.time,
+                self.statistics.dt_last if dt is None else dt,
+                speed_limit(self.model, self._limits.reference_speed),
+                self._limits.box,
+                self.clock.iteration,
             )
+        except SimulationError:
+            self.state_failed = True
+            raise
 
     def _on_interrupt(self, signum, frame) -> None:
         if self._interrupted:
@@ -286,6 +306,11 @@ class Simulation:
         self.model.check_forcing_time(self.clock.time)
         if self.stop_time is not None:
             self.model.check_forcing_time(self.stop_time)
+        if self.clock.iteration == 0:  # a resumed run is not rechecked
+            check_initial_overlaps(self.model)
+        if self._limits is None:
+            self._limits = running_limits(self.model)
+        self._check_state()  # a state changed by hand since the last batch
         start = wallclock.perf_counter() - self.statistics.wall_seconds
         for writer, _ in self.writers:
             writer.open(self)
@@ -297,7 +322,11 @@ class Simulation:
                 dt = self.current_time_step()
                 nsteps, step_dt, landing = self._plan_batch(dt)
                 rebuilds = self.model.contacts.rebuilds
-                self.model.step(nsteps, step_dt, self.clock.time)
+                try:
+                    self.model.step(nsteps, step_dt, self.clock.time)
+                except Exception:
+                    self._check_state(step_dt)  # a blow-up inside the batch: name the particle
+                    raise
                 self.statistics.rebuilds += self.model.contacts.rebuilds - rebuilds
                 self.statistics.record(nsteps, step_dt, int(self.model.state.active.sum()))
                 self.clock.iteration += nsteps

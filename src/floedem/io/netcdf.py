@@ -71,6 +71,10 @@ def particle_lonlat(projection: MapProjection, x: np.ndarray, y: np.ndarray):
 class NetCDFWriter:
     """Append particle snapshots to ``path``; every snapshot is flushed to disk when written.
 
+    On closing, the final state is written too, unless the state check stopped the run
+    (``simulation.state_failed``): the file then ends with the last good snapshot and its
+    ``run_status`` attribute gives the reason.
+
     Args:
         path: output file, overwritten if it exists.
         metadata: extra global attributes (scenario name, command line, ...).
@@ -222,7 +226,9 @@ class NetCDFWriter:
         if self._ds is None:
             return
         try:
-            if simulation.clock.time != self._last_time:
+            # a run stopped by the state check keeps its last good snapshot, not the broken state
+            broken = getattr(simulation, "state_failed", False)
+            if simulation.clock.time != self._last_time and not broken:
                 self.write(simulation)
             self._update_run_attributes(simulation)
         finally:
