@@ -18,7 +18,18 @@ from floedem.physics.contact import contact_length, reduced_mass
 
 @kernel
 def _pair_forces(
-    position, velocity, spin, mass, diameter, concentration, thickness, active, width, lists, c
+    position,
+    velocity,
+    spin,
+    mass,
+    diameter,
+    concentration,
+    thickness,
+    active,
+    width,
+    facet,
+    lists,
+    c,
 ):
     partners, counts, springs = lists[0], lists[1], lists[2]
     n = len(mass)
@@ -56,7 +67,9 @@ def _pair_forces(
                 reduced_mass(mass[i], mass[j]),
                 0.5 * (thickness[i] + thickness[j]),
                 0.5 * (concentration[i] + concentration[j]),
-                contact_length(c.length_from_width, diameter[i], diameter[j], width[i], width[j]),
+                contact_length(
+                    c.length_mode, diameter[i], diameter[j], width[i], width[j], facet[i], facet[j]
+                ),
                 springs[i, a],
                 0.0,
                 c.friction_coefficient,
@@ -71,7 +84,9 @@ def _pair_forces(
 
 def pair_forces(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Touching pairs (i < j) and the contact force on i from j (N), shape (k, 2)."""
-    return _pair_forces(*model.state_arrays(), model.contacts.lists, model.constants)
+    return _pair_forces(
+        *model.state_arrays(), model.facets(), model.contacts.lists, model.constants
+    )
 
 
 def contact_stress(model: Model, inside: np.ndarray, area: float) -> np.ndarray:

@@ -13,7 +13,8 @@ One step of length dt advances the state from t to t + dt in this order:
    new positions from the new velocities (semi-implicit Euler).
 4. Plastic deformation: each particle shrinks by the largest demand of step 2; its concentration,
    then its thickness, rises so that its mass is unchanged; its spin rises so that its angular
-   momentum is unchanged.
+   momentum is unchanged. Then every particle that step 2 found crushed (yielding against a
+   partner far larger than itself) merges into that partner, mass and momentum kept.
 5. Open boundaries: particles whose centre has crossed one leave the model.
 
 All particle loops are gathers (each particle sums over its own row), so they run in parallel
@@ -29,16 +30,22 @@ import numpy as np
 
 from floedem._jit import kernel, parallel_kernel
 from floedem.neighbours import point_segment_distance, rebuild_lists
+from floedem.parameters import LENGTH_FACET
 from floedem.physics.contact import (
     concentration_factor,
+    contact_length,
+    facet_length,
     normal_damping,
     normal_force,
     normal_stiffness,
+    overlap_share,
     plastic_force,
     plastic_overlap,
     plastic_stress,
     reduced_mass,
+    side_strength,
     tangential_force,
+    wall_contact_length,
 )
 from floedem.physics.forcing import (
     FIELD_GRIDDED,
@@ -50,6 +57,7 @@ from floedem.physics.forcing import (
     tilt_acceleration,
 )
 from floedem.physics.plasticity import deformed_floes, shrunk_diameter
+from floedem.physics.stability import rates_exceed, thickened_past
 
 
 @kernel
@@ -101,6 +109,67 @@ def _segment_covers(x, y, segments, vertices, v):
     return False
 
 
+@kernel
+def wall_point(x, y, feature, segments, vertices):
+    """Closest point (px, py) of wall feature ``feature`` (a segment, or a vertex numbered after
+    the segments) to (x, y), and whether the particle can feel it there (see _segment_covers)."""
+    n_seg = len(segments)
+    if feature < n_seg:
+        f = feature
+        _, t = point_segment_distance(
+            x, y, segments[f, 0], segments[f, 1], segments[f, 2], segments[f, 3]
+        )
+        if t <= 0.0 or t >= 1.0:
+            return 0.0, 0.0, False
+        px = segments[f, 0] + t * (segments[f, 2] - segments[f, 0])
+        py = segments[f, 1] + t * (segments[f, 3] - segments[f, 1])
+        return px, py, True
+    v = feature - n_seg
+    if _segment_covers(x, y, segments, vertices, v):
+        return 0.0, 0.0, False
+    return vertices[v, 0], vertices[v, 1], True
+
+
+@parallel_kernel
+def particle_facets(
+    position,
+    diameter,
+    active,
+    width,
+    partners,
+    counts,
+    features,
+    wall_counts,
+    segments,
+    vertices,
+    facet,
+):
+    """Facet length of every particle among its current contacts (pairs and walls), m; see
+    :func:`floedem.physics.contact.facet_length`. Overwrites ``facet``."""
+    for i in numba.prange(len(diameter)):
+        if not active[i]:
+            facet[i] = width[i]
+            continue
+        xi = position[i, 0]
+        yi = position[i, 1]
+        ri = 0.5 * diameter[i]
+        n = 0
+        for a in range(counts[i]):
+            j = partners[i, a]
+            if not active[j]:
+                continue
+            dx = position[j, 0] - xi
+            dy = position[j, 1] - yi
+            reach = ri + 0.5 * diameter[j]
+            if dx * dx + dy * dy < reach * reach:
+                n += 1
+        for a in range(wall_counts[i]):
+            px, py, felt = wall_point(xi, yi, features[i, a], segments, vertices)
+            if felt and (px - xi) ** 2 + (py - yi) ** 2 < ri * ri:
+                n += 1
+        facet[i] = facet_length(width[i], diameter[i], n)
+
+
 @parallel_kernel
 def accumulate_contact_forces(
     position,
@@ -111,6 +180,7 @@ def accumulate_contact_forces(
     concentration,
     thickness,
     active,
+    width,
     partners,
     counts,
     springs,
@@ -124,18 +194,22 @@ def accumulate_contact_forces(
     force,
     torque,
     shrink,
+    crush,
+    facet,
 ):
     """Contact force, torque and plastic radius demand on every particle (overwrites outputs).
 
-    Arrays are separate arguments, not tuples: numba's parallel loops lose writes to arrays
-    unpacked from a tuple argument.
+    ``crush[i]`` is the partner particle i is to be crushed into (-1: none), see
+    :func:`merge_crushed`; returns how many particles are to be. Arrays are separate arguments,
+    not tuples: numba's parallel loops lose writes to arrays unpacked from a tuple argument.
     """
-    n_seg = len(segments)
+    crushed = 0
     for i in numba.prange(len(mass)):
         fx = 0.0
         fy = 0.0
         tq = 0.0
         demand = 0.0
+        target = -1
         if active[i]:
             xi = position[i, 0]
             yi = position[i, 1]
@@ -175,7 +249,15 @@ def accumulate_contact_forces(
                     reduced_mass(mass[i], mass[j]),
                     0.5 * (thickness[i] + thickness[j]),
                     0.5 * (concentration[i] + concentration[j]),
-                    0.5 * (diameter[i] + diameter[j]),
+                    contact_length(
+                        c.length_mode,
+                        diameter[i],
+                        diameter[j],
+                        width[i],
+                        width[j],
+                        facet[i],
+                        facet[j],
+                    ),
                     springs[i, a],
                     dt,
                     c.friction_coefficient,
@@ -184,25 +266,32 @@ def accumulate_contact_forces(
                 fx += -f_n * nx - f_t * ny
                 fy += -f_n * ny + f_t * nx
                 tq += ri * f_t
-                demand = max(demand, 0.5 * yielded)
-            for a in range(wall_counts[i]):
-                f = features[i, a]
-                if f < n_seg:
-                    _, t = point_segment_distance(
-                        xi, yi, segments[f, 0], segments[f, 1], segments[f, 2], segments[f, 3]
+                if yielded > 0.0:
+                    strength_i = side_strength(
+                        thickness[i],
+                        concentration[i],
+                        concentration_factor(
+                            concentration[i], c.max_concentration, c.stiffness_exponent
+                        ),
                     )
-                    if t <= 0.0 or t >= 1.0:
-                        wall_springs[i, a] = 0.0
-                        continue
-                    px = segments[f, 0] + t * (segments[f, 2] - segments[f, 0])
-                    py = segments[f, 1] + t * (segments[f, 3] - segments[f, 1])
-                else:
-                    v = f - n_seg
-                    if _segment_covers(xi, yi, segments, vertices, v):
-                        wall_springs[i, a] = 0.0
-                        continue
-                    px = vertices[v, 0]
-                    py = vertices[v, 1]
+                    strength_j = side_strength(
+                        thickness[j],
+                        concentration[j],
+                        concentration_factor(
+                            concentration[j], c.max_concentration, c.stiffness_exponent
+                        ),
+                    )
+                    share = overlap_share(c.split_by_strength, strength_i, strength_j)
+                    demand = max(demand, share * yielded)
+                    if diameter[i] < c.merge_ratio * diameter[j] and (
+                        target < 0 or diameter[j] > diameter[target]
+                    ):  # crushed between a far larger partner and whatever holds it
+                        target = j
+            for a in range(wall_counts[i]):
+                px, py, felt = wall_point(xi, yi, features[i, a], segments, vertices)
+                if not felt:
+                    wall_springs[i, a] = 0.0
+                    continue
                 dx = px - xi
                 dy = py - yi
                 dist = math.sqrt(dx * dx + dy * dy)
@@ -224,7 +313,7 @@ def accumulate_contact_forces(
                     mass[i],
                     thickness[i],
                     concentration[i],
-                    diameter[i],
+                    wall_contact_length(c.length_mode, diameter[i], width[i], facet[i]),
                     wall_springs[i, a],
                     dt,
                     c.wall_friction_coefficient,
@@ -238,6 +327,10 @@ def accumulate_contact_forces(
         force[i, 1] = fy
         torque[i] = tq
         shrink[i] = demand
+        crush[i] = target
+        if target >= 0:
+            crushed += 1
+    return crushed
 
 
 @kernel
@@ -302,6 +395,7 @@ def advance_particles(
     concentration,
     thickness,
     active,
+    width,
     wind_kind,
     wind_p,
     wind_s,
@@ -408,14 +502,76 @@ def advance_particles(
 
 
 @kernel
+def merge_crushed(velocity, spin, mass, diameter, concentration, thickness, active, crush, c):
+    """Step 4b: crush each marked particle into its partner; returns how many were (Sec. 2.3).
+
+    The partner keeps its diameter and position and takes the crushed particle's mass, its
+    linear momentum and its spin angular momentum; its concentration, then its thickness, rise
+    so that m = rho_i h N pi D^2/4 holds. The crushed particle leaves the model with mass 0, so
+    the total mass is unchanged. Serial: a particle that is itself crushed this step keeps what
+    is crushed into it for a later step. ``c.merge_ratio`` and the marks come from
+    :func:`accumulate_contact_forces`.
+    """
+    merged = 0
+    for i in range(len(mass)):
+        j = crush[i]
+        if j < 0:
+            continue
+        crush[i] = -1
+        if not (active[i] and active[j]) or crush[j] >= 0:
+            continue
+        m_i = mass[i]
+        m_j = mass[j]
+        total = m_i + m_j
+        velocity[j, 0] = (m_i * velocity[i, 0] + m_j * velocity[j, 0]) / total
+        velocity[j, 1] = (m_i * velocity[i, 1] + m_j * velocity[j, 1]) / total
+        spin_momentum = m_i * diameter[i] ** 2 * spin[i] + m_j * diameter[j] ** 2 * spin[j]
+        spin[j] = spin_momentum / (total * diameter[j] ** 2)
+        n_new, h_new = deformed_floes(
+            total, diameter[j], concentration[j], thickness[j], c.max_concentration, c.ice_density
+        )
+        mass[j] = total
+        concentration[j] = n_new
+        thickness[j] = h_new
+        mass[i] = 0.0
+        velocity[i, 0] = 0.0
+        velocity[i, 1] = 0.0
+        spin[i] = 0.0
+        active[i] = False
+        merged += 1
+    return merged
+
+
+@kernel
 def contact_forces(state, lists, segments, vertices, c, dt, work):
-    """Step 2 for every particle: :func:`accumulate_contact_forces` on the model's tuples."""
-    force, torque, shrink = work
-    accumulate_contact_forces(*state, *lists, segments, vertices, c, dt, force, torque, shrink)
+    """Step 2 for every particle: :func:`accumulate_contact_forces` on the model's tuples;
+    returns how many particles are marked to be crushed."""
+    force, torque, shrink, crush, facet = work
+    if c.length_mode == LENGTH_FACET:
+        position, diameter, active, width = state[0], state[4], state[7], state[8]
+        partners, counts, _, features, wall_counts, _ = lists
+        particle_facets(
+            position,
+            diameter,
+            active,
+            width,
+            partners,
+            counts,
+            features,
+            wall_counts,
+            segments,
+            vertices,
+            facet,
+        )
+    return accumulate_contact_forces(
+        *state, *lists, segments, vertices, c, dt, force, torque, shrink, crush, facet
+    )
 
 
 REBUILD_OK = 0
 REBUILD_OVERFLOW = 1
+STEP_STALE_DT = 2
+"""run_steps stopped early: a candidate contact may be stiffer than the batch's limit."""
 
 
 @kernel
@@ -435,17 +591,27 @@ def run_steps(
     open_boundaries,
     work,
     time,
+    stiffness_limit,
+    rates,
+    thresholds,
 ):
     """Advance ``nsteps`` steps of ``dt`` in compiled code from time ``time`` (s).
 
     Returns (steps done, status, rebuilds, longest partner row, longest wall row); status is
     REBUILD_OVERFLOW when a row outgrew its capacity, after which the caller grows the rows and
-    calls again for the remaining steps.
+    calls again for the remaining steps. With a finite ``stiffness_limit`` (K_n/m*, 1/s^2) the
+    batch stops early with STEP_STALE_DT when a candidate contact may exceed it: after a
+    rebuild whose rows hold a stiffer pair (before that step's forces), or after a step in which
+    a particle thickened past its threshold in ``thresholds`` (see
+    :mod:`floedem.physics.stability`; ``rates`` is scratch); the caller then picks a new dt.
     """
-    force, torque, shrink = work
+    force, torque, shrink, crush, _ = work
     position, diameter, active = state[0], state[4], state[7]
     rebuilds = 0
     moved = 0
+    checking = stiffness_limit < math.inf
+    count = nsteps
+    status = REBUILD_OK
     for step in range(nsteps):
         if moved > 0:
             done, longest, longest_wall = rebuild_lists(
@@ -463,7 +629,21 @@ def run_steps(
             if not done:
                 return step, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
             rebuilds += 1
-        contact_forces(state, lists, segments, vertices, c, dt, work)
+            if checking and rates_exceed(
+                state[3],
+                state[6],
+                state[5],
+                active,
+                lists[0],
+                lists[1],
+                lists[4],
+                c,
+                stiffness_limit,
+                rates,
+                thresholds,
+            ):
+                return step, STEP_STALE_DT, rebuilds, 0, 0
+        crushing = contact_forces(state, lists, segments, vertices, c, dt, work)
         moved = advance_particles(
             *state,
             *forcing,
@@ -477,16 +657,29 @@ def run_steps(
             dt,
             time + step * dt,
         )
+        if crushing > 0:
+            merge_crushed(*state[1:8], crush, c)
+        if checking and c.plastic and thickened_past(state[6], thresholds):
+            count = step + 1
+            status = STEP_STALE_DT
+            break
     if moved > 0:
         done, longest, longest_wall = rebuild_lists(
             method, position, diameter, active, skin, segments, vertices, lists, scratch, reference
         )
         if not done:
-            return nsteps, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
+            return count, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
         rebuilds += 1
-    return nsteps, REBUILD_OK, rebuilds, 0, 0
+    return count, status, rebuilds, 0, 0
 
 
-def work_arrays(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Scratch arrays for force (n, 2), torque (n,) and plastic demand (n,)."""
-    return np.zeros((n, 2)), np.zeros(n), np.zeros(n)
+def work_arrays(n: int) -> tuple[np.ndarray, ...]:
+    """Scratch arrays for force (n, 2), torque (n,), plastic demand (n,), the partner each
+    particle is to be crushed into (n,), -1 for none, and each particle's facet length (n,)."""
+    return (
+        np.zeros((n, 2)),
+        np.zeros(n),
+        np.zeros(n),
+        np.full(n, -1, dtype=np.int64),
+        np.zeros(n),
+    )

@@ -22,7 +22,9 @@ from floedem.integrate import (
     PROBLEM_TILT,
     PROBLEM_WIND,
     REBUILD_OVERFLOW,
+    STEP_STALE_DT,
     contact_forces,
+    particle_facets,
     run_steps,
     work_arrays,
 )
@@ -30,10 +32,12 @@ from floedem.io.forcing_files import GriddedField, SeaSurfaceHeightTilt
 from floedem.neighbours import ContactLists, rebuild_lists
 from floedem.parameters import ModelParameters, kernel_constants
 from floedem.physics.forcing import Field, SurfaceTilt, UniformField
+from floedem.physics.stability import NO_PARTNER, stiffest_candidate
 from floedem.physics.timestep import (
     CLOSE_PACKED_MODE_FACTOR,
     COARSE_STEPS_PER_CONTACT,
     DEFAULT_STEPS_PER_CONTACT,
+    STIFFNESS_MARGIN,
     binary_contact_time,
     stability_limit,
 )
@@ -150,6 +154,9 @@ class Model:
             raise InputError(f"skin: {skin!r}; must be a finite length > 0 m")
         self.contacts = ContactLists(state.size, skin, search)
         self._work = work_arrays(state.size)
+        # per-particle stiffest candidate rate and threshold thickness (physics.stability)
+        self._rates = np.zeros(state.size)
+        self._thresholds = np.full(state.size, np.inf)
         # per-particle samples only for fields sampled from Python (one row for the others),
         # per-particle forcing problems only for gridded fields (the only ones that have any)
         self._wind_samples = _sample_array(self.wind, state.size)
@@ -170,6 +177,7 @@ class Model:
             s.concentration,
             s.thickness,
             s.active,
+            s.width,
         )
 
     def _forcing_tuple(self, time: float, sample: bool = True) -> tuple:
@@ -298,14 +306,29 @@ class Model:
                 return
             c.grow(longest + longest // 2 + 1, longest_wall + 2)
 
-    def step(self, nsteps: int, dt: float, time: float = 0.0) -> None:
-        """Advance ``nsteps`` steps of ``dt`` seconds from ``time`` (see floedem.integrate)."""
+    def step(
+        self, nsteps: int, dt: float, time: float = 0.0, stiffness_bound: float | None = None
+    ) -> int:
+        """Advance ``nsteps`` steps of ``dt`` seconds from ``time``; returns the steps done.
+
+        Without ``stiffness_bound`` all ``nsteps`` are done (see floedem.integrate). With it, the
+        K_n/m* (1/s^2) that ``dt`` was chosen for, the steps stop early once a candidate contact
+        may be stiffer than (1 + STIFFNESS_MARGIN) times it (a neighbour rebuild found a stiffer
+        pair, or ridging thickened a particle), so that the caller can choose dt again.
+        """
         c = self.contacts
         dt = float(dt)
         time = float(time)
         remaining = int(nsteps)
+        limit = math.inf
+        if stiffness_bound is not None:
+            limit = (1.0 + STIFFNESS_MARGIN) * float(stiffness_bound)
         sample = True
         while remaining > 0:
+            if math.isfinite(limit):  # thresholds for this call; stop if already too stiff
+                rate, _, _ = self.stiffest_contact(limit)
+                if rate > limit and remaining < nsteps:
+                    break
             until = self._prepare_forcing(time)
             forcing = self._forcing_tuple(time, sample)
             sample = False
@@ -328,6 +351,9 @@ class Model:
                 self.open_boundary_rows,
                 self._work,
                 time,
+                limit,
+                self._rates,
+                self._thresholds,
             )
             c.rebuilds += rebuilds
             if self._problems[:, 0].any():
@@ -337,6 +363,9 @@ class Model:
             if status == REBUILD_OVERFLOW:
                 c.grow(longest + longest // 2 + 1, longest_wall + 2)
                 self.rebuild()
+            elif status == STEP_STALE_DT:
+                break
+        return int(nsteps) - remaining
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Contact force (n, 2) (N), torque (n,) (N m) and plastic radius demand (n,) (m) now.
@@ -348,28 +377,66 @@ class Model:
         contact_forces(
             self.state_arrays(), lists, self.segments, self.vertices, self.constants, 0.0, work
         )
-        return work
+        return work[0], work[1], work[2]
+
+    def facets(self) -> np.ndarray:
+        """Each particle's facet length among its current contacts (m), Sec. 2.3; see
+        :func:`floedem.physics.contact.facet_length`."""
+        s = self.state
+        c = self.contacts
+        facet = np.empty(s.size)
+        partners, counts, _, features, wall_counts, _ = c.lists
+        particle_facets(
+            s.position,
+            s.diameter,
+            s.active,
+            s.width,
+            partners,
+            counts,
+            features,
+            wall_counts,
+            self.segments,
+            self.vertices,
+            facet,
+        )
+        return facet
 
     # ---------------------------------------------------------------------- time step --
-    def time_step_limits(self) -> TimeStepLimits:
-        """Time scales of the stiffest contact reachable from the current state, Eq. (10).
+    def stiffest_contact(self, limit: float = math.inf) -> tuple[float, int, int]:
+        """Largest K_n/m* (1/s^2) over the candidate contacts and its particles (i, j), Eq. (10).
 
-        The stiffest reachable contact joins the two lightest particles at the largest thickness,
-        with N at N_max if plasticity can raise it there (else at the largest current N).
+        Candidates are the pairs of the neighbour rows and the particles' wall rows (see
+        :mod:`floedem.physics.stability`); j is -1 for a wall, and j = i when no candidate exists
+        (the bound of particle i against an equal twin). Also sets each particle's threshold
+        thickness for ``limit``, which :meth:`step` uses.
         """
         s = self.state
-        p = self.parameters
-        active = s.active
-        if not active.any():
-            active = np.ones_like(active)
-        n_max = p.ice.max_concentration
-        j = p.contact.stiffness_exponent
-        if p.plasticity.enabled:
-            factor = s.thickness[active].max()
-        else:  # a bound on a pair's mean h times (mean N / N_max)^j
-            factor = s.thickness[active].max() * (s.concentration[active].max() / n_max) ** j
-        stiffness = p.contact.elastic_modulus * factor
-        mass = 0.5 * s.mass[active].min()
+        c = self.contacts
+        rate, i, j = stiffest_candidate(
+            s.mass,
+            s.thickness,
+            s.concentration,
+            s.active,
+            c.partners,
+            c.counts,
+            c.lists[4],
+            self.constants,
+            float(limit),
+            self._rates,
+            self._thresholds,
+        )
+        return float(rate), int(i), int(j)
+
+    def time_step_limits(self) -> TimeStepLimits:
+        """Time scales of the stiffest candidate contact of the current state, Eq. (10).
+
+        Candidates are the contacts that can occur before the next neighbour rebuild: every pair
+        within the Verlet skin and every particle near a wall (m* = m_i), at the pair's mean h
+        and, with plasticity off, its mean N (with it on, N may reach N_max: factor 1). With no
+        candidate at all, the stiffest particle against an equal twin of itself.
+        """
+        stiffness, _, _ = self.stiffest_contact()
+        mass = 1.0  # the rate is K_n/m*
         zeta = self.constants.damping_ratio
         t_bc = binary_contact_time(stiffness, mass, zeta)
         return TimeStepLimits(
@@ -388,9 +455,10 @@ class Model:
         if dt >= limits.unstable:
             raise StabilityError(
                 f"time step dt = {dt:.4g} s is unstable: the explicit scheme needs "
-                f"dt < {limits.unstable:.4g} s for the stiffest contact this run can reach "
-                f"(binary contact time T_bc = {limits.contact_time:.4g} s, Eq. 10); leave dt unset "
-                f"for the automatic T_bc/20 = {limits.automatic:.4g} s"
+                f"dt < {limits.unstable:.4g} s for the stiffest contact that can occur now, "
+                f"{self._stiffest_text()} (binary contact time T_bc = "
+                f"{limits.contact_time:.4g} s, Eq. 10); leave dt unset for the automatic "
+                f"T_bc/20 = {limits.automatic:.4g} s"
             )
         if warn and dt > limits.coarse:
             packed = (
@@ -406,6 +474,15 @@ class Model:
                 stacklevel=3,
             )
         return limits
+
+    def _stiffest_text(self) -> str:
+        """The stiffest candidate contact in words, for messages."""
+        _, i, j = self.stiffest_contact()
+        if j == NO_PARTNER:
+            return f"particle {i} at a wall"
+        if j == i:
+            return f"particle {i} against an equal particle (none is near another)"
+        return f"particles {i} and {j}"
 
     # --------------------------------------------------------------------- diagnostics --
     def total_mass(self) -> float:

@@ -84,6 +84,17 @@ PLASTICITY_READINGS = {
 """The two readings of Sec. 2.3 and the choices each makes (docs/model.md, Sec. 4)."""
 
 
+LENGTH_MEAN_DIAMETER = 0
+LENGTH_WIDTH = 1
+LENGTH_FACET = 2
+CONTACT_LENGTH_MODES = {
+    "mean-diameter": LENGTH_MEAN_DIAMETER,
+    "width": LENGTH_WIDTH,
+    "facet": LENGTH_FACET,
+}
+"""Codes of the contact-length readings, as the kernels read them."""
+
+
 class PlasticityParameters(_Settings):
     """Plastic limit of the normal force and particle deformation, Eqs. (3), (9), Sec. 2.3.
 
@@ -102,11 +113,13 @@ class PlasticityParameters(_Settings):
         "undeformed widths, the weaker side yields, crushed particles merge) or "
         "'paper-literal' (mean diameter, half the plastic overlap to each side, no merging).",
     )
-    contact_length: Literal["width", "mean-diameter"] | None = Field(
+    contact_length: Literal["facet", "width", "mean-diameter"] | None = Field(
         None,
-        description="Contact length D~ of Eq. (3): 'width' (the smaller undeformed width of the "
-        "pair, the particle's own at a wall) or 'mean-diameter' (the pair's mean current D, the "
-        "particle's own D at a wall); None: the reading's.",
+        description="Contact length D~ of Eq. (3): 'facet' (with n > 2 contacts, the side "
+        "min(W, D tan(pi/n)) of the n-gon about the particle, else W; the smaller of the "
+        "pair's), 'width' (the smaller undeformed width W of the pair, the particle's own "
+        "at a wall) or 'mean-diameter' (the pair's mean current D, the particle's own D at a "
+        "wall); None: the reading's.",
     )
     overlap_split: Literal["strength", "equal"] | None = Field(
         None,
@@ -184,7 +197,7 @@ class KernelConstants(NamedTuple):
     rotation: bool
     plastic: bool
     plastic_stress_factor: float  # K_p * gamma_e (N/m^3): sigma_p = factor * h * (N/N_max)^j
-    length_from_width: bool  # contact length from undeformed widths (else mean diameter)
+    length_mode: int  # contact length: LENGTH_MEAN_DIAMETER, LENGTH_WIDTH or LENGTH_FACET
     split_by_strength: bool  # plastic overlap shared by strength (else half each)
     merge_ratio: float  # crush a yielding particle below this fraction of its partner's D
     ice_density: float
@@ -214,7 +227,7 @@ def kernel_constants(parameters: ModelParameters) -> KernelConstants:
         plastic=p.plasticity.enabled,
         plastic_stress_factor=passive_pressure_coefficient(p.plasticity.friction_angle)
         * buoyant_weight_factor(p.ice),
-        length_from_width=length == "width",
+        length_mode=CONTACT_LENGTH_MODES[length],
         split_by_strength=split == "strength",
         merge_ratio=ratio,
         ice_density=p.ice.ice_density,

@@ -109,11 +109,15 @@ def test_box_walls_confine_particles() -> None:
     pos = lattice_positions(0, 10e3, 0, 10e3, 1000.0)
     state = ParticleState.from_floes(pos, 1000.0, 0.8, 0.2)
     model = Model(state, walls=Walls.box(0, 0, 10e3, 10e3), wind=UniformField(15.0, 5.0))
+    mass = model.total_mass()
     Simulation(model, stop_time=3 * 3600.0).run()
-    p = model.state.position
-    r = 0.5 * model.state.diameter
+    a = model.state.active
+    p = model.state.position[a]
+    r = 0.5 * model.state.diameter[a]
     assert np.all(p - r[:, None] >= -1.0) and np.all(p + r[:, None] <= 10e3 + 1.0)
-    assert model.state.active.all()
+    # nothing leaves a closed box: a particle that is no longer active was crushed into another
+    assert np.all(model.state.mass[~a] == 0.0)
+    assert model.total_mass() == pytest.approx(mass, rel=1e-12)
 
 
 def test_run_needs_a_stop_condition() -> None:

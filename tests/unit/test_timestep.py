@@ -28,7 +28,9 @@ def expected_contact_time(h: float, n: float, restitution: float = 0.5) -> float
 
 def test_automatic_step_from_stiffest_reachable_contact() -> None:
     limits = model().time_step_limits()
-    # plasticity can raise N to N_max = 1: that contact is the stiffest reachable one
+    # the two particles are 4 km apart, beyond the skin: no candidate contact, so the bound is a
+    # particle against an equal twin (m* = m/2), at N = N_max = 1 as plasticity can raise N there
+    # (the same value as the former "two lightest at the largest h" rule for equal particles)
     assert limits.contact_time == pytest.approx(expected_contact_time(0.2, 1.0), rel=1e-12)
     assert limits.automatic == pytest.approx(limits.contact_time / 20, rel=1e-12)
     without = model(plastic=False).time_step_limits()
@@ -42,7 +44,7 @@ def test_refreshed_as_ice_thickens() -> None:
     s.thickness[0] *= 4.0
     s.concentration[0] /= 4.0
     after = m.time_step_limits().automatic
-    # K_n ~ h_max quadruples at the same lightest mass: dt halves
+    # K_n of particle 0 against its twin quadruples at the same mass: dt halves
     assert after == pytest.approx(before / 2, rel=1e-12)
     sim = Simulation(m, stop_time=10.0)
     assert sim.current_time_step() == pytest.approx(after, rel=1e-12)

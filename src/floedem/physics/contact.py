@@ -118,22 +118,51 @@ def tangential_force(
     return force, displacement
 
 
+OPEN_SIDED_CONTACTS = 2
+"""A particle with at most this many contacts has no neighbour beside it along its contacts."""
+
+
+@kernel
+def facet_length(width: float, diameter: float, contacts: int) -> float:
+    """Facet of a particle among its n contacts (m), Sec. 2.3 (ours).
+
+    With n <= 2 nothing stands beside it, and it carries the load of its whole undeformed
+    width W. With more, it shares the load with the neighbours it touches: the side
+    D tan(pi/n) of the regular n-gon about its current disk, at most W.
+    """
+    if contacts <= OPEN_SIDED_CONTACTS:
+        return width
+    return min(width, diameter * math.tan(math.pi / contacts))
+
+
 @kernel
 def contact_length(
-    from_width: bool, diameter_i: float, diameter_j: float, width_i: float, width_j: float
+    mode: int,
+    diameter_i: float,
+    diameter_j: float,
+    width_i: float,
+    width_j: float,
+    facet_i: float,
+    facet_j: float,
 ) -> float:
-    """Contact length D~ of Eq. (3) for a pair (m): the smaller undeformed width W (ours), or the
-    mean diameter (the paper's suggestion)."""
-    if from_width:
+    """Contact length D~ of Eq. (3) for a pair (m): the smaller facet (mode 2), the smaller
+    undeformed width W (mode 1), or the mean diameter (mode 0, the paper's suggestion)."""
+    if mode == 2:
+        return min(facet_i, facet_j)
+    if mode == 1:
         return min(width_i, width_j)
     return 0.5 * (diameter_i + diameter_j)
 
 
 @kernel
-def wall_contact_length(from_width: bool, diameter: float, width: float) -> float:
-    """Contact length D~ of Eq. (3) against a wall (m): the particle's undeformed width W (ours),
-    or its current diameter (the paper-literal reading)."""
-    return width if from_width else diameter
+def wall_contact_length(mode: int, diameter: float, width: float, facet: float) -> float:
+    """Contact length D~ of Eq. (3) against a wall (m): the particle's facet (mode 2), its
+    undeformed width (mode 1) or its current diameter (mode 0, the paper-literal reading)."""
+    if mode == 2:
+        return facet
+    if mode == 1:
+        return width
+    return diameter
 
 
 @kernel

@@ -29,10 +29,26 @@ DEFAULT_STEPS_PER_CONTACT = 20.0
 COARSE_STEPS_PER_CONTACT = 10.0
 """A user time step coarser than T_bc / 10 gets a warning."""
 
+STIFFNESS_MARGIN = 0.1
+"""A batch of steps stops early once a candidate contact may be stiffer (in K_n/m*) than this
+fraction above the contact its dt was chosen for; then dt is chosen again. T_bc scales as
+(K_n/m*)^(-1/2), so an automatic step stays within 5% of T_bc/20 of every contact that exists."""
+
 
 def binary_contact_time(stiffness: float, mass: float, damping_ratio: float) -> float:
     """Binary contact time T_bc = pi / sqrt(K_n / m* (1 - zeta_n^2)) (s), Eq. (10)."""
     return math.pi / math.sqrt(stiffness / mass * (1.0 - damping_ratio**2))
+
+
+def contact_rate(contact_time: float, damping_ratio: float) -> float:
+    """K_n / m* (1/s^2) of a contact of binary contact time T_bc, Eq. (10) inverted."""
+    return (math.pi / contact_time) ** 2 / (1.0 - damping_ratio**2)
+
+
+def unstable_rate(dt: float, damping_ratio: float) -> float:
+    """K_n / m* (1/s^2) at which ``dt`` reaches the stability limit of one contact."""
+    omega = 2.0 / dt * (math.sqrt(1.0 + damping_ratio**2) - damping_ratio)
+    return omega * omega
 
 
 def stability_limit(
