@@ -456,7 +456,7 @@ class Model:
             raise StabilityError(
                 f"time step dt = {dt:.4g} s is unstable: the explicit scheme needs "
                 f"dt < {limits.unstable:.4g} s for the stiffest contact that can occur now, "
-                f"{self._stiffest_text()} (binary contact time T_bc = "
+                f"{self.stiffest_contact_text()} (binary contact time T_bc = "
                 f"{limits.contact_time:.4g} s, Eq. 10); leave dt unset for the automatic "
                 f"T_bc/20 = {limits.automatic:.4g} s"
             )
@@ -475,7 +475,7 @@ class Model:
             )
         return limits
 
-    def _stiffest_text(self) -> str:
+    def stiffest_contact_text(self) -> str:
         """The stiffest candidate contact in words, for messages."""
         _, i, j = self.stiffest_contact()
         if j == NO_PARTNER:

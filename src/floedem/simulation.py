@@ -18,8 +18,9 @@ from typing import Protocol
 
 import numpy as np
 
-from floedem.errors import InputError, SimulationError
+from floedem.errors import InputError, SimulationError, StabilityError
 from floedem.model import Model
+from floedem.physics.timestep import STIFFNESS_MARGIN, contact_rate, unstable_rate
 from floedem.safety import (
     RunningLimits,
     check_initial_overlaps,
@@ -145,9 +146,10 @@ class Simulation:
 
     Args:
         model: what to simulate.
-        dt: time step (s); None (default) for the automatic T_bc/20 of Eq. (10), recomputed
-            from the stiffest reachable contact before every batch, so it shrinks as ice thickens.
-            A given dt is checked against the stability limit before every batch too.
+        dt: time step (s); None (default) for the automatic T_bc/20 of Eq. (10) of the stiffest
+            candidate contact, recomputed before every batch and whenever a batch stops early
+            because a contact stiffened, so it shrinks as ice thickens. A given dt is checked
+            against the stability limit at the same moments.
         stop_time: simulated time to stop at (s).
         stop_iteration: or a number of steps to stop after.
         batch_steps: longest batch run in compiled code without returning to Python.
@@ -210,10 +212,33 @@ class Simulation:
     # ---------------------------------------------------------------------------------------
     def current_time_step(self) -> float:
         """The dt the next batch will use (s)."""
+        return self._time_step_choice()[0]
+
+    def _time_step_choice(self) -> tuple[float, float]:
+        """The next batch's dt (s) and the K_n/m* (1/s^2) it is chosen for, Eq. (10).
+
+        Automatic: T_bc/20 of the stiffest candidate contact. A user dt is checked (refused with
+        the time named once unstable); its bound also keeps every contact below its stability
+        limit, so the batch stops before one could make it unstable. :meth:`Model.step` stops a
+        batch once a contact may be stiffer than (1 + STIFFNESS_MARGIN) times the bound.
+        """
+        zeta = self.model.constants.damping_ratio
         if self.dt is None:
-            return self.model.time_step_limits().automatic
-        self.model.check_time_step(self.dt, warn=False)
-        return self.dt
+            limits = self.model.time_step_limits()
+            if not (math.isfinite(limits.automatic) and limits.automatic > 0.0):
+                raise SimulationError(
+                    f"automatic time step {limits.automatic!r} s at t = {self.clock.time:.6g} s: "
+                    f"the stiffest contact, {self.model.stiffest_contact_text()}, has K_n/m* = "
+                    f"{self.model.stiffest_contact()[0]:.4g} 1/s^2"
+                )
+            return limits.automatic, contact_rate(limits.contact_time, zeta)
+        try:
+            limits = self.model.check_time_step(self.dt, warn=False)
+        except StabilityError as exc:
+            t, it = self.clock.time, self.clock.iteration
+            raise StabilityError(f"at t = {t:.6g} s (step {it}): {exc}") from None
+        rate = contact_rate(limits.contact_time, zeta)
+        return self.dt, min(rate, unstable_rate(self.dt, zeta) / (1.0 + STIFFNESS_MARGIN))
 
     def _schedules(self) -> list[Schedule]:
         return [s for _, s in self.writers] + [c.schedule for c in self.callbacks]
@@ -319,19 +344,24 @@ class Simulation:
             if self.clock.iteration == 0:
                 self._notify(first=True)
             while not self._finished():
-                dt = self.current_time_step()
+                dt, bound = self._time_step_choice()
                 nsteps, step_dt, landing = self._plan_batch(dt)
                 rebuilds = self.model.contacts.rebuilds
                 try:
-                    self.model.step(nsteps, step_dt, self.clock.time)
+                    done = self.model.step(nsteps, step_dt, self.clock.time, stiffness_bound=bound)
                 except Exception:
                     self._check_state(step_dt)  # a blow-up inside the batch: name the particle
                     raise
                 self.statistics.rebuilds += self.model.contacts.rebuilds - rebuilds
-                self.statistics.record(nsteps, step_dt, int(self.model.state.active.sum()))
-                self.clock.iteration += nsteps
+                self.statistics.record(done, step_dt, int(self.model.state.active.sum()))
+                if done < nsteps:  # a contact may have stiffened: dt is chosen again, re-planned
+                    self.statistics.extra["stiffened_batches"] = (
+                        self.statistics.extra.get("stiffened_batches", 0) + 1
+                    )
+                    landing = None
+                self.clock.iteration += done
                 self.clock.time = (
-                    landing if landing is not None else self.clock.time + nsteps * step_dt
+                    landing if landing is not None else self.clock.time + done * step_dt
                 )
                 self._check_state()
                 self.statistics.wall_seconds = wallclock.perf_counter() - start

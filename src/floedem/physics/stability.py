@@ -91,13 +91,13 @@ def candidate_rates(
     for i in numba.prange(len(mass)):
         best = 0.0
         room = math.inf
-        if active[i]:
+        if active[i] and mass[i] > 0.0:
             h_i = thickness[i]
             n_i = concentration[i]
             m_i = mass[i]
             for a in range(counts[i]):
                 j = partners[i, a]
-                if not active[j]:
+                if not (active[j] and mass[j] > 0.0):  # gone, or crushed into another
                     continue
                 k_per_h = stiffness_per_thickness(0.5 * (n_i + concentration[j]), c)
                 m_star = reduced_mass(m_i, mass[j])
@@ -121,7 +121,7 @@ def stiffest_partner(mass, thickness, concentration, active, partners, counts, w
     found = NO_PARTNER
     for a in range(counts[i]):
         j = partners[i, a]
-        if active[j]:
+        if active[j] and mass[j] > 0.0:
             r = pair_rate(
                 thickness[i],
                 thickness[j],
