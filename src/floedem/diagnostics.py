@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from floedem._jit import kernel
-from floedem.integrate import contact_response
+from floedem.integrate import contact_facets, contact_response
 from floedem.model import Model
 from floedem.physics.contact import contact_length, reduced_mass
 
@@ -82,10 +82,24 @@ def _pair_forces(
     return out_i[:k], out_j[:k], out_f[:k]
 
 
+def _facets(model: Model) -> np.ndarray:
+    """Each particle's facet length (m) where the contact length is read from facets."""
+    facet = np.zeros(model.state.size)
+    contact_facets(
+        model.state_arrays(),
+        model.contacts.lists,
+        model.segments,
+        model.vertices,
+        model.constants,
+        facet,
+    )
+    return facet
+
+
 def pair_forces(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Touching pairs (i < j) and the contact force on i from j (N), shape (k, 2)."""
     return _pair_forces(
-        *model.state_arrays(), model.facets(), model.contacts.lists, model.constants
+        *model.state_arrays(), _facets(model), model.contacts.lists, model.constants
     )
 
 

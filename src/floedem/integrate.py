@@ -94,6 +94,13 @@ def contact_response(
 
 
 @kernel
+def own_strength(c, thickness, concentration):
+    """One side's own plastic limit per unit length and per K_p gamma_e (m^2), Eqs. (3), (9)."""
+    factor = concentration_factor(concentration, c.max_concentration, c.stiffness_exponent)
+    return side_strength(thickness, concentration, factor)
+
+
+@kernel
 def _segment_covers(x, y, segments, vertices, v):
     """True if (x, y) projects strictly inside a segment ending at vertex v (that segment,
     not the vertex, is the contact), so that a wall is never felt twice."""
@@ -267,21 +274,11 @@ def accumulate_contact_forces(
                 fy += -f_n * ny + f_t * nx
                 tq += ri * f_t
                 if yielded > 0.0:
-                    strength_i = side_strength(
-                        thickness[i],
-                        concentration[i],
-                        concentration_factor(
-                            concentration[i], c.max_concentration, c.stiffness_exponent
-                        ),
+                    share = overlap_share(
+                        c.split_by_strength,
+                        own_strength(c, thickness[i], concentration[i]),
+                        own_strength(c, thickness[j], concentration[j]),
                     )
-                    strength_j = side_strength(
-                        thickness[j],
-                        concentration[j],
-                        concentration_factor(
-                            concentration[j], c.max_concentration, c.stiffness_exponent
-                        ),
-                    )
-                    share = overlap_share(c.split_by_strength, strength_i, strength_j)
                     demand = max(demand, share * yielded)
                     if diameter[i] < c.merge_ratio * diameter[j] and (
                         target < 0 or diameter[j] > diameter[target]
@@ -503,7 +500,7 @@ def advance_particles(
 
 @kernel
 def merge_crushed(velocity, spin, mass, diameter, concentration, thickness, active, crush, c):
-    """Step 4b: crush each marked particle into its partner; returns how many were (Sec. 2.3).
+    """Step 4b: crush each marked particle into its partner (Sec. 2.3).
 
     The partner keeps its diameter and position and takes the crushed particle's mass, its
     linear momentum and its spin angular momentum; its concentration, then its thickness, rise
@@ -512,7 +509,6 @@ def merge_crushed(velocity, spin, mass, diameter, concentration, thickness, acti
     is crushed into it for a later step. ``c.merge_ratio`` and the marks come from
     :func:`accumulate_contact_forces`.
     """
-    merged = 0
     for i in range(len(mass)):
         j = crush[i]
         if j < 0:
@@ -538,23 +534,19 @@ def merge_crushed(velocity, spin, mass, diameter, concentration, thickness, acti
         velocity[i, 1] = 0.0
         spin[i] = 0.0
         active[i] = False
-        merged += 1
-    return merged
 
 
 @kernel
-def contact_forces(state, lists, segments, vertices, c, dt, work):
-    """Step 2 for every particle: :func:`accumulate_contact_forces` on the model's tuples;
-    returns how many particles are marked to be crushed."""
-    force, torque, shrink, crush, facet = work
+def contact_facets(state, lists, segments, vertices, c, facet):
+    """Fill ``facet`` by :func:`particle_facets` on the model's tuples when the contact length
+    is read from facets; otherwise no contact length uses it and it is left as it is."""
     if c.length_mode == LENGTH_FACET:
-        position, diameter, active, width = state[0], state[4], state[7], state[8]
         partners, counts, _, features, wall_counts, _ = lists
         particle_facets(
-            position,
-            diameter,
-            active,
-            width,
+            state[0],
+            state[4],
+            state[7],
+            state[8],
             partners,
             counts,
             features,
@@ -563,6 +555,14 @@ def contact_forces(state, lists, segments, vertices, c, dt, work):
             vertices,
             facet,
         )
+
+
+@kernel
+def contact_forces(state, lists, segments, vertices, c, dt, work):
+    """Step 2 for every particle: :func:`accumulate_contact_forces` on the model's tuples;
+    returns how many particles are marked to be crushed."""
+    force, torque, shrink, crush, facet = work
+    contact_facets(state, lists, segments, vertices, c, facet)
     return accumulate_contact_forces(
         *state, *lists, segments, vertices, c, dt, force, torque, shrink, crush, facet
     )

@@ -24,7 +24,6 @@ from floedem.integrate import (
     REBUILD_OVERFLOW,
     STEP_STALE_DT,
     contact_forces,
-    particle_facets,
     run_steps,
     work_arrays,
 )
@@ -378,28 +377,6 @@ class Model:
             self.state_arrays(), lists, self.segments, self.vertices, self.constants, 0.0, work
         )
         return work[0], work[1], work[2]
-
-    def facets(self) -> np.ndarray:
-        """Each particle's facet length among its current contacts (m), Sec. 2.3; see
-        :func:`floedem.physics.contact.facet_length`."""
-        s = self.state
-        c = self.contacts
-        facet = np.empty(s.size)
-        partners, counts, _, features, wall_counts, _ = c.lists
-        particle_facets(
-            s.position,
-            s.diameter,
-            s.active,
-            s.width,
-            partners,
-            counts,
-            features,
-            wall_counts,
-            self.segments,
-            self.vertices,
-            facet,
-        )
-        return facet
 
     # ---------------------------------------------------------------------- time step --
     def stiffest_contact(self, limit: float = math.inf) -> tuple[float, int, int]:
