@@ -36,6 +36,23 @@ FIGURES = HERE / "figures"
 PAPER_TIMES = (2.1, 4.5, 11.9)
 STEADY_KE_FRACTION = 0.01
 """Steady state: kinetic energy stays below this fraction of the free-drift kinetic energy."""
+PREVIOUS = {
+    "date": "2026-12-12",
+    "reading": "paper-literal (then the only one)",
+    "channel-table1": {"t_bell": 2.09, "t_boom": 4.50, "t_steady": 6.95, "h_profile": 3.74},
+    "channel-ca-0.0015": {"t_bell": 2.06, "t_boom": 4.50, "t_steady": 8.90, "h_profile": 2.05},
+    "vortex": {5: (0.3, 0.5), 12: (0.3, 1.3), 24: (0.6, 2.1)},
+}
+"""The report before the continuum reading became the default (its runs, as printed then):
+the front times and the vortex edge error are to stay within 5% and unchanged."""
+FRONT_TOLERANCE = 0.05
+READINGS = {
+    "": "`continuum` (default: width, strength split, merge 0.5)",
+    "-paper-literal": "`paper-literal`",
+    "-facet": "`continuum` with `contact_length = facet`",
+    "-cell": "`continuum` with `contact_length = cell`",
+}
+"""The readings run_cases.py runs the jam and ridging checks with, by case-name suffix."""
 
 
 def crossing_time(t: np.ndarray, series: np.ndarray, level: float) -> float:
@@ -342,7 +359,7 @@ def paper_dt_section() -> list[str]:
 
 
 # -------------------------------------------------------------------------------- vortex --
-def vortex_section(ds: xr.Dataset) -> list[str]:
+def vortex_section(ds: xr.Dataset) -> tuple[list[str], dict]:
     wind = VortexField()
     params = ModelParameters(**json.loads(ds.attrs["parameters"]))
     ratio = math.sqrt(
@@ -357,6 +374,7 @@ def vortex_section(ds: xr.Dataset) -> list[str]:
     edge = np.flatnonzero(np.isclose(y0, y0.min()) & (np.abs(first.x.values - 250e3) < 150e3))
     lines = ["### Vortex (Flato 1993)", ""]
     rows = ["| time | median edge error | largest edge error |", "|---|---|---|"]
+    edge_errors = {}
     for hours in (6, 12, 24):
         k = int(np.argmin(np.abs(ds.time.values - hours * 3600.0)))
         t_k = float(ds.time.values[k])
@@ -377,6 +395,7 @@ def vortex_section(ds: xr.Dataset) -> list[str]:
         rows.append(
             f"| {t_k / 3600:.0f} h | {100 * np.median(errs):.1f}% | {100 * np.max(errs):.1f}% |"
         )
+        edge_errors[round(t_k / 3600)] = (100 * np.median(errs), 100 * np.max(errs))
     lines += [
         "Ice edge against the free-drift spiral: each particle of the initial ice edge (the row "
         f"facing the vortex, {len(edge)} particles more than 100 km from the side walls) against "
@@ -417,7 +436,7 @@ def vortex_section(ds: xr.Dataset) -> list[str]:
         figs.append(save(fig, f"vortex-concentration-{day}d.png"))
     figs.append(save(plotting.time_series_figure(ds), "vortex-series.png"))
     lines += [f"![{f}]({f})" for f in figs] + [""]
-    return lines
+    return lines, edge_errors
 
 
 # ----------------------------------------------------------------------------------- jam --
@@ -456,13 +475,13 @@ def jam_section(frictionless: xr.Dataset | None, friction: xr.Dataset | None) ->
         )
         if label == "no bank friction":
             theory = jam_thickness(s, 0.5, m["surface_stress"])
-            err = np.abs(h[:-1] / theory[:-1] - 1)
+            err = h / theory - 1
             ax.plot(np.array(m["x"]) / 1e3, theory, "-", label="theory (wide channel)")
             lines.append(
-                f"Particle thickness against sqrt(h0^2 + tau_s s/(K_p gamma_e)), all bins "
-                f"but the one at the boom: largest difference {100 * err.max():.1f}%, "
-                f"mean {100 * err.mean():.1f}%; in the bin at the boom "
-                f"{100 * (h[-1] / theory[-1] - 1):+.0f}%."
+                f"Particle thickness against sqrt(h0^2 + tau_s s/(K_p gamma_e)) (default "
+                f"reading), every bin: largest difference {100 * np.abs(err).max():.1f}% "
+                f"(target 10%), mean {100 * np.abs(err).mean():.1f}%; in the bin at the boom "
+                f"{100 * err[-1]:+.1f}%. Other readings: the next table."
             )
         else:
             width = float(ds.attrs["width_m"])
@@ -479,7 +498,144 @@ def jam_section(frictionless: xr.Dataset | None, friction: xr.Dataset | None) ->
         ax.set_ylabel("thickness (m)")
         ax.legend(fontsize=8)
         lines += ["", f"![jam]({save(fig, 'jam-' + label.split()[0] + '.png')})", ""]
+        if label == "no bank friction":
+            lines += jam_readings_table()
     return lines
+
+
+def jam_bin_errors(ds: xr.Dataset) -> tuple[float, np.ndarray]:
+    """The measured drag per channel area (Pa) and each bin's thickness error against the
+    wide-channel jam theory, edge to boom (fractions)."""
+    from floedem.scenarios.jam import jam_thickness
+
+    m = json.loads(ds.attrs["jam_measurement"])
+    s = np.array(m["x"]) - m["edge"]
+    theory = jam_thickness(s, 0.5, m["surface_stress"])
+    return m["surface_stress"], np.array(m["thickness"]) / theory - 1
+
+
+def jam_readings_table() -> list[str]:
+    """The frictionless jam with each plasticity reading (run_cases.py jam-frictionless-*)."""
+    lines = [
+        "The same jam with each reading of the plastic law (docs/model.md Sec. 4.1), "
+        "particle thickness against theory per bin:",
+        "",
+        "| reading | tau_s (Pa) | error per bin (%), ice edge to boom | largest | at the boom |",
+        "|---|---|---|---|---|",
+    ]
+    for suffix, label in READINGS.items():
+        path = OUTPUT / f"jam-frictionless{suffix}.nc"
+        if not path.exists():
+            lines.append(f"| {label} | not run | | | |")
+            continue
+        with xr.open_dataset(path) as ds:
+            tau, err = jam_bin_errors(ds)
+        bins = " ".join(f"{100 * e:+.1f}" for e in err)
+        lines.append(
+            f"| {label} | {tau:.3f} | {bins} | {100 * np.abs(err).max():.1f}% | "
+            f"{100 * err[-1]:+.1f}% |"
+        )
+    return [*lines, ""]
+
+
+# ------------------------------------------------------------------------------ ridging --
+RIDGING_CHECKS = (
+    # (label, setup, measure: wall row h / h_c or largest h_i / h_c, target)
+    ("uniform pack, aligned: wall row h/h_c", "pack-aligned", "row", "within 15%"),
+    ("uniform pack, jittered: wall row h/h_c", "pack-jittered", "row", "within 15%"),
+    ("chain of ten 1 km particles: wall particle h/h_c", "chain", "row", "within 15%"),
+    ("100 m at a wall, 3 km behind: largest h_i/h_c", "small-big", "max", "below 1.5"),
+    ("polydisperse 0.3-3 km: largest h_i/h_c", "polydisperse", "max", "below 1.5"),
+)
+
+
+def _ridging_value(setup: dict, measure: str) -> tuple[float, bool]:
+    if measure == "row":
+        value = setup["wall_row_h_mean"] / setup["h_c_wall_force"]
+        return value, abs(value - 1) <= 0.15
+    return setup["ratio_max"], setup["ratio_max"] < 1.5
+
+
+def ridging_section() -> list[str]:
+    """validation/ridging.py's checks with each reading (run_cases.py ridging-*)."""
+    runs = {}
+    for suffix in READINGS:
+        path = OUTPUT / f"ridging{suffix}.json"
+        if path.exists():
+            runs[suffix] = json.loads(path.read_text())
+    lines = [
+        "## Ridging at walls and between unequal particles",
+        "",
+        "Each reading of the plastic law (docs/model.md Sec. 4.1) on the setups of "
+        "`validation/ridging.py` (run by `run_cases.py ridging[-READING]`): a jam against a wall "
+        "against the Mohr-Coulomb continuum h_c = sqrt(P/(K_p gamma_e)), P the force on the "
+        "wall per width. Every value is 'yes' or 'no' against the issue's target.",
+        "",
+    ]
+    if not runs:
+        return [*lines, "Not run.", ""]
+    lines += [
+        "| check | " + " | ".join(READINGS[k] for k in runs) + " | target |",
+        "|---|" + "---|" * len(runs) + "---|",
+    ]
+    for label, name, measure, target in RIDGING_CHECKS:
+        cells = []
+        for run in runs.values():
+            setup = next(x for x in run["setups"] if x["setup"] == name)
+            value, ok = _ridging_value(setup, measure)
+            cells.append(f"{value:.2f} ({'yes' if ok else 'no'})")
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | {target} |")
+    for key, label in (("mass_drift", "largest mass drift"), ("wrong_side", "centres past a wall")):
+        cells = [f"{max(x[key] for x in run['setups']):.2g}" for run in runs.values()]
+        lines.append(f"| {label} (all setups) | " + " | ".join(cells) + " | 1e-12, 0 |")
+    cells = []
+    for run in runs.values():
+        x = next(x for x in run["setups"] if x["setup"] == "small-big")
+        cells.append(f"{x['steps']:,}, {x['dt_min']:.3g} s")
+    lines.append("| 100 m / 3 km: steps, smallest dt | " + " | ".join(cells) + " | - |")
+    lines.append("")
+    for suffix in runs:
+        lines += [f"#### {READINGS[suffix]}", ""]
+        table = (OUTPUT / f"ridging{suffix}.md").read_text().splitlines()
+        lines += [ln for ln in table if not ln.startswith("### ")] + [""]
+    return lines
+
+
+# ------------------------------------------------------------------ against the previous --
+def previous_section(summaries: dict, edge_errors: dict | None) -> list[str]:
+    """Front times and the vortex edge error against the report before the default changed."""
+    lines = [
+        "### Against the previous report",
+        "",
+        f"The report of {PREVIOUS['date']} ran with the {PREVIOUS['reading']} reading; the "
+        f"front times are to stay within {FRONT_TOLERANCE:.0%} of it and the vortex edge error "
+        "unchanged.",
+        "",
+        "| case | quantity | previous | now | change |",
+        "|---|---|---|---|---|",
+    ]
+    names = {"t_bell": "front leaves the bell mouth (d)", "t_boom": "front reaches the boom (d)"}
+    names |= {"t_steady": "steady state (d)", "h_profile": "largest profile thickness (m)"}
+    for case, summary in summaries.items():
+        for key, label in names.items():
+            before, now = PREVIOUS[case][key], summary[key]
+            change = now / before - 1
+            mark = ""
+            if key in ("t_bell", "t_boom"):
+                mark = " (yes)" if abs(change) <= FRONT_TOLERANCE else " (no)"
+            lines.append(
+                f"| {case} | {label} | {before:.2f} | {now:.2f} | {100 * change:+.1f}%{mark} |"
+            )
+    for hours, (median, largest) in (edge_errors or {}).items():
+        before = PREVIOUS["vortex"].get(hours)
+        if before is None:
+            continue
+        lines.append(
+            f"| vortex | edge error at {hours} h, median / largest (%) | "
+            f"{before[0]:.1f} / {before[1]:.1f} | {median:.1f} / {largest:.1f} | "
+            f"{median - before[0]:+.1f} / {largest - before[1]:+.1f} points |"
+        )
+    return [*lines, ""]
 
 
 def main() -> None:
@@ -516,14 +672,18 @@ def main() -> None:
     lines += differences_section(summaries)
     lines += paper_dt_section()
     path = OUTPUT / "vortex.nc"
+    edge_errors = None
     if path.exists():
         with xr.open_dataset(path) as ds:
-            lines += vortex_section(ds.load())
+            section, edge_errors = vortex_section(ds.load())
+        lines += section
+    lines += previous_section(summaries, edge_errors)
     jams = {}
     for key in ("jam-frictionless", "jam-friction"):
         p = OUTPUT / f"{key}.nc"
         jams[key] = xr.open_dataset(p).load() if p.exists() else None
     lines += jam_section(jams["jam-frictionless"], jams["jam-friction"])
+    lines += ridging_section()
     (HERE / "REPORT.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -2,6 +2,7 @@
 
     python validation/run_cases.py                 # every case
     python validation/run_cases.py channel-table1  # one case (names below)
+    python validation/run_cases.py ridging-cell    # validation/ridging.py with one reading
 
 Each run writes NetCDF snapshots and a record of its wall time to validation/output/NAME.run.json,
 which ``validation/report.py`` reads to write REPORT.md. Cases can run side by side in separate
@@ -21,12 +22,36 @@ import numpy as np
 
 from floedem.errors import FloedemError
 from floedem.io.netcdf import NetCDFWriter
+from floedem.parameters import PlasticityParameters
 from floedem.scenarios import channel, jam, vortex
 from floedem.scenarios.common import DAY
-from floedem.scenarios.jam import measure_jam
+from floedem.scenarios.jam import jam_parameters, measure_jam
 from floedem.simulation import Simulation, TimeInterval
 
 OUTPUT = Path(__file__).parent / "output"
+
+READINGS = {
+    # name suffix: PlasticityParameters fields (docs/model.md Sec. 4.1)
+    "": {},
+    "-paper-literal": {"reading": "paper-literal"},
+    "-facet": {"contact_length": "facet"},
+    "-cell": {"contact_length": "cell"},
+}
+"""The plasticity readings the jam and ridging checks are run with (default first)."""
+
+
+def _jam_frictionless(**plasticity):
+    parameters = jam_parameters(0.0, 0.0)
+    parameters = parameters.model_copy(update={"plasticity": PlasticityParameters(**plasticity)})
+    return jam(
+        width=8e3,
+        loose_length=57e3,
+        days=3.0,
+        lattice="hexagonal",
+        jitter=20.0,
+        parameters=parameters,
+    )
+
 
 CASES = {
     # The channel runs use the automatic T_bc/20: with the paper's 1.83 s both presets ridge at
@@ -41,9 +66,10 @@ CASES = {
         preset="ca-0.0015", dt="paper", output_interval=0.05 * DAY
     ),
     "vortex": lambda: vortex(dt="paper", output_interval=0.1 * DAY),
-    "jam-frictionless": lambda: jam(
-        width=8e3, loose_length=57e3, days=3.0, lattice="hexagonal", jitter=20.0, bank_friction=0.0
-    ),
+    **{
+        f"jam-frictionless{suffix}": (lambda p=plasticity: _jam_frictionless(**p))
+        for suffix, plasticity in READINGS.items()
+    },
     "jam-friction": lambda: jam(
         width=4e3,
         loose_length=150e3,
@@ -56,7 +82,52 @@ CASES = {
 }
 
 
+RIDGING = {f"ridging{suffix}": plasticity for suffix, plasticity in READINGS.items()}
+"""validation/ridging.py's setups with each reading; report.py prints their tables."""
+
+
+def _plain(value):
+    """A numpy scalar as the Python number JSON can write."""
+    return value.item() if hasattr(value, "item") else value
+
+
+def run_ridging(name: str) -> dict:
+    """All setups of validation/ridging.py with one reading: NAME.md (its table) and
+    NAME.run.json."""
+    import ridging  # validation/ridging.py, beside this script
+
+    parameters = ridging.ridging_parameters(**RIDGING[name])
+    start = time.perf_counter()
+    results = [ridging.run_setup(setup, parameters) for setup in ridging.SETUPS]
+    OUTPUT.mkdir(exist_ok=True)
+    (OUTPUT / f"{name}.md").write_text(ridging.markdown_section(results, parameters, False))
+    keys = ("setup", "particles", "initial_particles", "ratio_max", "steps", "dt_min")
+    keys += ("mass_drift", "wrong_side", "wall_row_h_mean", "h_c_wall_force", "steady")
+    summary = {
+        "plasticity": parameters.plasticity.model_dump(),
+        "setups": [{k: _plain(r[k]) for k in keys} for r in results],
+    }
+    (OUTPUT / f"{name}.json").write_text(json.dumps(summary, indent=2))
+    record = {
+        "case": name,
+        "wall_seconds": time.perf_counter() - start,
+        "steps": sum(r["steps"] for r in results),
+        "particles": sum(r["initial_particles"] for r in results),
+        "threads": numba.get_num_threads(),
+        "ns_per_particle_step": float("nan"),
+        "dt_min": min(r["dt_min"] for r in results),
+        "dt_max": float("nan"),
+        "simulated_days": sum(r["simulated_hours"] for r in results) / 24.0,
+        "error": None,
+    }
+    (OUTPUT / f"{name}.run.json").write_text(json.dumps(record, indent=2))
+    print(json.dumps(record), flush=True)
+    return record
+
+
 def run(name: str) -> dict:
+    if name in RIDGING:
+        return run_ridging(name)
     case = CASES[name]()
     OUTPUT.mkdir(exist_ok=True)
     path = OUTPUT / f"{name}.nc"
@@ -96,5 +167,9 @@ def run(name: str) -> dict:
 
 
 if __name__ == "__main__":
-    for name in sys.argv[1:] or [c for c in CASES if not c.endswith("paper-dt")]:
+    names = sys.argv[1:] or [c for c in CASES if not c.endswith("paper-dt")] + list(RIDGING)
+    unknown = sorted(set(names) - set(CASES) - set(RIDGING))
+    if unknown:
+        sys.exit(f"unknown case(s) {unknown}; known: {sorted(CASES) + sorted(RIDGING)}")
+    for name in names:
         run(name)

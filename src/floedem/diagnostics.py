@@ -11,8 +11,9 @@ import math
 import numpy as np
 
 from floedem._jit import kernel
-from floedem.integrate import contact_facets, contact_response
+from floedem.integrate import contact_facets, contact_response, pair_cell_edge
 from floedem.model import Model
+from floedem.parameters import LENGTH_CELL
 from floedem.physics.contact import contact_length, reduced_mass
 
 
@@ -29,9 +30,17 @@ def _pair_forces(
     width,
     facet,
     lists,
+    segments,
+    vertices,
     c,
 ):
-    partners, counts, springs = lists[0], lists[1], lists[2]
+    partners, counts, springs, features, wall_counts = (
+        lists[0],
+        lists[1],
+        lists[2],
+        lists[3],
+        lists[4],
+    )
     n = len(mass)
     total = 0
     for i in range(n):
@@ -59,6 +68,25 @@ def _pair_forces(
             ny = dy / dist
             dvx = velocity[i, 0] - velocity[j, 0]
             dvy = velocity[i, 1] - velocity[j, 1]
+            if c.length_mode == LENGTH_CELL:
+                length = pair_cell_edge(
+                    i,
+                    j,
+                    position,
+                    diameter,
+                    active,
+                    width,
+                    partners,
+                    counts,
+                    features,
+                    wall_counts,
+                    segments,
+                    vertices,
+                )
+            else:
+                length = contact_length(
+                    c.length_mode, diameter[i], diameter[j], width[i], width[j], facet[i], facet[j]
+                )
             f_n, f_t, _, _ = contact_response(
                 c,
                 overlap,
@@ -67,9 +95,7 @@ def _pair_forces(
                 reduced_mass(mass[i], mass[j]),
                 0.5 * (thickness[i] + thickness[j]),
                 0.5 * (concentration[i] + concentration[j]),
-                contact_length(
-                    c.length_mode, diameter[i], diameter[j], width[i], width[j], facet[i], facet[j]
-                ),
+                length,
                 springs[i, a],
                 0.0,
                 c.friction_coefficient,
@@ -99,7 +125,12 @@ def _facets(model: Model) -> np.ndarray:
 def pair_forces(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Touching pairs (i < j) and the contact force on i from j (N), shape (k, 2)."""
     return _pair_forces(
-        *model.state_arrays(), _facets(model), model.contacts.lists, model.constants
+        *model.state_arrays(),
+        _facets(model),
+        model.contacts.lists,
+        model.segments,
+        model.vertices,
+        model.constants,
     )
 
 

@@ -30,8 +30,9 @@ import numpy as np
 
 from floedem._jit import kernel, parallel_kernel
 from floedem.neighbours import point_segment_distance, rebuild_lists
-from floedem.parameters import LENGTH_FACET
+from floedem.parameters import LENGTH_CELL, LENGTH_FACET
 from floedem.physics.contact import (
+    clipped_edge,
     concentration_factor,
     contact_length,
     facet_length,
@@ -135,6 +136,164 @@ def wall_point(x, y, feature, segments, vertices):
     if _segment_covers(x, y, segments, vertices, v):
         return 0.0, 0.0, False
     return vertices[v, 0], vertices[v, 1], True
+
+
+@kernel
+def _clip_by_neighbours(
+    low,
+    high,
+    ref,
+    offset,
+    nx,
+    ny,
+    owner,
+    skip,
+    position,
+    diameter,
+    active,
+    partners,
+    counts,
+    features,
+    wall_counts,
+    segments,
+    vertices,
+    skip_feature,
+):
+    """Clip an edge of particle ``ref``'s power cell by the partners and walls in ``owner``'s
+    rows (not ``skip`` nor wall feature ``skip_feature``); see :func:`clipped_edge`."""
+    xr = position[ref, 0]
+    yr = position[ref, 1]
+    rr2 = 0.25 * diameter[ref] ** 2
+    for a in range(counts[owner]):
+        k = partners[owner, a]
+        if k == ref or k == skip or not active[k]:
+            continue
+        ex = position[k, 0] - xr
+        ey = position[k, 1] - yr
+        gap = ex * ex + ey * ey - 0.25 * diameter[k] ** 2 + rr2
+        low, high = clipped_edge(low, high, offset, nx, ny, ex, ey, gap)
+    xo = position[owner, 0]
+    yo = position[owner, 1]
+    for a in range(wall_counts[owner]):
+        if features[owner, a] == skip_feature:
+            continue
+        px, py, felt = wall_point(xo, yo, features[owner, a], segments, vertices)
+        ex = px - xo
+        ey = py - yo
+        if not felt or (ex == 0.0 and ey == 0.0):
+            continue
+        gap = 2.0 * ((px - xr) * ex + (py - yr) * ey)
+        low, high = clipped_edge(low, high, offset, nx, ny, ex, ey, gap)
+    return low, high
+
+
+@kernel
+def pair_cell_edge(
+    i,
+    j,
+    position,
+    diameter,
+    active,
+    width,
+    partners,
+    counts,
+    features,
+    wall_counts,
+    segments,
+    vertices,
+):
+    """Contact length of a touching pair from their power cells (m), Eq. (3) (ours).
+
+    The edge the radical (power) cells of i and j share, clipped by every other partner and
+    wall in either's rows and by the smaller undeformed width W centred on the line of centres,
+    and never shorter than the chord of the disks' overlap. Computed from the lower index, so
+    i's and j's loops get the same bits.
+    """
+    a = np.int64(i)  # a prange index is unsigned: mixed with a signed one numba makes a float
+    b = np.int64(j)
+    lo = min(a, b)
+    hi = max(a, b)
+    dx = position[hi, 0] - position[lo, 0]
+    dy = position[hi, 1] - position[lo, 1]
+    dist = math.sqrt(dx * dx + dy * dy)
+    nx = dx / dist
+    ny = dy / dist
+    r_lo2 = 0.25 * diameter[lo] ** 2
+    offset = 0.5 * (dist + (r_lo2 - 0.25 * diameter[hi] ** 2) / dist)
+    half = 0.5 * min(width[lo], width[hi])
+    low, high = -half, half
+    for owner in (lo, hi):
+        low, high = _clip_by_neighbours(
+            low,
+            high,
+            lo,
+            offset,
+            nx,
+            ny,
+            owner,
+            hi,
+            position,
+            diameter,
+            active,
+            partners,
+            counts,
+            features,
+            wall_counts,
+            segments,
+            vertices,
+            -1,
+        )
+    chord = 2.0 * math.sqrt(max(r_lo2 - offset * offset, 0.0))
+    return max(high - low, chord, 0.0)
+
+
+@kernel
+def wall_cell_edge(
+    i,
+    feature,
+    dist,
+    nx,
+    ny,
+    position,
+    diameter,
+    active,
+    width,
+    partners,
+    counts,
+    features,
+    wall_counts,
+    segments,
+    vertices,
+):
+    """Contact length of particle i against a wall from its power cell (m), Eq. (3) (ours).
+
+    The part of the wall's line, at distance ``dist`` along n, inside i's cell: clipped by i's
+    partners and its other walls and by its undeformed width W, never shorter than the chord
+    the wall cuts from the disk.
+    """
+    half = 0.5 * width[i]
+    low, high = _clip_by_neighbours(
+        -half,
+        half,
+        i,
+        dist,
+        nx,
+        ny,
+        i,
+        -1,
+        position,
+        diameter,
+        active,
+        partners,
+        counts,
+        features,
+        wall_counts,
+        segments,
+        vertices,
+        feature,
+    )
+    chord = 2.0 * math.sqrt(max(0.25 * diameter[i] ** 2 - dist * dist, 0.0))
+    return max(high - low, chord, 0.0)
 
 
 @parallel_kernel
@@ -248,6 +407,31 @@ def accumulate_contact_forces(
                 dvy = velocity[i, 1] - velocity[j, 1]
                 rate = dvx * nx + dvy * ny
                 slide = -dvx * ny + dvy * nx + (spin[i] * ri + spin[j] * rj)
+                if c.length_mode == LENGTH_CELL:
+                    length = pair_cell_edge(
+                        i,
+                        j,
+                        position,
+                        diameter,
+                        active,
+                        width,
+                        partners,
+                        counts,
+                        features,
+                        wall_counts,
+                        segments,
+                        vertices,
+                    )
+                else:
+                    length = contact_length(
+                        c.length_mode,
+                        diameter[i],
+                        diameter[j],
+                        width[i],
+                        width[j],
+                        facet[i],
+                        facet[j],
+                    )
                 f_n, f_t, spring, yielded = contact_response(
                     c,
                     overlap,
@@ -256,15 +440,7 @@ def accumulate_contact_forces(
                     reduced_mass(mass[i], mass[j]),
                     0.5 * (thickness[i] + thickness[j]),
                     0.5 * (concentration[i] + concentration[j]),
-                    contact_length(
-                        c.length_mode,
-                        diameter[i],
-                        diameter[j],
-                        width[i],
-                        width[j],
-                        facet[i],
-                        facet[j],
-                    ),
+                    length,
                     springs[i, a],
                     dt,
                     c.friction_coefficient,
@@ -302,6 +478,26 @@ def accumulate_contact_forces(
                 dvy = velocity[i, 1]
                 rate = dvx * nx + dvy * ny
                 slide = -dvx * ny + dvy * nx + spin[i] * ri
+                if c.length_mode == LENGTH_CELL:
+                    length = wall_cell_edge(
+                        i,
+                        features[i, a],
+                        dist,
+                        nx,
+                        ny,
+                        position,
+                        diameter,
+                        active,
+                        width,
+                        partners,
+                        counts,
+                        features,
+                        wall_counts,
+                        segments,
+                        vertices,
+                    )
+                else:
+                    length = wall_contact_length(c.length_mode, diameter[i], width[i], facet[i])
                 f_n, f_t, spring, yielded = contact_response(
                     c,
                     overlap,
@@ -310,7 +506,7 @@ def accumulate_contact_forces(
                     mass[i],
                     thickness[i],
                     concentration[i],
-                    wall_contact_length(c.length_mode, diameter[i], width[i], facet[i]),
+                    length,
                     wall_springs[i, a],
                     dt,
                     c.wall_friction_coefficient,

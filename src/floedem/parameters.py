@@ -87,7 +87,9 @@ PLASTICITY_READINGS = {
 LENGTH_MEAN_DIAMETER = 0
 LENGTH_WIDTH = 1
 LENGTH_FACET = 2
+LENGTH_CELL = 3
 CONTACT_LENGTH_MODES = {
+    "cell": LENGTH_CELL,
     "mean-diameter": LENGTH_MEAN_DIAMETER,
     "width": LENGTH_WIDTH,
     "facet": LENGTH_FACET,
@@ -113,9 +115,11 @@ class PlasticityParameters(_Settings):
         "undeformed widths, the weaker side yields, crushed particles merge) or "
         "'paper-literal' (mean diameter, half the plastic overlap to each side, no merging).",
     )
-    contact_length: Literal["facet", "width", "mean-diameter"] | None = Field(
+    contact_length: Literal["cell", "facet", "width", "mean-diameter"] | None = Field(
         None,
-        description="Contact length D~ of Eq. (3): 'facet' (with n > 2 contacts, the side "
+        description="Contact length D~ of Eq. (3): 'cell' (the edge the two particles' "
+        "power cells share, the wall line inside the particle's cell at a wall, at most the "
+        "smaller undeformed width W), 'facet' (with n > 2 contacts, the side "
         "min(W, D tan(pi/n)) of the n-gon about the particle, else W; the smaller of the "
         "pair's), 'width' (the smaller undeformed width W of the pair, the particle's own "
         "at a wall) or 'mean-diameter' (the pair's mean current D, the particle's own D at a "

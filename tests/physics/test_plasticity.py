@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from floedem import FunctionField, Model, ParticleState, Walls
+from floedem.diagnostics import pair_forces
+from floedem.parameters import PlasticityParameters
 from floedem.simulation import IterationInterval, Simulation
 
 from ..conftest import parameters
@@ -214,3 +216,69 @@ def test_no_merge_between_similar_sizes() -> None:
     assert demand[0] > 0
     model.step(1, 0.01)
     assert state.active.all()
+
+
+def _cell_parameters():
+    p = parameters(plastic=True)
+    return p.model_copy(
+        update={"plasticity": PlasticityParameters(enabled=True, contact_length="cell")}
+    )
+
+
+def test_cell_contact_length_is_the_shared_power_cell_edge() -> None:
+    """Four equal disks in a hexagonal patch: the edge the cells of 0 and 1 share runs between
+    the circumcentres of the two triangles (0, 1, 2) and (0, 1, 3), d / sqrt(3) long, and a
+    yielding contact carries h N (d / sqrt 3) sigma_p; the edge to 2, which has 3 on no side,
+    is cut by 1 on one side only."""
+    h, d_disk, d = 0.5, 1000.0, 990.0
+    s3 = math.sqrt(3.0)
+    xy = [[0.0, 0.0], [d, 0.0], [d / 2, d * s3 / 2], [d / 2, -d * s3 / 2]]
+    state = ParticleState.from_floes(xy, d_disk, 1.0, h)
+    model = Model(state, _cell_parameters())
+    i, j, f = pair_forces(model)
+    force = {(a, b): math.hypot(*v) for a, b, v in zip(i, j, f, strict=True)}
+    assert force[(0, 1)] == pytest.approx(plastic_limit(h, 1.0, d / s3), rel=1e-9)
+    # 0-2: cut by 1's radical line at the circumcentre of (0, 1, 2), open on the far side up to
+    # half the width W = D from the line of centres
+    assert force[(0, 2)] == pytest.approx(
+        plastic_limit(h, 1.0, d / (2 * s3) + d_disk / 2), rel=1e-9
+    )
+    # 2 and 3 do not touch
+    assert (2, 3) not in force
+
+
+def test_cell_contact_length_at_a_wall_is_the_particles_share_of_it() -> None:
+    """Three equal disks in a row pressed on a wall, spacing s: the middle one's cell meets the
+    wall over s, an end one's over s/2 inside and W/2 outside."""
+    h, d_disk, s = 0.6, 1000.0, 950.0
+    y = d_disk / 2 - 4.0
+    state = ParticleState.from_floes([[-s, y], [0.0, y], [s, y]], d_disk, 1.0, h)
+    walls = Walls().add_polyline([(-1e5, 0.0), (1e5, 0.0)])
+    force, _, _ = Model(state, _cell_parameters(), walls=walls).contact_forces()
+    assert force[1, 1] == pytest.approx(plastic_limit(h, 1.0, s), rel=1e-9)
+    assert force[0, 1] == pytest.approx(plastic_limit(h, 1.0, s / 2 + d_disk / 2), rel=1e-9)
+    assert force[2, 1] == pytest.approx(force[0, 1], rel=1e-12)
+
+
+def test_cell_contact_length_of_a_lone_pair_is_the_smaller_width() -> None:
+    """With nothing beside it, a pair's cell edge is capped by the narrower undeformed width."""
+    h = 0.3
+    d_small, d_big = 400.0, 1200.0
+    gap = 0.5 * (d_small + d_big) - 5.0
+    state = ParticleState.from_floes([[0.0, 0.0], [gap, 0.0]], [d_small, d_big], 1.0, h)
+    force, _, _ = Model(state, _cell_parameters()).contact_forces()
+    assert force[1, 0] == pytest.approx(plastic_limit(h, 1.0, d_small), rel=1e-12)
+    assert force[0, 0] == -force[1, 0]
+
+
+def test_cell_contact_forces_are_equal_and_opposite(rng) -> None:
+    """A jittered, overlapping pack of unequal disks: each pair's cell edge is computed once
+    from the lower index, so the contact forces cancel and the total force is zero."""
+    n = 60
+    xy = np.stack(np.meshgrid(np.arange(10.0), np.arange(6.0)), -1).reshape(-1, 2) * 900.0
+    xy += rng.uniform(-60.0, 60.0, xy.shape)
+    state = ParticleState.from_floes(xy, rng.uniform(800.0, 1100.0, n), 1.0, 0.4)
+    force, _, demand = Model(state, _cell_parameters()).contact_forces()
+    assert np.count_nonzero(demand) > 10  # many contacts yield, so the edge matters
+    scale = np.abs(force).max()
+    assert np.abs(force.sum(axis=0)).max() < 1e-12 * scale * n

@@ -146,7 +146,8 @@ def contact_length(
     facet_j: float,
 ) -> float:
     """Contact length D~ of Eq. (3) for a pair (m): the smaller facet (mode 2), the smaller
-    undeformed width W (mode 1), or the mean diameter (mode 0, the paper's suggestion)."""
+    undeformed width W (mode 1), or the mean diameter (mode 0, the paper's suggestion). The
+    cell edge (mode 3) needs the neighbours: :func:`floedem.integrate.pair_cell_edge`."""
     if mode == 2:
         return min(facet_i, facet_j)
     if mode == 1:
@@ -163,6 +164,37 @@ def wall_contact_length(mode: int, diameter: float, width: float, facet: float) 
     if mode == 1:
         return width
     return diameter
+
+
+@kernel
+def clipped_edge(
+    low: float,
+    high: float,
+    offset: float,
+    nx: float,
+    ny: float,
+    ex: float,
+    ey: float,
+    power_gap: float,
+) -> tuple[float, float]:
+    """Clip a cell edge [low, high] (m along the tangent) by a third body, Sec. 2.3 (ours).
+
+    The edge lies on the line q = offset n + t k x n (q relative to the reference particle's
+    centre); the reference's power cell keeps the points with 2 q.e <= power_gap, where for a
+    third disk e is its centre relative to the reference and power_gap = |e|^2 - r_k^2 + r^2
+    (its radical line), and for a wall e is the way to the wall's nearest point w and
+    power_gap = 2 w.e (the wall line).
+    """
+    g = ny * ex - nx * ey  # -(t . e) with t = (-ny, nx); sign folded below
+    b = power_gap - 2.0 * offset * (nx * ex + ny * ey)
+    # the line's points satisfy 2 t (t_hat . e) <= b with t_hat . e = -g
+    if g < 0.0:
+        high = min(high, -0.5 * b / g)
+    elif g > 0.0:
+        low = max(low, -0.5 * b / g)
+    elif b < 0.0:
+        high = low
+    return low, high
 
 
 @kernel
