@@ -479,9 +479,10 @@ def jam_section(frictionless: xr.Dataset | None, friction: xr.Dataset | None) ->
             ax.plot(np.array(m["x"]) / 1e3, theory, "-", label="theory (wide channel)")
             lines.append(
                 f"Particle thickness against sqrt(h0^2 + tau_s s/(K_p gamma_e)) (default "
-                f"reading), every bin: largest difference {100 * np.abs(err).max():.1f}% "
-                f"(target 10%), mean {100 * np.abs(err).mean():.1f}%; in the bin at the boom "
-                f"{100 * err[-1]:+.1f}%. Other readings: the next table."
+                f"reading), every bin: largest difference {100 * np.nanmax(np.abs(err)):.1f}% "
+                f"(target 10%), mean {100 * np.nanmean(np.abs(err)):.1f}%; in the bin at the "
+                f"boom {100 * err[-1]:+.1f}%. Other readings: the next table ('empty': no "
+                "particle centre in the bin)."
             )
         else:
             width = float(ds.attrs["width_m"])
@@ -520,7 +521,8 @@ def jam_readings_table() -> list[str]:
         "The same jam with each reading of the plastic law (docs/model.md Sec. 4.1), "
         "particle thickness against theory per bin:",
         "",
-        "| reading | tau_s (Pa) | error per bin (%), ice edge to boom | largest | at the boom |",
+        "| reading | tau_s (Pa) | error per bin (%), ice edge to boom | largest | "
+        "nearest the boom |",
         "|---|---|---|---|---|",
     ]
     for suffix, label in READINGS.items():
@@ -530,10 +532,11 @@ def jam_readings_table() -> list[str]:
             continue
         with xr.open_dataset(path) as ds:
             tau, err = jam_bin_errors(ds)
-        bins = " ".join(f"{100 * e:+.1f}" for e in err)
+        bins = " ".join("empty" if np.isnan(e) else f"{100 * e:+.1f}" for e in err)
+        boom = next(e for e in err[::-1] if np.isfinite(e))  # the bin nearest the boom with ice
         lines.append(
-            f"| {label} | {tau:.3f} | {bins} | {100 * np.abs(err).max():.1f}% | "
-            f"{100 * err[-1]:+.1f}% |"
+            f"| {label} | {tau:.3f} | {bins} | {100 * np.nanmax(np.abs(err)):.1f}% | "
+            f"{100 * boom:+.1f}% |"
         )
     return [*lines, ""]
 
