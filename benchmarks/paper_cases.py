@@ -24,7 +24,7 @@ import numba
 from floedem.config import load_config
 from floedem.errors import FloedemError
 from floedem.runner import build_simulation
-from floedem.scenarios.common import DAY
+from floedem.units import DAY
 
 
 def one_run(case: str, dt: str, days: float | None, folder: Path) -> str:

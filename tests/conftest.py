@@ -31,3 +31,10 @@ def parameters(
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20140101)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Everything under tests/scenarios is an end-to-end scenario run (marker ``scenario``)."""
+    for item in items:
+        if "scenarios" in item.path.parts:
+            item.add_marker(pytest.mark.scenario)

@@ -22,13 +22,12 @@ import xarray as xr
 from scipy.integrate import solve_ivp
 
 from floedem import plotting
+from floedem.forcing.fields import VortexField
 from floedem.parameters import (
     ModelParameters,
-    buoyant_weight_factor,
-    passive_pressure_coefficient,
+    plastic_stress_factor,
 )
-from floedem.physics.forcing import VortexField
-from floedem.scenarios.common import DAY
+from floedem.units import DAY
 
 HERE = Path(__file__).parent
 OUTPUT = HERE / "output"
@@ -228,7 +227,7 @@ def channel_jam_theory(ds: xr.Dataset, bell_end: float, boom: float) -> dict:
         + params.ice.water_density * params.drag.water_drag_coefficient * np.abs(rel_w) * rel_w
     ) * area
     tau = float(drag.sum() / (width * (boom - x[stopped].min())))
-    from floedem.scenarios.jam import equilibrium_thickness
+    from floedem.analysis.jam_theory import equilibrium_thickness
 
     h_eq = equilibrium_thickness(tau, width, k0, params.contact.friction_coefficient, params)
     h = last.thickness.values[stopped]
@@ -441,12 +440,10 @@ def vortex_section(ds: xr.Dataset) -> tuple[list[str], dict]:
 
 # ----------------------------------------------------------------------------------- jam --
 def jam_section(frictionless: xr.Dataset | None, friction: xr.Dataset | None) -> list[str]:
-    from floedem.scenarios.jam import equilibrium_thickness, jam_thickness
+    from floedem.analysis.jam_theory import equilibrium_thickness, jam_thickness
 
     params = ModelParameters()
-    factor = passive_pressure_coefficient(params.plasticity.friction_angle) * buoyant_weight_factor(
-        params.ice
-    )
+    factor = plastic_stress_factor(params)
     lines = ["### Jam against a boom", "", f"K_p gamma_e = {factor:.0f} N/m^3 (phi = 46 deg)."]
     for label, ds in (("no bank friction", frictionless), ("bank friction mu = 0.5", friction)):
         if ds is None:
@@ -506,7 +503,7 @@ def jam_section(frictionless: xr.Dataset | None, friction: xr.Dataset | None) ->
 def jam_bin_errors(ds: xr.Dataset) -> tuple[float, np.ndarray]:
     """The measured drag per channel area (Pa) and each bin's thickness error against the
     wide-channel jam theory, edge to boom (fractions)."""
-    from floedem.scenarios.jam import jam_thickness
+    from floedem.analysis.jam_theory import jam_thickness
 
     m = json.loads(ds.attrs["jam_measurement"])
     s = np.array(m["x"]) - m["edge"]

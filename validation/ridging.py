@@ -59,18 +59,16 @@ import numpy as np
 from pydantic import ValidationError
 
 from floedem.boundaries import Walls
+from floedem.forcing.fields import UniformField
 from floedem.model import Model
 from floedem.parameters import (
     ModelParameters,
     PlasticityParameters,
-    buoyant_weight_factor,
-    passive_pressure_coefficient,
+    plastic_stress_factor,
 )
-from floedem.physics.forcing import UniformField
 from floedem.simulation import Simulation, TimeInterval
 from floedem.state import ParticleState
-
-HOUR = 3600.0
+from floedem.units import HOUR
 
 THICKNESS = 0.2
 """Initial floe thickness h of every setup (m), Table 1's."""
@@ -358,8 +356,7 @@ def channel_of(model: Model) -> Channel:
 # --------------------------------------------------------------------------- references --
 def strength_factor(parameters: ModelParameters) -> float:
     """K_p gamma_e (N/m^3), the N = 1 plastic pressure per h^2."""
-    phi = parameters.plasticity.friction_angle
-    return passive_pressure_coefficient(phi) * buoyant_weight_factor(parameters.ice)
+    return plastic_stress_factor(parameters)
 
 
 def ice_mass(model: Model) -> float:

@@ -20,13 +20,14 @@ import netCDF4
 import numba
 import numpy as np
 
+from floedem.analysis.jam_theory import measure_jam
 from floedem.errors import FloedemError
-from floedem.io.netcdf import NetCDFWriter
+from floedem.output.netcdf import NetCDFWriter
 from floedem.parameters import PlasticityParameters
 from floedem.scenarios import channel, jam, vortex
-from floedem.scenarios.common import DAY
-from floedem.scenarios.jam import jam_parameters, measure_jam
+from floedem.scenarios.jam import jam_parameters
 from floedem.simulation import Simulation, TimeInterval
+from floedem.units import DAY
 
 OUTPUT = Path(__file__).parent / "output"
 

@@ -4,7 +4,8 @@ from importlib.metadata import PackageNotFoundError, version
 
 from floedem.boundaries import OpenBoundary, Walls
 from floedem.errors import FloedemError, FloedemWarning, InputError, SimulationError, StabilityError
-from floedem.io.forcing_files import GriddedField, SeaSurfaceHeightTilt
+from floedem.forcing.fields import FunctionField, SurfaceTilt, UniformField, VortexField
+from floedem.forcing.gridded import GriddedField, SeaSurfaceHeightTilt
 from floedem.model import Model
 from floedem.parameters import (
     ContactParameters,
@@ -13,7 +14,6 @@ from floedem.parameters import (
     ModelParameters,
     PlasticityParameters,
 )
-from floedem.physics.forcing import FunctionField, SurfaceTilt, UniformField, VortexField
 from floedem.state import ParticleState
 
 try:

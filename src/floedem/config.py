@@ -2,7 +2,7 @@
 
 Sections (units SI; time in days and hours where the key says so):
 
-- ``[run]``: scenario (channel, vortex, jam, bohai-example), preset (channel: table1, ca-0.0015),
+- ``[run]``: scenario and its preset (the registry :data:`floedem.scenarios.SCENARIOS`),
   neighbour search and skin;
 - ``[time]``: days simulated and the time step ("auto" = T_bc/20 of Eq. 10, "paper", or s);
 - ``[ice]``, ``[contact]``, ``[plasticity]``, ``[drag]``: physical parameters
@@ -38,18 +38,11 @@ from floedem.parameters import (
     IceParameters,
     ModelParameters,
     PlasticityParameters,
+    Settings,
 )
-from floedem.scenarios.bohai import BohaiDomain, BohaiForcing, bohai
-from floedem.scenarios.channel import (
-    CHANNEL_PRESETS,
-    ChannelDomain,
-    ChannelForcing,
-    channel,
-    preset_parameters,
-)
-from floedem.scenarios.common import DAY, Scenario, Settings
-from floedem.scenarios.jam import JamDomain, JamForcing, jam, jam_parameters
-from floedem.scenarios.vortex import VortexDomain, VortexForcing, vortex
+from floedem.scenarios import SCENARIOS
+from floedem.scenarios.common import Scenario
+from floedem.units import DAY
 
 
 class ConfigError(InputError):
@@ -63,10 +56,10 @@ class ConfigError(InputError):
 class RunSettings(Settings):
     """What to run."""
 
-    scenario: Literal["channel", "vortex", "jam", "bohai-example"] = Field(
-        description="Scenario to run."
+    scenario: Literal[tuple(SCENARIOS)] = Field(description="Scenario to run.")
+    preset: str | None = Field(
+        None, description="Preset of the scenario (floedem scenarios lists them)."
     )
-    preset: str | None = Field(None, description="Channel preset: table1 or ca-0.0015.")
     search: Literal["cells", "direct"] = Field(
         "cells", description="Neighbour search: cell list (O(N)) or direct (the paper's O(N^2))."
     )
@@ -84,6 +77,12 @@ class TimeSettings(Settings):
     )
     batch_steps: int = Field(
         1000, ge=1, description="Steps run in compiled code between checks from Python."
+    )
+    wall_hours: float | None = Field(
+        None,
+        gt=0,
+        description="Stop cleanly after this many hours of wall time, writing the checkpoint "
+        "to resume from (floedem resume); unset: no limit.",
     )
 
     @field_validator("time_step")
@@ -124,24 +123,6 @@ class OutputSettings(Settings):
         path = Path(self.path)
         return path.with_name(path.stem + "_grid.nc")
 
-
-@dataclass(frozen=True)
-class ScenarioSchema:
-    """How a scenario is configured: its settings models, defaults and builder."""
-
-    domain: type[Settings]
-    forcing: type[Settings]
-    builder: object
-    days: float
-    interval_hours: float
-
-
-SCHEMAS: dict[str, ScenarioSchema] = {
-    "channel": ScenarioSchema(ChannelDomain, ChannelForcing, channel, 11.9, 2.4),
-    "vortex": ScenarioSchema(VortexDomain, VortexForcing, vortex, 5.0, 6.0),
-    "jam": ScenarioSchema(JamDomain, JamForcing, jam, 3.0, 2.4),
-    "bohai-example": ScenarioSchema(BohaiDomain, BohaiForcing, bohai, 3.0, 3.0),
-}
 
 PHYSICS_SECTIONS: dict[str, type[BaseModel]] = {
     "ice": IceParameters,
@@ -193,7 +174,7 @@ class Config:
 
     def build(self) -> Scenario:
         """Build the scenario; a time step that is unstable for it is a :class:`ConfigError`."""
-        schema = SCHEMAS[self.run.scenario]
+        spec = SCENARIOS[self.run.scenario]
         kwargs = {
             "days": self.time.days,
             "output_interval": self.output.interval_hours * 3600.0,
@@ -204,9 +185,9 @@ class Config:
             "domain": self.domain,
             "forcing": self.forcing,
         }
-        if self.run.scenario == "channel":
-            kwargs["preset"] = self.run.preset or "table1"
-        if self.run.scenario in ("jam", "bohai-example") and kwargs["dt"] == "paper":
+        if spec.presets:
+            kwargs["preset"] = spec.preset_or_default(self.run.preset)
+        if not spec.from_paper and kwargs["dt"] == "paper":
             raise ConfigError(
                 [
                     f"time.time_step: 'paper' — the {self.run.scenario} case is not in the "
@@ -214,7 +195,7 @@ class Config:
                 ]
             )
         try:
-            case = schema.builder(**kwargs)
+            case = spec.builder(**kwargs)
             if case.dt is not None:
                 case.model.check_time_step(case.dt, warn=False)
         except StabilityError as exc:
@@ -234,33 +215,23 @@ def _drop_none(value):
 
 def default_config(scenario: str, preset: str | None = None) -> dict:
     """The complete default configuration of a scenario (and preset), as a dict."""
-    if scenario not in SCHEMAS:
-        raise ConfigError([f"run.scenario: {scenario!r} — allowed: {', '.join(SCHEMAS)}"])
-    schema = SCHEMAS[scenario]
-    if scenario == "channel":
-        preset = preset or "table1"
-        if preset not in CHANNEL_PRESETS:
-            raise ConfigError([f"run.preset: {preset!r} — allowed: {', '.join(CHANNEL_PRESETS)}"])
-        parameters = preset_parameters(preset)
-        spec = CHANNEL_PRESETS[preset]
-        domain = schema.domain(
-            bell_mouth_length=spec["bell_mouth_length"], narrow_length=spec["narrow_length"]
-        )
-    elif preset is not None:
-        raise ConfigError([f"run.preset: {preset!r} — only the channel scenario has presets"])
-    else:
-        parameters = ModelParameters()
-        domain = schema.domain()
-    if scenario == "jam":
-        parameters = jam_parameters(bank_friction=0.0, wind_speed=schema.forcing().wind_speed)
+    if scenario not in SCENARIOS:
+        raise ConfigError([f"run.scenario: {scenario!r} — allowed: {', '.join(SCENARIOS)}"])
+    spec = SCENARIOS[scenario]
+    try:
+        preset = spec.preset_or_default(preset)
+    except InputError as exc:
+        raise ConfigError([str(exc)]) from None
+    parameters = spec.parameters(preset)
+    domain = spec.domain(**spec.domain_defaults(preset))
     physics = parameters.model_dump()
     data = {
         "run": {"scenario": scenario, **({"preset": preset} if preset else {})},
-        "time": {"days": schema.days, "time_step": "auto"},
+        "time": {"days": spec.days, "time_step": "auto"},
         **{name: physics[name] for name in PHYSICS_SECTIONS},
-        "forcing": schema.forcing().model_dump(),
+        "forcing": spec.forcing().model_dump(),
         "domain": domain.model_dump(),
-        "output": {"path": f"{scenario}.nc", "interval_hours": schema.interval_hours},
+        "output": {"path": f"{scenario}.nc", "interval_hours": spec.interval_hours},
     }
     return _drop_none(data)
 
@@ -319,26 +290,24 @@ def _unset_none(model: type[BaseModel], values: dict) -> dict:
     return out
 
 
-def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Config:
-    """Read, merge over the scenario's defaults, apply overrides and validate a configuration.
-
-    ``source`` is a TOML file or an already-parsed dict; it must name ``run.scenario``.
-    Raises :class:`ConfigError` listing every problem found.
-    """
+def _read_source(source: str | Path | dict) -> dict:
+    """The configuration as a dict: a copy of ``source``, or the TOML file it names."""
     if isinstance(source, dict):
-        data = copy.deepcopy(source)
-        origin = "config"
-    else:
-        path = Path(source)
-        origin = str(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ConfigError([f"{origin}: no such file"]) from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ConfigError([f"{origin}: not valid TOML: {exc}"]) from None
-        except OSError as exc:
-            raise ConfigError([f"{origin}: cannot be read: {exc.strerror or exc}"]) from None
+        return copy.deepcopy(source)
+    path = Path(source)
+    origin = str(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError([f"{origin}: no such file"]) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError([f"{origin}: not valid TOML: {exc}"]) from None
+    except OSError as exc:
+        raise ConfigError([f"{origin}: cannot be read: {exc.strerror or exc}"]) from None
+
+
+def _apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
+    """``section.key=value`` overrides written into ``data`` (which is returned)."""
     for text in overrides:
         keys, value = parse_override(text)
         node = data
@@ -347,6 +316,16 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
             if not isinstance(node, dict):
                 raise ConfigError([f"--set {text!r}: {k} is not a section"])
         node[keys[-1]] = value
+    return data
+
+
+def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Config:
+    """Read, merge over the scenario's defaults, apply overrides and validate a configuration.
+
+    ``source`` is a TOML file or an already-parsed dict; it must name ``run.scenario``.
+    Raises :class:`ConfigError` listing every problem found.
+    """
+    data = _apply_overrides(_read_source(source), overrides)
     problems = [
         f"{name}: unknown section; allowed: {', '.join(SECTION_ORDER)}"
         for name in data
@@ -356,19 +335,19 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
     if not isinstance(run, dict):
         raise ConfigError([*problems, f"run: must be a section (a table), got {run!r}"])
     if not isinstance(run.get("scenario", ""), str):
-        raise ConfigError([f"run.scenario = {run['scenario']!r}: allowed: {', '.join(SCHEMAS)}"])
+        raise ConfigError([f"run.scenario = {run['scenario']!r}: allowed: {', '.join(SCENARIOS)}"])
     if "scenario" not in run:
-        raise ConfigError([*problems, f"run.scenario: missing; allowed: {', '.join(SCHEMAS)}"])
+        raise ConfigError([*problems, f"run.scenario: missing; allowed: {', '.join(SCENARIOS)}"])
     defaults = default_config(run["scenario"], run.get("preset"))
     merged = _merge(defaults, {k: v for k, v in data.items() if k in SECTION_ORDER})
-    schema = SCHEMAS[run["scenario"]]
+    spec = SCENARIOS[run["scenario"]]
     sections: dict[str, object] = {}
     models: dict[str, type[BaseModel]] = {
         "run": RunSettings,
         "time": TimeSettings,
         **PHYSICS_SECTIONS,
-        "forcing": schema.forcing,
-        "domain": schema.domain,
+        "forcing": spec.forcing,
+        "domain": spec.domain,
         "output": OutputSettings,
     }
     for name, model in models.items():
@@ -385,13 +364,8 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
             parameters = ModelParameters(**{k: sections[k] for k in PHYSICS_SECTIONS})
         except ValidationError as exc:
             problems.extend(_format_errors("parameters", exc))
-    if not problems and run["scenario"] == "jam":
-        wind = sections["forcing"].wind_speed
-        if wind != 0.0 and parameters.drag.air_drag_coefficient == 0.0:
-            problems.append(
-                f"forcing.wind_speed = {wind}: the jam case has no air drag by default "
-                "(drag.air_drag_coefficient = 0.0); set it too, e.g. 0.0015"
-            )
+    if not problems:
+        problems.extend(spec.check(sections["forcing"], parameters))
     if not problems:
         concentration = getattr(sections["domain"], "concentration", None)
         n_max = parameters.ice.max_concentration
@@ -414,13 +388,13 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
 
 def to_toml(data: dict, scenario: str) -> str:
     """A commented TOML document: each key followed by its description and units."""
-    schema = SCHEMAS[scenario]
+    spec = SCENARIOS[scenario]
     models: dict[str, type[BaseModel]] = {
         "run": RunSettings,
         "time": TimeSettings,
         **PHYSICS_SECTIONS,
-        "forcing": schema.forcing,
-        "domain": schema.domain,
+        "forcing": spec.forcing,
+        "domain": spec.domain,
         "output": OutputSettings,
     }
     doc = tomlkit.document()

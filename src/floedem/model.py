@@ -16,6 +16,8 @@ from pydantic import ValidationError
 
 from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
 from floedem.errors import FloedemWarning, InputError, StabilityError
+from floedem.forcing.fields import Field, SurfaceTilt, UniformField
+from floedem.forcing.gridded import GriddedField, SeaSurfaceHeightTilt
 from floedem.integrate import (
     PROBLEM_CODE_BASE,
     PROBLEM_CURRENT,
@@ -27,10 +29,8 @@ from floedem.integrate import (
     run_steps,
     work_arrays,
 )
-from floedem.io.forcing_files import GriddedField, SeaSurfaceHeightTilt
 from floedem.neighbours import ContactLists, rebuild_lists
 from floedem.parameters import ModelParameters, kernel_constants
-from floedem.physics.forcing import Field, SurfaceTilt, UniformField
 from floedem.physics.stability import NO_PARTNER, stiffest_candidate
 from floedem.physics.timestep import (
     CLOSE_PACKED_MODE_FACTOR,
@@ -40,7 +40,7 @@ from floedem.physics.timestep import (
     binary_contact_time,
     stability_limit,
 )
-from floedem.projection import MapProjection
+from floedem.setup.projection import MapProjection
 from floedem.state import ParticleState
 
 DEFAULT_SKIN_FRACTION = 0.1
@@ -76,7 +76,7 @@ class Model:
         open_boundaries: segments through which particles may leave.
         wind, current: velocity fields (m/s); default at rest.
         tilt: sea-surface tilt term, a :class:`SurfaceTilt` or a
-            :class:`~floedem.io.forcing_files.SeaSurfaceHeightTilt`; default none.
+            :class:`~floedem.forcing.gridded.SeaSurfaceHeightTilt`; default none.
         coriolis: Coriolis parameter f (1/s), one value or one per particle; default 0 as in
             both of the paper's cases. "latitude": f = 2 Omega sin(latitude) of each particle
             from ``projection``, refreshed before every batch of steps.
@@ -484,16 +484,10 @@ class Model:
         return float(translation + 0.5 * (inertia * s.angular_velocity[a] ** 2).sum())
 
     def contact_count(self) -> int:
-        """Number of touching particle pairs now."""
-        s = self.state
-        c = self.contacts
-        total = 0
-        for i in np.flatnonzero(s.active):
-            js = c.partners[i, : c.counts[i]]
-            js = js[(js > i) & s.active[js]]
-            d = np.hypot(*(s.position[js] - s.position[i]).T)
-            total += int(((0.5 * (s.diameter[i] + s.diameter[js])) - d > 0).sum())
-        return total
+        """Number of touching particle pairs now (the time step's own pair kernel)."""
+        from floedem.analysis.diagnostics import pair_forces  # analysis sits above the model
+
+        return len(pair_forces(self)[0])
 
     def describe(self) -> dict:
         """JSON-serialisable description of the model, for output metadata."""

@@ -18,6 +18,7 @@ diameters only shrink. The direct search stays as ``method="direct"``, the test 
 
 from __future__ import annotations
 
+import enum
 import math
 
 import numba
@@ -28,8 +29,16 @@ from floedem._jit import kernel, parallel_kernel
 MAX_CELLS_PER_PARTICLE = 4
 """Cell grids are coarsened so that they hold at most this many cells per particle."""
 
-SEARCH_CELLS = 0
-SEARCH_DIRECT = 1
+
+class Search(enum.IntEnum):
+    """Neighbour search: the cell list (O(N)) or the paper's direct search (O(N^2))."""
+
+    CELLS = 0
+    DIRECT = 1
+
+
+SEARCH_CELLS = int(Search.CELLS)
+SEARCH_DIRECT = int(Search.DIRECT)
 
 
 @kernel

@@ -10,22 +10,29 @@ compiled kernels read.
 
 from __future__ import annotations
 
+import enum
 import math
 from typing import Literal, NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+ICE_DENSITY = 917.0
+"""Ice density rho_i (kg/m^3), Table 1."""
 
-class _Settings(BaseModel):
+
+class Settings(BaseModel):
+    """Base of every settings model: unknown keys are errors, values are validated on
+    construction, instances are frozen."""
+
     model_config = ConfigDict(
         extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False
     )
 
 
-class IceParameters(_Settings):
+class IceParameters(Settings):
     """Densities and gravity (Table 1; the air density is not in the paper)."""
 
-    ice_density: float = Field(917.0, gt=0, description="Ice density rho_i (kg/m^3).")
+    ice_density: float = Field(ICE_DENSITY, gt=0, description="Ice density rho_i (kg/m^3).")
     water_density: float = Field(1017.0, gt=0, description="Sea-water density rho_w (kg/m^3).")
     air_density: float = Field(1.3, gt=0, description="Air density rho_a (kg/m^3); ours.")
     gravity: float = Field(9.81, gt=0, description="Gravitational acceleration g (m/s^2).")
@@ -44,7 +51,7 @@ class IceParameters(_Settings):
         return value
 
 
-class ContactParameters(_Settings):
+class ContactParameters(Settings):
     """Viscous-elastic contact with a Mohr-Coulomb friction limit, Eqs. (4)-(8)."""
 
     elastic_modulus: float = Field(1.0e7, gt=0, description="Young's modulus E (Pa), Eq. (5).")
@@ -84,10 +91,19 @@ PLASTICITY_READINGS = {
 """The two readings of Sec. 2.3 and the choices each makes (docs/model.md, Sec. 4)."""
 
 
-LENGTH_MEAN_DIAMETER = 0
-LENGTH_WIDTH = 1
-LENGTH_FACET = 2
-LENGTH_CELL = 3
+class ContactLength(enum.IntEnum):
+    """The contact length D~ of Eq. (3) (docs/model.md, Sec. 4.1), as the kernels read it."""
+
+    MEAN_DIAMETER = 0
+    WIDTH = 1
+    FACET = 2
+    CELL = 3
+
+
+LENGTH_MEAN_DIAMETER = int(ContactLength.MEAN_DIAMETER)
+LENGTH_WIDTH = int(ContactLength.WIDTH)
+LENGTH_FACET = int(ContactLength.FACET)
+LENGTH_CELL = int(ContactLength.CELL)
 CONTACT_LENGTH_MODES = {
     "cell": LENGTH_CELL,
     "mean-diameter": LENGTH_MEAN_DIAMETER,
@@ -97,7 +113,7 @@ CONTACT_LENGTH_MODES = {
 """Codes of the contact-length readings, as the kernels read them."""
 
 
-class PlasticityParameters(_Settings):
+class PlasticityParameters(Settings):
     """Plastic limit of the normal force and particle deformation, Eqs. (3), (9), Sec. 2.3.
 
     ``reading`` picks a whole reading of the paper's ridging; each of its three choices can be
@@ -149,7 +165,7 @@ class PlasticityParameters(_Settings):
         )
 
 
-class DragParameters(_Settings):
+class DragParameters(Settings):
     """Quadratic air and water drag relative to the ice, Eq. (1)."""
 
     air_drag_coefficient: float = Field(0.015, ge=0, description="C_a (-), Table 1.")
@@ -161,7 +177,7 @@ class DragParameters(_Settings):
     )
 
 
-class ModelParameters(_Settings):
+class ModelParameters(Settings):
     """All physical parameters of the model, one settings object per process."""
 
     ice: IceParameters = Field(default_factory=IceParameters)
@@ -184,6 +200,13 @@ def passive_pressure_coefficient(friction_angle_degrees: float) -> float:
 def buoyant_weight_factor(ice: IceParameters) -> float:
     """gamma_e = (1 - rho_i/rho_w) rho_i g / 2 (N/m^3), the weight factor of Eq. (9)."""
     return (1.0 - ice.ice_density / ice.water_density) * ice.ice_density * ice.gravity / 2.0
+
+
+def plastic_stress_factor(parameters: ModelParameters) -> float:
+    """K_p gamma_e (N/m^3), so that sigma_p = K_p gamma_e h (N/N_max)^j, Eq. (9)."""
+    return passive_pressure_coefficient(
+        parameters.plasticity.friction_angle
+    ) * buoyant_weight_factor(parameters.ice)
 
 
 class KernelConstants(NamedTuple):
@@ -229,8 +252,7 @@ def kernel_constants(parameters: ModelParameters) -> KernelConstants:
         no_tension=p.contact.no_tension,
         rotation=p.contact.rotation,
         plastic=p.plasticity.enabled,
-        plastic_stress_factor=passive_pressure_coefficient(p.plasticity.friction_angle)
-        * buoyant_weight_factor(p.ice),
+        plastic_stress_factor=plastic_stress_factor(p),
         length_mode=CONTACT_LENGTH_MODES[length],
         split_by_strength=split == "strength",
         merge_ratio=ratio,

@@ -8,7 +8,7 @@ state, no ``show``), so they work with any backend, Agg included:
 - :func:`plot_particles`, :func:`plot_walls`, :func:`plot_open_boundaries`,
   :func:`plot_velocity`, :func:`plot_contours` draw on an existing ``Axes``;
 - :func:`snapshot_figure`, :func:`time_series_figure` make a whole figure from an output
-  dataset (``xarray.Dataset`` as written by :class:`floedem.io.netcdf.NetCDFWriter`, or the
+  dataset (``xarray.Dataset`` as written by :class:`floedem.output.netcdf.NetCDFWriter`, or the
   path of such a file);
 - :func:`animate` writes a film of the run (MP4 with ffmpeg, otherwise GIF);
 - :func:`parse_time` reads times such as "4.5d", "12h", "30min", "90s" or "3600".
@@ -42,10 +42,10 @@ from matplotlib.path import Path as MplPath
 from matplotlib.quiver import Quiver
 from matplotlib.ticker import MaxNLocator
 
+from floedem.analysis.gridding import RegularGrid, grid_snapshot
 from floedem.errors import FloedemWarning, InputError
-from floedem.io.grid import RegularGrid, grid_snapshot
+from floedem.units import DAY
 
-DAY = 86400.0
 """Seconds per day."""
 
 KM = 1e-3
@@ -346,7 +346,7 @@ def plot_graticule(ax: Axes, projection: Any, extent: Sequence[float]) -> LineCo
     """Draw lines of constant longitude and latitude over ``extent`` (x0, x1, y0, y1, m) and
     label the axes in degrees where the lines meet the bottom and left edges.
 
-    ``projection`` is a :class:`floedem.projection.MapProjection` (anything with
+    ``projection`` is a :class:`floedem.setup.projection.MapProjection` (anything with
     ``to_lonlat`` and ``to_plane``).
     """
     x0, x1, y0, y1 = (float(v) for v in extent)
@@ -388,7 +388,7 @@ def map_projection_of(ds: xr.Dataset) -> Any:
     wkt = ds["crs"].attrs.get("crs_wkt")
     if not wkt:
         return None
-    from floedem.projection import MapProjection
+    from floedem.setup.projection import MapProjection
 
     try:
         return MapProjection(crs=wkt)
@@ -550,7 +550,7 @@ def plot_contours(
     label: str | None = None,
     mask_empty: bool = True,
 ) -> QuadContourSet | None:
-    """Filled contours of a gridded field (from :func:`floedem.io.grid.grid_snapshot`).
+    """Filled contours of a gridded field (from :func:`floedem.analysis.gridding.grid_snapshot`).
 
     Args:
         ax: the axes (km).
@@ -871,7 +871,7 @@ def snapshot_figure(
             area_fraction, thickness, ice_volume_per_area, u, v, speed).
         velocity: add velocity arrows, one per ``every`` particles, with a key in m/s.
         every: arrow spacing in particles.
-        contours: draw filled contours of the gridded field (see :mod:`floedem.io.grid`)
+        contours: draw filled contours of the gridded field (see :mod:`floedem.analysis.gridding`)
             instead of the particles.
         grid_spacing: cell size (m) of the contour grid; default half the largest particle
             diameter.
@@ -964,6 +964,26 @@ def _frame_indices(count: int, stride: int, max_frames: int | None) -> list[int]
     return frames
 
 
+def _movie_writer(path: Path, fps: float) -> tuple[Path, animation.AbstractMovieWriter]:
+    """The writer for ``path`` (ffmpeg for videos, Pillow for GIFs) and the path it writes:
+    without ffmpeg a video becomes a GIF next to it, with a warning."""
+    if path.suffix.lower() == ".gif":
+        writer: animation.AbstractMovieWriter = animation.PillowWriter(fps=fps)
+    elif animation.writers.is_available("ffmpeg"):
+        writer = animation.FFMpegWriter(fps=fps)
+    else:
+        gif = path.with_suffix(".gif")
+        warnings.warn(
+            f"animate: ffmpeg is not available, so {path.name} cannot be written; writing "
+            f"the GIF {gif} instead",
+            FloedemWarning,
+            stacklevel=3,
+        )
+        path = gif
+        writer = animation.PillowWriter(fps=fps)
+    return path, writer
+
+
 def animate(
     ds: xr.Dataset | str | Path,
     path: str | Path,
@@ -1011,20 +1031,7 @@ def animate(
         grid_spacing=grid_spacing, extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
         kernel_radius=kernel_radius,
     )  # fmt: skip
-    if path.suffix.lower() == ".gif":
-        writer: animation.AbstractMovieWriter = animation.PillowWriter(fps=fps)
-    elif animation.writers.is_available("ffmpeg"):
-        writer = animation.FFMpegWriter(fps=fps)
-    else:
-        gif = path.with_suffix(".gif")
-        warnings.warn(
-            f"animate: ffmpeg is not available, so {path.name} cannot be written; writing "
-            f"the GIF {gif} instead",
-            FloedemWarning,
-            stacklevel=2,
-        )
-        path = gif
-        writer = animation.PillowWriter(fps=fps)
+    path, writer = _movie_writer(path, fps)
     path.parent.mkdir(parents=True, exist_ok=True)
 
     fig = Figure(figsize=_figsize(frame.extent, dpi), dpi=dpi, layout="compressed")

@@ -12,12 +12,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from floedem.config import Config, ConfigError, load_config
-from floedem.io.checkpoint import CheckpointWriter, read_checkpoint, restore
-from floedem.io.gridded import GriddedWriter
-from floedem.io.netcdf import NetCDFWriter
+from floedem.output.checkpoint import CheckpointWriter, read_checkpoint, restore
+from floedem.output.gridded import GriddedWriter
+from floedem.output.netcdf import NetCDFWriter
 from floedem.safety import clear_initial_overlaps
 from floedem.scenarios.common import Scenario
 from floedem.simulation import Simulation, TimeInterval
+from floedem.units import HOUR
 
 
 def build_simulation(
@@ -36,8 +37,13 @@ def build_simulation(
     case = config.build()
     if clear_overlaps and checkpoint is None:
         case.metadata["initial_overlaps_cleared"] = clear_initial_overlaps(case.model).summary()
+    wall = config.time.wall_hours
     sim = Simulation(
-        case.model, dt=case.dt, stop_time=case.stop_time, batch_steps=config.time.batch_steps
+        case.model,
+        dt=case.dt,
+        stop_time=case.stop_time,
+        batch_steps=config.time.batch_steps,
+        wall_time_limit=None if wall is None else wall * HOUR,
     )
     resume_time = None
     if checkpoint is not None:

@@ -21,10 +21,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from floedem.errors import InputError, SimulationError
-from floedem.io.forcing_files import GriddedField
+from floedem.forcing.fields import Field, UniformField, VortexField
+from floedem.forcing.gridded import GriddedField
 from floedem.model import Model
 from floedem.neighbours import point_segment_distance
-from floedem.physics.forcing import Field, UniformField, VortexField
 
 WALL_OVERLAP_TOLERANCE = 0.1
 """Largest initial overlap of a particle with a wall, as a fraction of the particle's radius."""

@@ -8,6 +8,7 @@ evenly, so output lands on round times (day 4.5, not day 4.50002).
 
 from __future__ import annotations
 
+import enum
 import math
 import signal
 import threading
@@ -93,11 +94,97 @@ class IterationInterval:
 
 
 class Writer(Protocol):
-    """Output writer: opened once, written on its schedule, closed at the end (even on error)."""
+    """Output writer: opened once, written on its schedule, closed at the end (even on error).
+
+    A writer that must also write when a run stops before its end (a checkpoint) has a method
+    ``stop(simulation)``; the simulation calls it after the last finished batch of a run that is
+    interrupted or reaches its wall-time limit (:class:`Stopping`).
+    """
 
     def open(self, simulation: Simulation) -> None: ...
     def write(self, simulation: Simulation) -> None: ...
     def close(self, simulation: Simulation) -> None: ...
+
+
+class Stopping(Protocol):
+    """A writer with a ``stop`` method (see :class:`Writer`)."""
+
+    def stop(self, simulation: Simulation) -> None: ...
+
+
+class RunState(enum.Enum):
+    """Where a run stands; :attr:`Simulation.status` adds the details."""
+
+    NOT_STARTED = "not started"
+    RUNNING = "running"
+    FINISHED = "finished"
+    WALL_TIME = "stopped at the wall-time limit"
+    INTERRUPTED = "interrupted"
+    FAILED = "stopped early"
+
+
+class StopCondition(Protocol):
+    """When a run ends. ``reached`` is asked after every batch; ``next_time`` and
+    ``next_iteration`` say where a batch must land so that the run ends exactly there."""
+
+    state: RunState
+
+    def reached(self, simulation: Simulation) -> bool: ...
+    def next_time(self, time: float) -> float: ...
+    def next_iteration(self, iteration: int) -> int | None: ...
+
+
+@dataclass(frozen=True)
+class StopTime:
+    """End at simulated time ``time`` (s); the last batch lands on it."""
+
+    time: float
+    state: RunState = RunState.FINISHED
+
+    def reached(self, simulation: Simulation) -> bool:
+        return simulation.clock.time >= self.time * (1 - LANDING_TOLERANCE) - 1e-12
+
+    def next_time(self, time: float) -> float:
+        return self.time
+
+    def next_iteration(self, iteration: int) -> int | None:
+        return None
+
+
+@dataclass(frozen=True)
+class StopAfterSteps:
+    """End after ``iterations`` steps."""
+
+    iterations: int
+    state: RunState = RunState.FINISHED
+
+    def reached(self, simulation: Simulation) -> bool:
+        return simulation.clock.iteration >= self.iterations
+
+    def next_time(self, time: float) -> float:
+        return math.inf
+
+    def next_iteration(self, iteration: int) -> int | None:
+        return self.iterations
+
+
+@dataclass(frozen=True)
+class WallTimeLimit:
+    """Stop cleanly once the run has used ``seconds`` of wall time (at the end of a batch):
+    writers with a ``stop`` method (checkpoints) write, and ``run`` returns normally with
+    the state :attr:`RunState.WALL_TIME`, so that the run can be resumed."""
+
+    seconds: float
+    state: RunState = RunState.WALL_TIME
+
+    def reached(self, simulation: Simulation) -> bool:
+        return simulation.wall_seconds_this_run() >= self.seconds
+
+    def next_time(self, time: float) -> float:
+        return math.inf
+
+    def next_iteration(self, iteration: int) -> int | None:
+        return None
 
 
 @dataclass
@@ -153,6 +240,10 @@ class Simulation:
         stop_time: simulated time to stop at (s).
         stop_iteration: or a number of steps to stop after.
         batch_steps: longest batch run in compiled code without returning to Python.
+        wall_time_limit: stop cleanly (resumable) after this much wall time (s); None: none.
+
+    Stop conditions (:class:`StopTime`, :class:`StopAfterSteps`, :class:`WallTimeLimit`, or
+    your own with :meth:`add_stop`) are asked after every batch; the first reached ends the run.
 
     Each step follows the order in :mod:`floedem.integrate`. Around the steps, ``run`` does:
 
@@ -175,6 +266,7 @@ class Simulation:
         stop_time: float | None = None,
         stop_iteration: int | None = None,
         batch_steps: int = DEFAULT_BATCH_STEPS,
+        wall_time_limit: float | None = None,
     ) -> None:
         self.model = model
         self.clock = Clock()
@@ -183,8 +275,15 @@ class Simulation:
         self.dt = dt
         if stop_time is not None and not (math.isfinite(stop_time) and stop_time >= 0):
             raise InputError(f"stop_time: {stop_time!r}; must be a finite time >= 0 s")
-        self.stop_time = stop_time
-        self.stop_iteration = stop_iteration
+        self.stops: list[StopCondition] = []
+        if stop_time is not None:
+            self.stops.append(StopTime(stop_time))
+        if stop_iteration is not None:
+            self.stops.append(StopAfterSteps(int(stop_iteration)))
+        if wall_time_limit is not None:
+            if not (math.isfinite(wall_time_limit) and wall_time_limit > 0):
+                raise InputError(f"wall_time_limit: {wall_time_limit!r}; must be > 0 s")
+            self.stops.append(WallTimeLimit(wall_time_limit))
         if int(batch_steps) < 1:
             raise InputError(f"batch_steps: {batch_steps!r}; must be >= 1")
         self.batch_steps = int(batch_steps)
@@ -192,12 +291,30 @@ class Simulation:
         self.callbacks: list[_Attached] = []
         self.statistics = RunStatistics()
         self._interrupted = False
-        self.status = "not started"
-        """"running", "finished", or why the run stopped early (the exception)."""
+        self.state = RunState.NOT_STARTED
+        self.status = RunState.NOT_STARTED.value
+        """The state in words, with why the run stopped early (the exception) or where."""
         self.state_failed = False
         """True once the state check has stopped the run: writers then keep the last good
         snapshot and do not write the broken state."""
         self._limits: RunningLimits | None = None
+        self._run_started = wallclock.perf_counter()
+
+    @property
+    def stop_time(self) -> float | None:
+        """The simulated time the run ends at (s), if a :class:`StopTime` is set."""
+        times = [c.time for c in self.stops if isinstance(c, StopTime)]
+        return min(times) if times else None
+
+    @property
+    def stop_iteration(self) -> int | None:
+        """The step the run ends after, if a :class:`StopAfterSteps` is set."""
+        steps = [c.iterations for c in self.stops if isinstance(c, StopAfterSteps)]
+        return min(steps) if steps else None
+
+    def add_stop(self, condition: StopCondition) -> None:
+        """Attach a stop condition (asked after every batch)."""
+        self.stops.append(condition)
 
     def add_writer(self, writer: Writer, schedule: Schedule) -> None:
         """Attach an output writer called on ``schedule``."""
@@ -243,19 +360,14 @@ class Simulation:
     def _schedules(self) -> list[Schedule]:
         return [s for _, s in self.writers] + [c.schedule for c in self.callbacks]
 
-    def _finished(self) -> bool:
-        if self.stop_iteration is not None and self.clock.iteration >= self.stop_iteration:
-            return True
-        if self.stop_time is not None:
-            return self.clock.time >= self.stop_time * (1 - LANDING_TOLERANCE) - 1e-12
-        return self.stop_iteration is None
+    def _reached_stop(self) -> StopCondition | None:
+        return next((c for c in self.stops if c.reached(self)), None)
 
     def _plan_batch(self, dt: float) -> tuple[int, float, float | None]:
         """Steps, their dt, and the exact time to land on (None if the batch is not cut short)."""
         t = self.clock.time
         targets = [s.next_time(t) for s in self._schedules()]
-        if self.stop_time is not None:
-            targets.append(self.stop_time)
+        targets += [c.next_time(t) for c in self.stops]
         sampling = self.model.sampling_interval
         if sampling is not None:
             targets.append(t + sampling if sampling > 0 else t + dt)
@@ -264,8 +376,9 @@ class Simulation:
             targets.append(record)
         target = min(targets) if targets else math.inf
         iterations = [s.next_iteration(self.clock.iteration) for s in self._schedules()]
-        if self.stop_iteration is not None:
-            iterations.append(self.stop_iteration)
+        iterations += [
+            n for c in self.stops if (n := c.next_iteration(self.clock.iteration)) is not None
+        ]
         max_steps = self.batch_steps
         if iterations:
             max_steps = max(1, min(max_steps, min(iterations) - self.clock.iteration))
@@ -304,6 +417,22 @@ class Simulation:
             self.state_failed = True
             raise
 
+    def wall_seconds_this_run(self) -> float:
+        """Wall time since this call of :meth:`run` began (s); a resumed run starts at 0."""
+        return wallclock.perf_counter() - self._run_started
+
+    def _set_state(self, state: RunState, detail: str = "") -> None:
+        self.state = state
+        plain = state in (RunState.RUNNING, RunState.FINISHED, RunState.NOT_STARTED)
+        self.status = state.value if plain or not detail else f"{state.value}: {detail}"
+        if state is RunState.INTERRUPTED:  # the wording the output has always had
+            self.status = f"interrupted {detail}"
+
+    def _stop_writers(self) -> None:
+        for writer, _ in self.writers:
+            if callable(getattr(writer, "stop", None)):
+                writer.stop(self)
+
     def _on_interrupt(self, signum, frame) -> None:
         if self._interrupted:
             raise KeyboardInterrupt
@@ -317,6 +446,8 @@ class Simulation:
         """Run to the stop condition; returns the run's statistics."""
         if self.stop_time is None and self.stop_iteration is None:
             raise InputError("run: set stop_time or stop_iteration before running")
+        if self.state is RunState.RUNNING:
+            raise InputError("run: this simulation is already running")
         self._interrupted = False
         previous = None
         if handle_interrupt and threading.current_thread() is threading.main_thread():
@@ -337,13 +468,15 @@ class Simulation:
             self._limits = running_limits(self.model)
         self._check_state()  # a state changed by hand since the last batch
         start = wallclock.perf_counter() - self.statistics.wall_seconds
+        self._run_started = wallclock.perf_counter()
         for writer, _ in self.writers:
             writer.open(self)
-        self.status = "running"
+        self._set_state(RunState.RUNNING)
+        stop = None
         try:
             if self.clock.iteration == 0:
                 self._notify(first=True)
-            while not self._finished():
+            while (stop := self._reached_stop()) is None:
                 dt, bound = self._time_step_choice()
                 nsteps, step_dt, landing = self._plan_batch(dt)
                 rebuilds = self.model.contacts.rebuilds
@@ -369,16 +502,16 @@ class Simulation:
                 if progress is not None:
                     progress(self)
                 if self._interrupted:
-                    for writer, _ in self.writers:
-                        if hasattr(writer, "interrupt"):
-                            writer.interrupt(self)
+                    self._stop_writers()
                     raise KeyboardInterrupt
-            self.status = "finished"
+            if stop.state is not RunState.FINISHED:
+                self._stop_writers()
+            self._set_state(stop.state, f"at t = {self.clock.time:.6g} s")
         except KeyboardInterrupt:
-            self.status = f"interrupted at t = {self.clock.time:.6g} s"
+            self._set_state(RunState.INTERRUPTED, f"at t = {self.clock.time:.6g} s")
             raise
         except BaseException as exc:
-            self.status = f"stopped early: {type(exc).__name__}: {exc}"
+            self._set_state(RunState.FAILED, f"{type(exc).__name__}: {exc}")
             raise
         finally:
             self.statistics.wall_seconds = wallclock.perf_counter() - start

@@ -15,10 +15,10 @@ from click.testing import CliRunner
 from matplotlib import animation
 
 from floedem import FloedemWarning, Model, OpenBoundary, ParticleState, UniformField, Walls
-from floedem.commands.figures import _floedem_warnings, animate, format_time, info, plot
-from floedem.io.netcdf import NetCDFWriter
+from floedem.cli.figures import _floedem_warnings, animate, format_time, info, plot
+from floedem.output.netcdf import NetCDFWriter
 from floedem.plotting import parse_time
-from floedem.scenarios.common import lattice_positions
+from floedem.setup.initial_ice import lattice_positions
 from floedem.simulation import Simulation, TimeInterval
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

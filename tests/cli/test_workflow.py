@@ -300,3 +300,24 @@ def test_unreadable_inputs_are_clear_errors(tmp_path) -> None:
     np.save(np_file, np.zeros(3))
     r = invoke("resume", str(np_file))
     assert r.exit_code == 2 and "not a floedem checkpoint" in r.output
+
+
+def test_wall_time_limit_stops_and_resumes_exactly(tmp_path) -> None:
+    """time.wall_hours: the run stops cleanly (exit 4) with its checkpoint; resumed with a
+    larger limit it ends as the uninterrupted run does."""
+    full = tiny(tmp_path, "whole", days=0.1)
+    assert invoke("run", full, "--quiet").exit_code == 0
+    part = tiny(tmp_path, "parts", days=0.1)
+    r = invoke("run", part, "--quiet", "--set", "time.wall_hours=1e-9")
+    assert r.exit_code == 4, r.output
+    assert "wall-time limit" in r.output and "floedem resume" in r.output
+    with xr.open_dataset(tmp_path / "parts.nc") as ds:
+        assert ds.attrs["run_status"].startswith("stopped at the wall-time limit")
+    ck = str(tmp_path / "parts.checkpoint.npz")
+    r = invoke("resume", ck, "--quiet", "--wall-hours", "100")
+    assert r.exit_code == 0, r.output
+    with xr.open_dataset(tmp_path / "whole.nc") as a, xr.open_dataset(tmp_path / "parts.nc") as b:
+        assert b.attrs["run_status"] == "finished"
+        assert np.array_equal(a.time.values, b.time.values)
+        for name in FIELDS:
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name

@@ -7,8 +7,8 @@ import shapely
 from shapely.geometry import Polygon, box
 
 from floedem import Model, UniformField
-from floedem.geography import Coastline
-from floedem.initial_ice import ice_in_polygon
+from floedem.setup.geography import Coastline
+from floedem.setup.initial_ice import ice_in_polygon
 
 D = 500.0
 BOX = (0.0, 0.0, 16e3, 12e3)

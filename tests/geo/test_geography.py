@@ -12,8 +12,8 @@ import shapefile
 from shapely.geometry import Point, Polygon
 
 from floedem.errors import InputError
-from floedem.geography import Coastline, default_tolerance
-from floedem.projection import MapProjection
+from floedem.setup.geography import Coastline, default_tolerance
+from floedem.setup.projection import MapProjection
 
 PROJECTION = MapProjection(lon_0=120.0, lat_0=39.0)
 ISLAND = [(119.9, 38.9), (120.1, 38.9), (120.1, 39.1), (119.9, 39.1)]  # lon, lat

@@ -9,10 +9,10 @@ import xarray as xr
 from shapely.geometry import Point, Polygon, box
 
 from floedem.errors import InputError
-from floedem.geography import Coastline
-from floedem.initial_ice import ice_from_field, ice_in_polygon
 from floedem.neighbours import wall_features_by_direct_search
-from floedem.projection import MapProjection
+from floedem.setup.geography import Coastline
+from floedem.setup.initial_ice import ice_from_field, ice_in_polygon
+from floedem.setup.projection import MapProjection
 
 D = 1000.0
 RHO = 917.0

@@ -11,12 +11,12 @@ import xarray as xr
 from click.testing import CliRunner
 
 from floedem import Model, ParticleState, UniformField, Walls
-from floedem.commands.figures import plot
-from floedem.io.gridded import GriddedWriter
-from floedem.io.netcdf import NetCDFWriter
+from floedem.cli.figures import plot
+from floedem.output.gridded import GriddedWriter
+from floedem.output.netcdf import NetCDFWriter
 from floedem.plotting import map_projection_of, snapshot_figure
-from floedem.projection import MapProjection
-from floedem.scenarios.common import lattice_positions
+from floedem.setup.initial_ice import lattice_positions
+from floedem.setup.projection import MapProjection
 from floedem.simulation import Simulation, TimeInterval
 
 PROJECTION = MapProjection(lon_0=121.0, lat_0=39.5)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from floedem import Model, ModelParameters, ParticleState
-from floedem.scenarios.common import lattice_positions
+from floedem.setup.initial_ice import lattice_positions
 
 
 def test_momentum_conserved_to_round_off(rng: np.random.Generator) -> None:

@@ -9,14 +9,14 @@ import pytest
 import xarray as xr
 
 from floedem import Model, ParticleState
-from floedem.io.forcing_files import GriddedField, SeaSurfaceHeightTilt
-from floedem.physics.forcing import EARTH_ROTATION_RATE, SurfaceTilt
-from floedem.projection import MapProjection
+from floedem.forcing.fields import EARTH_ROTATION_RATE, SurfaceTilt
+from floedem.forcing.gridded import GriddedField, SeaSurfaceHeightTilt
+from floedem.setup.projection import MapProjection
 from floedem.simulation import Simulation
+from floedem.units import HOUR
 
 from ..conftest import parameters
 
-HOUR = 3600.0
 START = np.datetime64("2021-01-15T00:00", "ns")
 PROJECTION = MapProjection(lon_0=120.0, lat_0=39.0)
 C_W = 0.0045

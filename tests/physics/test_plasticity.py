@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from floedem import FunctionField, Model, ParticleState, Walls
-from floedem.diagnostics import pair_forces
+from floedem.analysis.diagnostics import pair_forces
 from floedem.parameters import PlasticityParameters
 from floedem.simulation import IterationInterval, Simulation
 

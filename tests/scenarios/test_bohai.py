@@ -9,9 +9,9 @@ from click.testing import CliRunner
 
 from floedem.cli import main
 from floedem.config import ConfigError, load_config
-from floedem.geography import Coastline
-from floedem.projection import MapProjection
 from floedem.scenarios.bohai import BohaiDomain, example_file
+from floedem.setup.geography import Coastline
+from floedem.setup.projection import MapProjection
 
 SHORT_DAYS = 0.02
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from floedem.analysis.jam_theory import jam_thickness, measure_jam
 from floedem.parameters import PlasticityParameters
-from floedem.scenarios.jam import jam, jam_parameters, jam_thickness, measure_jam
+from floedem.scenarios.jam import jam, jam_parameters
 from floedem.simulation import Simulation
 
 WIDTH = 6.0e3

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from floedem.scenarios.jam import equilibrium_thickness, jam, jam_thickness, measure_jam
+from floedem.analysis.jam_theory import equilibrium_thickness, jam_thickness, measure_jam
+from floedem.scenarios.jam import jam
 from floedem.scenarios.vortex import vortex
 from floedem.simulation import Simulation
 

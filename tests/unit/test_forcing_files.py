@@ -10,15 +10,15 @@ from pydantic import ValidationError
 
 from floedem import Model, ParticleState, Walls
 from floedem.errors import InputError
-from floedem.forcing_settings import CurrentFileSettings, ForcingStart, WindFileSettings
-from floedem.io.forcing_files import GriddedField, SeaSurfaceHeightTilt
-from floedem.projection import MapProjection
-from floedem.scenarios.common import lattice_positions
+from floedem.forcing.gridded import GriddedField, SeaSurfaceHeightTilt
+from floedem.forcing.settings import CurrentFileSettings, ForcingStart, WindFileSettings
+from floedem.setup.initial_ice import lattice_positions
+from floedem.setup.projection import MapProjection
 from floedem.simulation import Simulation
+from floedem.units import HOUR
 
 from ..conftest import parameters
 
-HOUR = 3600.0
 TIMES = np.datetime64("2021-01-15T00:00", "ns") + np.arange(3) * np.timedelta64(1, "h")
 PROJECTION = MapProjection(lon_0=120.0, lat_0=39.0)
 LON = np.arange(118.0, 122.01, 0.5)

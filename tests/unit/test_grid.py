@@ -10,7 +10,7 @@ import pytest
 import xarray as xr
 
 from floedem import InputError, ParticleState
-from floedem.io.grid import (
+from floedem.analysis.gridding import (
     SAMPLE_POINTS,
     RegularGrid,
     concentration_and_thickness,
@@ -20,7 +20,7 @@ from floedem.io.grid import (
     ice_volume_per_area,
     velocity_field,
 )
-from floedem.scenarios.common import lattice_positions
+from floedem.setup.initial_ice import lattice_positions
 
 D = 1000.0
 

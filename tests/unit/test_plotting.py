@@ -24,8 +24,8 @@ from floedem import (
     UniformField,
     Walls,
 )
-from floedem.io.grid import RegularGrid, grid_snapshot
-from floedem.io.netcdf import NetCDFWriter
+from floedem.analysis.gridding import RegularGrid, grid_snapshot
+from floedem.output.netcdf import NetCDFWriter
 from floedem.plotting import (
     animate,
     parse_time,
@@ -36,7 +36,7 @@ from floedem.plotting import (
     snapshot_figure,
     time_series_figure,
 )
-from floedem.scenarios.common import lattice_positions
+from floedem.setup.initial_ice import lattice_positions
 from floedem.simulation import Simulation, TimeInterval
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

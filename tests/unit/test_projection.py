@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from floedem.errors import InputError
-from floedem.physics.forcing import EARTH_ROTATION_RATE
-from floedem.projection import MapProjection
+from floedem.forcing.fields import EARTH_ROTATION_RATE
+from floedem.setup.projection import MapProjection
 
 BOHAI = MapProjection(lon_0=121.0, lat_0=40.0)
 

@@ -8,9 +8,9 @@ import xarray as xr
 from click.testing import CliRunner
 
 from floedem import InputError, Model, ParticleState, SimulationError, UniformField, Walls
-from floedem.cli import EXIT_INPUT, main
+from floedem.cli.main import EXIT_INPUT, main
 from floedem.config import load_config
-from floedem.io.netcdf import NetCDFWriter
+from floedem.output.netcdf import NetCDFWriter
 from floedem.safety import (
     MIN_SPEED_LIMIT,
     PAIR_OVERLAP_TOLERANCE,
@@ -21,7 +21,7 @@ from floedem.safety import (
     speed_limit,
     wall_overlaps,
 )
-from floedem.scenarios.common import lattice_positions
+from floedem.setup.initial_ice import lattice_positions
 from floedem.simulation import Simulation, TimeInterval
 
 from ..conftest import parameters

@@ -18,8 +18,8 @@ from floedem import (
     UniformField,
     Walls,
 )
-from floedem.io.netcdf import NetCDFWriter
-from floedem.scenarios.common import lattice_positions
+from floedem.output.netcdf import NetCDFWriter
+from floedem.setup.initial_ice import lattice_positions
 from floedem.simulation import IterationInterval, Simulation, TimeInterval
 
 
@@ -145,3 +145,50 @@ def test_file_records_why_a_run_stopped(tmp_path) -> None:
     ok.run()
     with xr.open_dataset(tmp_path / "b.nc") as ds:
         assert ds.attrs["run_status"] == "finished"
+
+
+def test_wall_time_limit_stops_cleanly_with_a_checkpoint(tmp_path) -> None:
+    """The wall-time limit ends the run at the end of a batch, without an exception: the
+    state says so, the output file is complete and readable, and the checkpoint holds the last
+    step, so the run can be resumed."""
+    from floedem.output.checkpoint import CheckpointWriter, read_checkpoint
+    from floedem.simulation import RunState
+
+    model = drifting_model()
+    sim = Simulation(model, stop_time=1e9, batch_steps=5, wall_time_limit=1e-9)
+    sim.add_writer(NetCDFWriter(tmp_path / "out.nc"), TimeInterval(1e8))
+    sim.add_writer(CheckpointWriter(tmp_path / "ck.npz"), TimeInterval(1e8))
+    sim.run()
+    assert sim.state is RunState.WALL_TIME
+    assert 0 < sim.clock.iteration <= 5  # one batch
+    assert sim.clock.time < 1e9
+    data = read_checkpoint(tmp_path / "ck.npz")
+    assert int(data["clock_iteration"]) == sim.clock.iteration
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        assert ds.attrs["run_status"].startswith("stopped at the wall-time limit")
+        assert float(ds.time[-1]) == pytest.approx(sim.clock.time)
+
+
+def test_a_stop_condition_of_ones_own() -> None:
+    """add_stop: a condition on the state ends the run after the batch where it holds."""
+    from floedem.simulation import RunState
+
+    class PastX:
+        state = RunState.FINISHED
+
+        def reached(self, simulation) -> bool:
+            return simulation.model.state.position[:, 0].min() > 600.0
+
+        def next_time(self, time: float) -> float:
+            return float("inf")
+
+        def next_iteration(self, iteration: int) -> int | None:
+            return None
+
+    model = drifting_model()
+    sim = Simulation(model, stop_time=1e7, batch_steps=10)
+    sim.add_stop(PastX())
+    sim.run()
+    assert sim.state is RunState.FINISHED
+    assert model.state.position[:, 0].min() > 600.0
+    assert sim.clock.time < 1e7

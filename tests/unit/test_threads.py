@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from floedem import Model, ModelParameters, ParticleState, PlasticityParameters, UniformField, Walls
-from floedem.scenarios.common import lattice_positions
+from floedem.setup.initial_ice import lattice_positions
 
 
 def _run(threads: int, plastic: bool) -> Model:

@@ -1,21 +1,21 @@
-"""Ready-made cases: each builds a Model and says how long to run it."""
+"""Ready-made cases: each builds a Model and says how long to run it.
 
-from collections.abc import Callable
+Each scenario's file declares a :class:`ScenarioSpec` (its settings, defaults, presets and
+checks); this registry is all that the configuration and the command line know of them. A new
+scenario is a new file here and one entry below.
+"""
 
+from floedem.scenarios.bohai import SPEC as BOHAI
 from floedem.scenarios.bohai import bohai
+from floedem.scenarios.channel import SPEC as CHANNEL
 from floedem.scenarios.channel import channel
-from floedem.scenarios.common import Scenario
+from floedem.scenarios.common import Scenario, ScenarioSpec
+from floedem.scenarios.jam import SPEC as JAM
 from floedem.scenarios.jam import jam
+from floedem.scenarios.vortex import SPEC as VORTEX
 from floedem.scenarios.vortex import vortex
 
-SCENARIOS: dict[str, tuple[Callable[..., Scenario], str]] = {
-    "channel": (channel, "Ice down a narrowing channel against a boom (paper Sec. 3.1, Table 1)"),
-    "vortex": (vortex, "Ice in Flato's vortex wind field, 500 km box (paper Sec. 3.2)"),
-    "jam": (jam, "Loose ice driven against a boom in a straight channel (jam theory check)"),
-    "bohai-example": (
-        bohai,
-        "A Liaodong Bay-like sea: coastline, ice, wind, tide and SSH from shipped files",
-    ),
-}
+SCENARIOS: dict[str, ScenarioSpec] = {spec.name: spec for spec in (CHANNEL, VORTEX, JAM, BOHAI)}
+"""The scenarios by name, in the order ``floedem scenarios`` lists them."""
 
-__all__ = ["SCENARIOS", "Scenario", "bohai", "channel", "jam", "vortex"]
+__all__ = ["SCENARIOS", "Scenario", "ScenarioSpec", "bohai", "channel", "jam", "vortex"]

@@ -23,13 +23,15 @@ from pydantic import Field, model_validator
 from shapely.geometry import Polygon
 
 from floedem.errors import InputError
-from floedem.forcing_settings import DEFAULT_LAND_FILL, CurrentFileSettings, WindFileSettings
-from floedem.geography import Coastline, default_tolerance
-from floedem.initial_ice import ICE_EDGE_CONCENTRATION, ice_from_field, ice_in_polygon
+from floedem.forcing.settings import DEFAULT_LAND_FILL, CurrentFileSettings, WindFileSettings
 from floedem.model import Model
-from floedem.parameters import ModelParameters
-from floedem.projection import MapProjection
-from floedem.scenarios.common import DAY, Scenario, Settings
+from floedem.parameters import ModelParameters, Settings
+from floedem.scenarios.common import Scenario, ScenarioSpec
+from floedem.setup.geography import Coastline, default_tolerance
+from floedem.setup.initial_ice import ICE_EDGE_CONCENTRATION, ice_from_field, ice_in_polygon
+from floedem.setup.projection import MapProjection
+from floedem.state import ParticleState
+from floedem.units import DAY
 
 DATA = files("floedem.scenarios") / "data" / "bohai"
 """The example's shipped input files."""
@@ -172,6 +174,45 @@ def lonlat_box(projection: MapProjection, bounds: tuple[float, ...]) -> Polygon:
     return Polygon(np.column_stack([x, y]))
 
 
+def _initial_ice(
+    domain: BohaiDomain,
+    parameters: ModelParameters,
+    projection: MapProjection,
+    coast: Coastline,
+    walls,
+    sea,
+) -> ParticleState:
+    """The initial ice: a polygon of the domain's ice (lon, lat) or the ice of a gridded file,
+    within the sea."""
+    if domain.ice_polygon is not None:
+        lon, lat = np.asarray(domain.ice_polygon, dtype=float).T
+        x, y = projection.to_plane(lon, lat)
+        return ice_in_polygon(
+            Polygon(np.column_stack([x, y])).intersection(sea),
+            domain.diameter,
+            domain.ice_concentration,
+            domain.ice_thickness,
+            coastline=coast,
+            walls=walls,
+            lattice=domain.lattice,
+            ice_density=parameters.ice.ice_density,
+        )
+    return ice_from_field(
+        domain.ice_file,
+        domain.diameter,
+        area=sea,
+        projection=projection,
+        coastline=coast,
+        walls=walls,
+        concentration_name=domain.concentration_name,
+        thickness_name=domain.thickness_name,
+        threshold=domain.concentration_threshold,
+        lattice=domain.lattice,
+        ice_density=parameters.ice.ice_density,
+        land_fill=domain.land_fill,
+    )
+
+
 def bohai(
     days: float = 3.0,
     output_interval: float = 3.0 * 3600.0,
@@ -200,34 +241,7 @@ def bohai(
     walls = coast.walls()
     region = lonlat_box(projection, domain.region or lonlat_bounds(coast, projection))
     sea = coast.sea_polygon(region)
-    if domain.ice_polygon is not None:
-        lon, lat = np.asarray(domain.ice_polygon, dtype=float).T
-        x, y = projection.to_plane(lon, lat)
-        state = ice_in_polygon(
-            Polygon(np.column_stack([x, y])).intersection(sea),
-            domain.diameter,
-            domain.ice_concentration,
-            domain.ice_thickness,
-            coastline=coast,
-            walls=walls,
-            lattice=domain.lattice,
-            ice_density=parameters.ice.ice_density,
-        )
-    else:
-        state = ice_from_field(
-            domain.ice_file,
-            domain.diameter,
-            area=sea,
-            projection=projection,
-            coastline=coast,
-            walls=walls,
-            concentration_name=domain.concentration_name,
-            thickness_name=domain.thickness_name,
-            threshold=domain.concentration_threshold,
-            lattice=domain.lattice,
-            ice_density=parameters.ice.ice_density,
-            land_fill=domain.land_fill,
-        )
+    state = _initial_ice(domain, parameters, projection, coast, walls, sea)
     start = forcing.start
     wind = forcing.wind_file.field(projection, origin=start)
     current = tilt = None
@@ -255,3 +269,15 @@ def bohai(
         dt=dt,
         metadata={"scenario": "bohai-example", "start": start},
     )
+
+
+SPEC = ScenarioSpec(
+    name="bohai-example",
+    description="A Liaodong Bay-like sea: coastline, ice, wind, tide and SSH from shipped files",
+    builder=bohai,
+    domain=BohaiDomain,
+    forcing=BohaiForcing,
+    days=3.0,
+    interval_hours=3.0,
+    from_paper=False,
+)

@@ -21,16 +21,17 @@ from pydantic import Field
 
 from floedem.boundaries import OpenBoundary, Walls
 from floedem.errors import InputError
+from floedem.forcing.fields import UniformField
 from floedem.parameters import DragParameters, ModelParameters
-from floedem.physics.forcing import UniformField
 from floedem.scenarios.common import (
-    DAY,
     CommonForcing,
     IceCover,
     Scenario,
+    ScenarioSpec,
     build_model,
     split_settings,
 )
+from floedem.units import DAY
 
 PAPER_TIME_STEP = 1.83
 """The paper's time step for the channel case (s), Table 1."""
@@ -247,3 +248,22 @@ def channel(
             ),
         },
     )
+
+
+def _preset_domain(preset: str | None) -> dict:
+    spec = CHANNEL_PRESETS[preset or "table1"]
+    return {"bell_mouth_length": spec["bell_mouth_length"], "narrow_length": spec["narrow_length"]}
+
+
+SPEC = ScenarioSpec(
+    name="channel",
+    description="Ice down a narrowing channel against a boom (paper Sec. 3.1, Table 1)",
+    builder=channel,
+    domain=ChannelDomain,
+    forcing=ChannelForcing,
+    days=11.9,
+    interval_hours=2.4,
+    presets=tuple(CHANNEL_PRESETS),
+    parameters=lambda preset: preset_parameters(preset or "table1"),
+    domain_defaults=_preset_domain,
+)

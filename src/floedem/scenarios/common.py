@@ -7,20 +7,21 @@ they are the ``[domain]`` and ``[forcing]`` sections of a configuration file.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from floedem.boundaries import Walls
 from floedem.errors import InputError
-from floedem.initial_ice import lattice_positions
+from floedem.forcing.fields import SurfaceTilt, coriolis_parameter
 from floedem.model import Model
-from floedem.physics.forcing import SurfaceTilt, coriolis_parameter
+from floedem.parameters import ModelParameters, Settings
+from floedem.setup.initial_ice import lattice_positions
 from floedem.state import ParticleState
 
-DAY = 86400.0
 """Seconds per day."""
 
 
@@ -36,12 +37,54 @@ class Scenario:
     metadata: dict = field(default_factory=dict)
 
 
-class Settings(BaseModel):
-    """Base of the scenario settings: unknown keys are errors, values are validated."""
+def _table1(preset: str | None) -> ModelParameters:
+    return ModelParameters()
 
-    model_config = ConfigDict(
-        extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False
-    )
+
+def _no_domain_defaults(preset: str | None) -> dict:
+    return {}
+
+
+def _no_checks(forcing: Settings, parameters: ModelParameters) -> list[str]:
+    return []
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """What the configuration and the command line know of a scenario, declared in its file.
+
+    ``builder(days=..., output_interval=..., dt=..., search=..., skin=..., parameters=...,
+    domain=..., forcing=..., [preset=...])`` returns the :class:`Scenario`; ``domain`` and
+    ``forcing`` are its ``[domain]`` and ``[forcing]`` settings models. ``presets`` names the
+    presets, the first the default (none: the scenario has none); ``parameters(preset)`` and
+    ``domain_defaults(preset)`` give their physical parameters and domain values.
+    ``from_paper``: whether the paper gives a time step for it (``time_step = "paper"``).
+    ``check(forcing, parameters)`` returns problems of a combination, one line each.
+    """
+
+    name: str
+    description: str
+    builder: Callable[..., Scenario]
+    domain: type[Settings]
+    forcing: type[Settings]
+    days: float
+    interval_hours: float
+    presets: tuple[str, ...] = ()
+    from_paper: bool = True
+    parameters: Callable[[str | None], ModelParameters] = _table1
+    domain_defaults: Callable[[str | None], dict] = _no_domain_defaults
+    check: Callable[[Settings, ModelParameters], list[str]] = _no_checks
+
+    def preset_or_default(self, preset: str | None) -> str | None:
+        """The preset to use, or raise InputError naming the allowed ones."""
+        if not self.presets:
+            if preset is not None:
+                raise InputError(f"run.preset: {preset!r} — the {self.name} case has no presets")
+            return None
+        preset = preset or self.presets[0]
+        if preset not in self.presets:
+            raise InputError(f"run.preset: {preset!r} — allowed: {', '.join(self.presets)}")
+        return preset
 
 
 class WallSpec(Settings):

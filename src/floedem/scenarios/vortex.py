@@ -13,16 +13,17 @@ from pydantic import Field
 
 from floedem.boundaries import Walls
 from floedem.errors import InputError
+from floedem.forcing.fields import UniformField, VortexField
 from floedem.parameters import ModelParameters
-from floedem.physics.forcing import UniformField, VortexField
 from floedem.scenarios.common import (
-    DAY,
     CommonForcing,
     IceCover,
     Scenario,
+    ScenarioSpec,
     build_model,
     split_settings,
 )
+from floedem.units import DAY
 
 PAPER_TIME_STEP = 6.0
 """The paper's time step for the vortex case (s)."""
@@ -94,3 +95,14 @@ def vortex(
         dt=PAPER_TIME_STEP if dt == "paper" else dt,
         metadata={"scenario": "vortex"},
     )
+
+
+SPEC = ScenarioSpec(
+    name="vortex",
+    description="Ice in Flato's vortex wind field, 500 km box (paper Sec. 3.2)",
+    builder=vortex,
+    domain=VortexDomain,
+    forcing=VortexForcing,
+    days=5.0,
+    interval_hours=6.0,
+)

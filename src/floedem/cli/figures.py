@@ -1,7 +1,7 @@
 """``floedem plot``, ``floedem animate`` and ``floedem info``: figures and summaries of output.
 
 Each command reads a NetCDF file written by ``floedem run`` (or by
-:class:`floedem.io.netcdf.NetCDFWriter`). Mistakes (a missing or unreadable file, a file that
+:class:`floedem.output.netcdf.NetCDFWriter`). Mistakes (a missing or unreadable file, a file that
 is not floedem output, an unknown field, a bad time or extent) end with one message and exit
 status 2, never a traceback.
 
@@ -19,37 +19,22 @@ import sys
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import click
 import numpy as np
 
+from floedem.analysis.summary import format_time, output_times, summary
 from floedem.errors import FloedemError, FloedemWarning
+from floedem.output.schema import GRID_FIELDS, PARTICLE_NAMES
+from floedem.units import DAY
 
 if TYPE_CHECKING:
     import xarray as xr
 
-DAY = 86400.0
-"""Seconds per day."""
-
-PARTICLE_VARIABLES = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
-"""The (time, particle) variables every floedem output file has."""
-
-GRID_FIELDS = (
-    "area_fraction",
-    "concentration",
-    "ice_volume_per_area",
-    "speed",
-    "thickness",
-    "u",
-    "v",
-)
-"""Fields that ``--contours`` can draw (see :mod:`floedem.io.grid`)."""
 
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv")
 """Film files written with ffmpeg; ``.gif`` is always possible."""
-
-_TIME_UNITS = (("d", DAY), ("h", 3600.0), ("min", 60.0), ("s", 1.0))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -69,18 +54,6 @@ def _strip_name(message: str, name: str) -> str:
     """``message`` without a leading ``"name: "`` (floedem's messages start with the field)."""
     prefix = f"{name}: "
     return message[len(prefix) :] if message.startswith(prefix) else message
-
-
-def format_time(seconds: float) -> str:
-    """A time as "4.5d", "12h", "30min" or "90s": 6 digits in the largest unit it is 1 of.
-
-    The result is accepted by :func:`floedem.plotting.parse_time`, so a file name made with it
-    names a time that ``--time`` accepts back.
-    """
-    for unit, factor in _TIME_UNITS:
-        if seconds >= factor:
-            return f"{seconds / factor:.6g}{unit}"
-    return f"{seconds:.6g}s"
 
 
 @contextlib.contextmanager
@@ -139,14 +112,14 @@ def _open_output(path: Path) -> Iterator[xr.Dataset]:
 
 
 def _check_output(ds: xr.Dataset, path: Path) -> None:
-    missing = [name for name in PARTICLE_VARIABLES if name not in ds.variables]
+    missing = [name for name in PARTICLE_NAMES if name not in ds.variables]
     if "time" not in ds.dims or "particle" not in ds.dims or missing:
         lacks = ", ".join(missing) if missing else "the dimensions time and particle"
         _fail(
             f"{path}: not floedem output (it lacks {lacks}); expected a file written by "
-            f"'floedem run' with particle variables {', '.join(PARTICLE_VARIABLES)}"
+            f"'floedem run' with particle variables {', '.join(PARTICLE_NAMES)}"
         )
-    for name in PARTICLE_VARIABLES:
+    for name in PARTICLE_NAMES:
         if ds[name].dims != ("time", "particle"):
             _fail(
                 f"{path}: not floedem output ({name} has dimensions {ds[name].dims}; expected "
@@ -154,10 +127,6 @@ def _check_output(ds: xr.Dataset, path: Path) -> None:
             )
     if ds.sizes["time"] == 0:
         _fail(f"{path}: no output times in the file yet")
-
-
-def _times(ds: xr.Dataset) -> np.ndarray:
-    return np.asarray(ds["time"].values, dtype=np.float64)
 
 
 def _time_callback(ctx: click.Context, param: click.Parameter, value: str | None) -> float | None:
@@ -296,7 +265,8 @@ def _map_options(dpi: int):
             click.option(
                 "--contours",
                 is_flag=True,
-                help="Filled contours of the field gridded as in the paper (floedem.io.grid) "
+                help="Filled contours of the field gridded as in the paper "
+                "(floedem.analysis.gridding) "
                 "instead of the particles.",
             ),
             click.option(
@@ -422,7 +392,7 @@ def plot(
     if out is not None:
         _check_figure_suffix(out)
     with _open_output(output) as ds, _floedem_warnings():
-        times = _times(ds)
+        times = output_times(ds)
         try:
             if series:
                 out = out or output.with_name(f"{output.stem}_series.png")
@@ -558,115 +528,6 @@ def animate(
 
 # ---------------------------------------------------------------------------------------------
 # floedem info
-
-
-def _finite(a: np.ndarray) -> np.ndarray:
-    a = np.asarray(a, dtype=np.float64)
-    return a[np.isfinite(a)]
-
-
-def _attr_number(attrs: dict[str, Any], name: str) -> float | None:
-    try:
-        value = float(attrs[name])
-    except (KeyError, TypeError, ValueError):
-        return None
-    return value if math.isfinite(value) else None
-
-
-def summary(ds: xr.Dataset, path: Path | str | None = None) -> list[tuple[str, str]]:
-    """The lines of ``floedem info`` as (label, text) pairs."""
-    attrs = dict(ds.attrs)
-    rows: list[tuple[str, str]] = []
-    if path is not None:
-        rows.append(("file", str(path)))
-    for key in ("title", "scenario", "preset", "preset_description"):
-        if key in attrs:
-            rows.append((key.replace("_", " "), str(attrs[key])))
-    rows.append(("floedem version", str(attrs.get("floedem_version", "unknown"))))
-    rows.append(("run status", str(attrs.get("run_status", "unknown"))))
-    if "command" in attrs:
-        rows.append(("command", str(attrs["command"])))
-
-    times = _times(ds)
-    n = int(ds.sizes["particle"])
-    inside = np.isfinite(np.asarray(ds["x"].values, dtype=np.float64)).sum(axis=1)
-    last_in = int(inside[-1])
-    if last_in == n:
-        rows.append(("particles", f"{n:,} (all still in the model at the last output)"))
-    else:
-        rows.append(
-            ("particles", f"{n:,} ({last_in:,} still in the model at the last output, "
-                          f"{n - last_in:,} have left)")
-        )  # fmt: skip
-
-    text = f"{times.size:,}, t = {times[0] / DAY:.4g} to {times[-1] / DAY:.4g} d"
-    if times.size > 1:
-        text += f" ({format_time(times[0])} to {format_time(times[-1])})"
-    if times.size > 2:
-        gaps = np.diff(times[:-1])  # the last output may be the end of the run, off schedule
-        if gaps.size and gaps[0] > 0 and np.allclose(gaps, gaps[0], rtol=1e-6):
-            text += f", every {format_time(float(gaps[0]))}"
-    elif times.size == 2:
-        text += f", {format_time(float(times[1] - times[0]))} apart"
-    rows.append(("output times", text))
-
-    steps = _attr_number(attrs, "number_of_steps")
-    if steps is None and "step" in ds:
-        steps = float(ds["step"].values[-1])
-    rows.append(("steps", "unknown" if steps is None else f"{int(steps):,}"))
-
-    dt_min, dt_max = _attr_number(attrs, "time_step_min"), _attr_number(attrs, "time_step_max")
-    dt = _attr_number(attrs, "time_step")
-    if dt_min is not None and dt_max is not None:
-        text = f"{dt_min:.4g} s" if dt_min == dt_max else f"{dt_min:.4g} to {dt_max:.4g} s"
-    elif dt is not None:
-        text = f"{dt:.4g} s (last)"
-    else:
-        text = "unknown"
-    if "time_step_setting" in attrs:
-        text += f"; {attrs['time_step_setting']}"
-    rows.append(("time step", text))
-
-    wall = _attr_number(attrs, "wall_seconds")
-    if wall is not None:
-        text = f"{wall:,.1f} s"
-        if "step" in ds and times.size > 1:
-            taken = np.diff(np.asarray(ds["step"].values, dtype=np.float64))
-            particle_steps = float(np.sum(taken * inside[1:]))
-        else:
-            particle_steps = (steps or 0.0) * n
-        if wall > 0 and particle_steps > 0:
-            text += f", about {1e9 * wall / particle_steps:,.1f} ns per particle-step"
-        rows.append(("wall time", text))
-
-    mass = np.asarray(ds["mass"].values, dtype=np.float64)
-    in_model = np.where(np.isfinite(mass), mass, 0.0).sum(axis=1)
-    left = np.zeros_like(in_model)
-    if "mass_left" in ds and ds["mass_left"].dims == ("time",):
-        left = np.nan_to_num(np.asarray(ds["mass_left"].values, dtype=np.float64))
-    total = in_model + left
-    if total[0] > 0:
-        change = float(np.max(np.abs(total / total[0] - 1.0)))
-        text = f"{total[0]:.4g} kg at the start; largest relative change {change:.2e}"
-        if left[-1] > 0:
-            text += f"; {100 * left[-1] / total[0]:.3g}% has left through open boundaries"
-        rows.append(("total mass", text))
-
-    rows.append(("at the last output", f"t = {times[-1] / DAY:.4g} d ({format_time(times[-1])})"))
-    h = _finite(ds["thickness"].values[-1])
-    c = _finite(ds["concentration"].values[-1])
-    if h.size:
-        rows.append(("  largest thickness", f"{h.max():.4g} m (mean {h.mean():.4g} m)"))
-        low, high = 100 * c.min(), 100 * c.max()
-        text = f"{low:.4g} %" if f"{low:.4g}" == f"{high:.4g}" else f"{low:.4g} to {high:.4g} %"
-        rows.append(("  concentration", text))
-    else:
-        rows.append(("  particles", "none in the model"))
-    if "kinetic_energy" in ds and ds["kinetic_energy"].dims == ("time",):
-        ke = float(ds["kinetic_energy"].values[-1])
-        if math.isfinite(ke):
-            rows.append(("  kinetic energy", f"{ke:.4g} J"))
-    return rows
 
 
 def _variable_rows(ds: xr.Dataset) -> list[tuple[str, str, str, str]]:

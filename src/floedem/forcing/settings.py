@@ -36,15 +36,15 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from floedem.io.forcing_files import (
+from floedem.forcing.fields import SurfaceTilt
+from floedem.forcing.gridded import (
     DEFAULT_LOOKUP_REFINEMENT,
     GriddedField,
     SeaSurfaceHeightTilt,
     to_datetime64,
 )
-from floedem.physics.forcing import SurfaceTilt
-from floedem.projection import MapProjection
-from floedem.scenarios.common import Settings
+from floedem.parameters import Settings
+from floedem.setup.projection import MapProjection
 
 DEFAULT_LAND_FILL = 2
 """Grid cells of "sea over land" fill by default: ocean-model files mask land with NaN, and ice

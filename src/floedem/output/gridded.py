@@ -1,7 +1,7 @@
 """Gridded output: concentration, thickness, ice volume per area and velocity on a regular grid.
 
 Written as the run goes, one time record per snapshot, in a CF-style NetCDF file with
-dimensions (time, y, x); see :mod:`floedem.io.grid` for what each field means. Units: SI.
+dimensions (time, y, x); see :mod:`floedem.analysis.gridding` for what each field means. Units: SI.
 When the model has a map projection, the file also holds the 2-D ``lon``/``lat`` (degrees) of
 the cell centres and the CF grid-mapping variable ``crs``, which every field names.
 """
@@ -16,8 +16,8 @@ import netCDF4
 import numpy as np
 
 import floedem
-from floedem.io.grid import RegularGrid, grid_snapshot
-from floedem.io.netcdf import GRID_MAPPING, write_grid_mapping
+from floedem.analysis.gridding import RegularGrid, grid_snapshot
+from floedem.output.netcdf import GRID_MAPPING, write_grid_mapping
 
 if TYPE_CHECKING:
     from floedem.simulation import Simulation

@@ -12,9 +12,9 @@ and at least D/2 from every wall, and get the mass rho_i h N pi D^2/4.
 
 Example::
 
-    from floedem.geography import Coastline
-    from floedem.initial_ice import ice_from_field
-    from floedem.projection import MapProjection
+    from floedem.setup.geography import Coastline
+    from floedem.setup.initial_ice import ice_from_field
+    from floedem.setup.projection import MapProjection
 
     projection = MapProjection(lon_0=120.5, lat_0=39.0)
     coast = Coastline.from_file("bohai.geojson", projection, tolerance=250.0)
@@ -36,10 +36,10 @@ from shapely.geometry.base import BaseGeometry
 
 from floedem.boundaries import Walls
 from floedem.errors import InputError
-from floedem.geography import Coastline
-from floedem.io.forcing_files import fill_missing
+from floedem.forcing.gridded import fill_missing
 from floedem.neighbours import wall_features_near
-from floedem.projection import MapProjection
+from floedem.setup.geography import Coastline
+from floedem.setup.projection import MapProjection
 from floedem.state import ParticleState
 
 if TYPE_CHECKING:
@@ -342,6 +342,20 @@ def _read_field(ds: xr.Dataset, name: str, time_index: int, source: str, land_fi
     return xs, ys, fill_missing(values, land_fill), (xa, ya, geographic)
 
 
+def _ice_region(area, xs, ys, axes, projection, diameter: float, source: str):
+    """The plane polygon to fill with ice: ``area``, which the field must cover, or else the
+    field's whole extent."""
+    xa, ya, geographic = axes
+    outline = _field_outline(xs, ys, geographic, projection)
+    region = outline if area is None else _as_polygon(area)
+    if area is not None and not outline.buffer(diameter * 1e-6).contains(region):
+        raise InputError(
+            f"ice field {source}: the field ({xa} {xs[0]:.6g} to {xs[-1]:.6g}, {ya} {ys[0]:.6g} "
+            f"to {ys[-1]:.6g}) does not cover the whole ice area"
+        )
+    return region
+
+
 def ice_from_field(
     path: str | Path | xr.Dataset,
     diameter: float,
@@ -375,7 +389,7 @@ def ice_from_field(
         threshold: no particle where the concentration (-) is below this (or NaN).
         time_index: which time of the file, if it has a time axis.
         land_fill: extend the fields this many grid cells into NaN nodes (a land mask), so
-            that ice reaches the coast (see :func:`floedem.io.forcing_files.fill_missing`).
+            that ice reaches the coast (see :func:`floedem.forcing.gridded.fill_missing`).
 
     Concentration may be a fraction or in percent; it is capped at 1.
     """
@@ -400,13 +414,7 @@ def ice_from_field(
         hxs, hys, h_values, _ = _read_field(ds, h_name, time_index, source, land_fill)
     else:
         _check_positive("thickness", thickness)
-    outline = _field_outline(xs, ys, geographic, projection)
-    region = outline if area is None else _as_polygon(area)
-    if area is not None and not outline.buffer(diameter * 1e-6).contains(region):
-        raise InputError(
-            f"ice field {source}: the field ({xa} {xs[0]:.6g} to {xs[-1]:.6g}, {ya} {ys[0]:.6g} "
-            f"to {ys[-1]:.6g}) does not cover the whole ice area"
-        )
+    region = _ice_region(area, xs, ys, (xa, ya, geographic), projection, diameter, source)
     pts = lattice_at_sea(region, diameter, coastline=coastline, walls=walls, lattice=lattice)
     if geographic:
         fx, fy = projection.to_lonlat(pts[:, 0], pts[:, 1])

@@ -61,6 +61,7 @@ import numpy as np
 
 from floedem._jit import kernel
 from floedem.errors import InputError
+from floedem.output.schema import GRID_VARIABLES
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -347,7 +348,9 @@ def _particle_arrays(**arrays: Any) -> dict[str, np.ndarray]:
 
 def _check_grid(grid: Any) -> RegularGrid:
     if not isinstance(grid, RegularGrid):
-        raise InputError(f"grid: {type(grid).__name__}; must be a floedem.io.grid.RegularGrid")
+        raise InputError(
+            f"grid: {type(grid).__name__}; must be a floedem.analysis.gridding.RegularGrid"
+        )
     return grid
 
 
@@ -494,53 +497,6 @@ def velocity_field(
 # ---------------------------------------------------------------------------------------------
 # datasets
 
-_FIELD_ATTRS: dict[str, dict[str, str]] = {
-    "concentration": {
-        "long_name": "ice concentration (kernel mean of the particle concentrations)",
-        "units": "1",
-        "comment": (
-            "sum W N A / sum W A over particles within the kernel radius, A = pi D^2/4, "
-            "Wendland C2 kernel W; the particle concentration as Li et al. (2014) contour it; "
-            "0 where no particle is within reach"
-        ),
-    },
-    "area_fraction": {
-        "long_name": "sea ice area fraction",
-        "standard_name": "sea_ice_area_fraction",
-        "units": "1",
-        "comment": (
-            "ice area N pi D^2/4 of the particles spread over the cells by area of overlap, "
-            "divided by the cell area"
-        ),
-    },
-    "thickness": {
-        "long_name": "sea ice thickness (mean over the ice-covered area)",
-        "standard_name": "sea_ice_thickness",
-        "units": "m",
-        "comment": (
-            "sum W h N A / sum W N A over particles within the kernel radius, Wendland C2 "
-            "kernel W; NaN where no particle is within reach"
-        ),
-    },
-    "ice_volume_per_area": {
-        "long_name": "sea ice volume per unit area",
-        "units": "m",
-        "comment": (
-            "ice volume h N pi D^2/4 of the particles spread over the cells by area of overlap, "
-            "divided by the cell area; conserves the ice volume"
-        ),
-    },
-    "u": {
-        "long_name": "ice velocity, x component (mass-weighted kernel mean)",
-        "standard_name": "sea_ice_x_velocity",
-        "units": "m s-1",
-    },
-    "v": {
-        "long_name": "ice velocity, y component (mass-weighted kernel mean)",
-        "standard_name": "sea_ice_y_velocity",
-        "units": "m s-1",
-    },
-}
 
 _REQUIRED = ("x", "y", "diameter", "concentration", "thickness")
 
@@ -650,12 +606,12 @@ def grid_snapshot(
             _grid_one({k: v[t] for k, v in arrays.items()}, grid, reach, rho)
             for t in range(arrays["x"].shape[0])
         ]
-        names = list(frames[0]) if frames else list(_FIELD_ATTRS)
+        names = list(frames[0]) if frames else list(GRID_VARIABLES)
         data = {
             name: (
                 ("time", "y", "x"),
                 np.stack([f[name] for f in frames]) if frames else np.zeros((0, *grid.shape)),
-                _FIELD_ATTRS[name],
+                GRID_VARIABLES[name],
             )
             for name in names
         }
@@ -666,7 +622,7 @@ def grid_snapshot(
                     f"{name}: shape {a.shape}; expected (time, particle) or (particle,)"
                 )
         fields = _grid_one(arrays, grid, reach, rho)
-        data = {name: (("y", "x"), value, _FIELD_ATTRS[name]) for name, value in fields.items()}
+        data = {name: (("y", "x"), value, GRID_VARIABLES[name]) for name, value in fields.items()}
     coords: dict[str, Any] = {
         "x": ("x", grid.x, {"units": "m", "long_name": "cell centre, x coordinate",
                             "standard_name": "projection_x_coordinate", "axis": "X"}),

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from floedem.errors import InputError
+from floedem.simulation import RunState
 
 if TYPE_CHECKING:
     from floedem.model import Model
@@ -112,7 +113,8 @@ def restore(simulation: Simulation, data: dict[str, np.ndarray]) -> None:
 
 
 class CheckpointWriter:
-    """Writes a checkpoint on its schedule, when the run is interrupted, and at the end."""
+    """Writes a checkpoint on its schedule, when the run stops early (Ctrl-C, SIGTERM, the
+    wall-time limit) and at the end."""
 
     def __init__(self, path: str | Path, config_toml: str = "") -> None:
         self.path = Path(path)
@@ -125,9 +127,9 @@ class CheckpointWriter:
         if simulation.clock.iteration > 0:
             write_checkpoint(self.path, simulation, self.config_toml)
 
-    def interrupt(self, simulation: Simulation) -> None:
+    def stop(self, simulation: Simulation) -> None:
         write_checkpoint(self.path, simulation, self.config_toml)
 
     def close(self, simulation: Simulation) -> None:
-        if simulation.status == "finished":
+        if simulation.state is RunState.FINISHED:
             write_checkpoint(self.path, simulation, self.config_toml)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from floedem.errors import InputError
-from floedem.physics.forcing import coriolis_parameter
+from floedem.forcing.fields import coriolis_parameter
 
 if TYPE_CHECKING:
     import pyproj

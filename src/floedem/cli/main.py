@@ -16,20 +16,22 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 import floedem
-from floedem.commands.figures import animate as animate_command
-from floedem.commands.figures import info as info_command
-from floedem.commands.figures import plot as plot_command
-from floedem.config import SCHEMAS, Config, ConfigError, load_config
+from floedem.cli.figures import animate as animate_command
+from floedem.cli.figures import info as info_command
+from floedem.cli.figures import plot as plot_command
+from floedem.config import Config, ConfigError, load_config
 from floedem.errors import FloedemError, FloedemWarning, SimulationError
 from floedem.scenarios import SCENARIOS
-from floedem.scenarios.common import DAY
-from floedem.simulation import Simulation
+from floedem.simulation import RunState, Simulation
+from floedem.units import DAY
 
 console = Console(stderr=True, soft_wrap=True)
 
 EXIT_INPUT = 2
 EXIT_RUN_FAILED = 3
 """The run started but its state went wrong (floedem.safety); the output keeps what was done."""
+EXIT_WALL_TIME = 4
+"""The run stopped at its wall-time limit (time.wall_hours) and can be resumed."""
 EXIT_INTERRUPTED = 130
 
 
@@ -114,12 +116,12 @@ def _is_number(text: str) -> bool:
 
 
 def _load(target: str, preset: str | None, overrides: list[str]) -> Config:
-    if target in SCHEMAS:
+    if target in SCENARIOS:
         source: dict | str = {"run": {"scenario": target, **({"preset": preset} if preset else {})}}
     else:
         path = Path(target)
         if path.suffix != ".toml" and not path.exists():
-            _fail(f"{target!r} is neither a scenario ({', '.join(SCHEMAS)}) nor a TOML file")
+            _fail(f"{target!r} is neither a scenario ({', '.join(SCENARIOS)}) nor a TOML file")
         source = target
         if preset is not None:
             overrides = [f'run.preset="{preset}"', *overrides]
@@ -166,12 +168,24 @@ def _execute(
         )
         sys.exit(EXIT_RUN_FAILED)
     ns = stats.ns_per_particle_step
+    cut = stats.extra.get("stiffened_batches", 0)
     console.print(
         f"{config.run.scenario}: {stats.steps:,} steps to t = {sim.clock.time / DAY:.3f} d in "
         f"{stats.wall_seconds:.1f} s ({ns:.1f} ns per particle-step, dt "
-        f"{stats.dt_min:.4g}-{stats.dt_max:.4g} s); output: {out}",
+        f"{stats.dt_min:.4g}-{stats.dt_max:.4g} s"
+        + (f"; {cut:,} batches cut short as a contact stiffened" if cut else "")
+        + f"); output: {out}",
         highlight=False,
     )
+    if sim.state is RunState.WALL_TIME:
+        ck = config.output.checkpoint_file
+        console.print(
+            f"[yellow]stopped at the wall-time limit[/yellow] ({config.time.wall_hours:g} h) at "
+            f"t = {sim.clock.time / DAY:.4f} d"
+            + (f"; resume with: floedem resume {ck}" if ck.exists() else "; no checkpoint"),
+            highlight=False,
+        )
+        sys.exit(EXIT_WALL_TIME)
 
 
 @click.group()
@@ -183,8 +197,9 @@ def main() -> None:
 @main.command("list")
 def list_scenarios() -> None:
     """List the ready-made scenarios."""
-    for name, (_, description) in SCENARIOS.items():
-        click.echo(f"{name:10s} {description}")
+    for name, spec in SCENARIOS.items():
+        presets = f" (presets: {', '.join(spec.presets)})" if spec.presets else ""
+        click.echo(f"{name:10s} {spec.description}{presets}")
 
 
 _set_option = click.option(
@@ -217,7 +232,7 @@ _set_option = click.option(
     default=None,
     help="Hours between snapshots (output.interval_hours).",
 )
-@click.option("--preset", default=None, help="Channel preset: table1 (default) or ca-0.0015.")
+@click.option("--preset", default=None, help="The scenario's preset (floedem list names them).")
 @click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
 @click.option(
     "--clear-overlaps",
@@ -253,8 +268,8 @@ def run(
 
 
 @main.command("show-config")
-@click.argument("scenario", type=click.Choice(sorted(SCHEMAS)))
-@click.option("--preset", default=None, help="Channel preset: table1 (default) or ca-0.0015.")
+@click.argument("scenario", type=click.Choice(sorted(SCENARIOS)))
+@click.option("--preset", default=None, help="The scenario's preset (floedem list names them).")
 @_set_option
 def show_config(scenario: str, preset: str | None, settings: tuple[str, ...]) -> None:
     """Print the complete resolved configuration of SCENARIO as TOML (copy it, edit it, run it)."""
@@ -269,13 +284,24 @@ def show_config(scenario: str, preset: str | None, settings: tuple[str, ...]) ->
 @click.option(
     "--days", type=float, default=None, help="New total simulated days (default: the run's own)."
 )
+@click.option(
+    "--wall-hours",
+    type=float,
+    default=None,
+    help="Wall-time limit of this part of the run (h); default: the run's own time.wall_hours.",
+)
 @click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
-def resume(checkpoint: Path, days: float | None, quiet: bool) -> None:
-    """Continue a run from CHECKPOINT; its output file continues where the checkpoint was taken."""
+def resume(checkpoint: Path, days: float | None, wall_hours: float | None, quiet: bool) -> None:
+    """Continue a run from CHECKPOINT; its output file continues where the checkpoint was taken.
+
+    A run stopped at its wall-time limit (time.wall_hours, exit status 4) is continued the same
+    way; each part gets the limit afresh."""
     from floedem.runner import config_from_checkpoint
 
     try:
         overrides = [f"time.days={days!r}"] if days is not None else []
+        if wall_hours is not None:
+            overrides.append(f"time.wall_hours={wall_hours!r}")
         config, data = config_from_checkpoint(checkpoint, overrides)
         if float(data["clock"][0]) >= config.time.days * DAY * (1 - 1e-12):
             _fail(

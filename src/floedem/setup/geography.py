@@ -8,7 +8,7 @@ A :class:`Coastline` holds, in the model plane (m):
 - ``open_lines``: lines flagged as open sea, through which particles leave the model.
 
 Files are GeoJSON (``.geojson``/``.json``) or ESRI shapefiles (``.shp``, read with pyshp), in
-longitude/latitude (degrees) when a :class:`floedem.projection.MapProjection` is given, or
+longitude/latitude (degrees) when a :class:`floedem.setup.projection.MapProjection` is given, or
 already in plane metres when it is not. A feature is an open-sea boundary when its property
 ``boundary`` is ``"open"``; walking along it, the model's sea is on the left and the outside
 (where particles go) on the right.
@@ -20,8 +20,8 @@ area. :func:`default_tolerance` is a quarter of the particle diameter.
 
 Example::
 
-    from floedem.geography import Coastline
-    from floedem.projection import MapProjection
+    from floedem.setup.geography import Coastline
+    from floedem.setup.projection import MapProjection
 
     projection = MapProjection(lon_0=120.5, lat_0=39.0)
     coast = Coastline.from_file("bohai.geojson", projection, tolerance=250.0)
@@ -45,7 +45,7 @@ from shapely.geometry.base import BaseGeometry
 
 from floedem.boundaries import OpenBoundary, Walls
 from floedem.errors import InputError
-from floedem.projection import MapProjection
+from floedem.setup.projection import MapProjection
 
 OPEN_PROPERTY = "boundary"
 """Feature property that flags an open-sea boundary ..."""

@@ -22,32 +22,16 @@ import netCDF4
 import numpy as np
 
 import floedem
+from floedem.output.schema import (
+    GRID_MAPPING,
+    LONLAT_VARIABLES,
+    PARTICLE_VARIABLES,
+    RUN_VARIABLES,
+)
 
 if TYPE_CHECKING:
-    from floedem.projection import MapProjection
+    from floedem.setup.projection import MapProjection
     from floedem.simulation import Simulation
-
-PARTICLE_VARIABLES = {
-    # name: (long name, units, CF standard name or None)
-    "x": ("particle centre, x coordinate", "m", "projection_x_coordinate"),
-    "y": ("particle centre, y coordinate", "m", "projection_y_coordinate"),
-    "u": ("ice velocity, x component", "m s-1", "sea_ice_x_velocity"),
-    "v": ("ice velocity, y component", "m s-1", "sea_ice_y_velocity"),
-    "diameter": ("particle diameter", "m", None),
-    "concentration": ("ice concentration of the particle", "1", "sea_ice_area_fraction"),
-    "thickness": ("mean floe thickness of the particle", "m", "sea_ice_thickness"),
-    "mass": ("particle mass", "kg", None),
-}
-
-
-LONLAT_VARIABLES = {
-    "lon": ("particle centre, longitude", "degrees_east", "longitude"),
-    "lat": ("particle centre, latitude", "degrees_north", "latitude"),
-}
-"""Variables written only when the model has a map projection."""
-
-GRID_MAPPING = "crs"
-"""Name of the CF grid-mapping variable."""
 
 
 def write_grid_mapping(ds: netCDF4.Dataset, projection: MapProjection) -> None:
@@ -108,61 +92,25 @@ class NetCDFWriter:
         if self.keep is not None:
             kept = [r for r in kept if self.keep(float(r["time"]))]
         ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
-        n = simulation.model.state.size
-        ds.createDimension("time", None)
-        ds.createDimension("particle", n)
-        t = ds.createVariable("time", "f8", ("time",))
-        t.units = "s"
-        t.long_name = "simulated time since the start of the run"
-        t.axis = "T"
-        pid = ds.createVariable("particle", "i8", ("particle",))
-        pid.long_name = "particle index"
-        pid.cf_role = "trajectory_id"
-        pid[:] = np.arange(n)
-        projection = simulation.model.projection
-        variables = dict(PARTICLE_VARIABLES)
-        if projection is not None:
-            variables.update(LONLAT_VARIABLES)
-            write_grid_mapping(ds, projection)
-        for name, (long_name, units, standard) in variables.items():
-            var = ds.createVariable(
-                name,
-                "f8",
-                ("time", "particle"),
-                zlib=True,
-                complevel=1,
-                fill_value=np.nan,
-                chunksizes=(1, n),
-            )
-            var.long_name = long_name
-            var.units = units
-            if standard:
-                var.standard_name = standard
-            if projection is not None and name in ("x", "y"):
-                var.grid_mapping = GRID_MAPPING
-        for name, long_name, units in (
-            ("step", "steps taken", "1"),
-            ("time_step", "time step of the batch that ended at this time", "s"),
-            ("mass_left", "mass that has left through open boundaries", "kg"),
-            ("kinetic_energy", "kinetic energy of the ice", "J"),
-        ):
-            var = ds.createVariable(name, "i8" if name == "step" else "f8", ("time",))
-            var.long_name = long_name
-            var.units = units
         model = simulation.model
-        ds.createDimension("wall", model.walls.count)
-        ds.createDimension("segment_end", 4)
-        walls = ds.createVariable("wall_segments", "f8", ("wall", "segment_end"))
-        walls.long_name = "wall segments (x0, y0, x1, y1)"
-        walls.units = "m"
-        walls[:] = model.walls.segments
-        ds.createDimension("open_boundary", len(model.open_boundaries))
-        ds.createDimension("open_boundary_field", 6)
-        opens = ds.createVariable("open_boundaries", "f8", ("open_boundary", "open_boundary_field"))
-        opens.long_name = "open boundary segments (x0, y0, x1, y1) and unit outward normal (nx, ny)"
-        opens.units = "m"
-        if model.open_boundaries:
-            opens[:] = model.open_boundary_rows
+        _define_particle_variables(ds, model.state.size, model.projection)
+        _write_geometry(ds, model)
+        self._write_global_attributes(ds, simulation)
+        projection = model.projection
+        self._ds = ds
+        for k, record in enumerate(kept):
+            for name, values in record.items():
+                ds[name][k, ...] = values
+            if projection is not None:
+                ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(
+                    projection, record["x"], record["y"]
+                )
+            self._last_time = float(record["time"])
+        self._update_run_attributes(simulation)
+        ds.sync()
+
+    def _write_global_attributes(self, ds: netCDF4.Dataset, simulation: Simulation) -> None:
+        model = simulation.model
         ds.Conventions = "CF-1.10"
         ds.featureType = "trajectory"
         ds.title = self.metadata.pop("title", "floedem particle output")
@@ -180,17 +128,6 @@ class NetCDFWriter:
             ds.config = self.config_toml
         for key, value in self.metadata.items():
             ds.setncattr(key, value if isinstance(value, str | int | float) else json.dumps(value))
-        self._ds = ds
-        for k, record in enumerate(kept):
-            for name, values in record.items():
-                ds[name][k, ...] = values
-            if projection is not None:
-                ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(
-                    projection, record["x"], record["y"]
-                )
-            self._last_time = float(record["time"])
-        self._update_run_attributes(simulation)
-        ds.sync()
 
     def _update_run_attributes(self, simulation: Simulation) -> None:
         stats = simulation.statistics
@@ -236,7 +173,62 @@ class NetCDFWriter:
             self._ds = None
 
 
-RECORD_VARIABLES = (*PARTICLE_VARIABLES, "time", "step", "time_step", "mass_left", "kinetic_energy")
+RECORD_VARIABLES = (*PARTICLE_VARIABLES, "time", *RUN_VARIABLES)
+
+
+def _define_particle_variables(ds: netCDF4.Dataset, n: int, projection) -> None:
+    """The time and particle dimensions and the (time, particle) and (time,) variables."""
+    ds.createDimension("time", None)
+    ds.createDimension("particle", n)
+    t = ds.createVariable("time", "f8", ("time",))
+    t.units = "s"
+    t.long_name = "simulated time since the start of the run"
+    t.axis = "T"
+    pid = ds.createVariable("particle", "i8", ("particle",))
+    pid.long_name = "particle index"
+    pid.cf_role = "trajectory_id"
+    pid[:] = np.arange(n)
+    variables = dict(PARTICLE_VARIABLES)
+    if projection is not None:
+        variables.update(LONLAT_VARIABLES)
+        write_grid_mapping(ds, projection)
+    for name, (long_name, units, standard) in variables.items():
+        var = ds.createVariable(
+            name,
+            "f8",
+            ("time", "particle"),
+            zlib=True,
+            complevel=1,
+            fill_value=np.nan,
+            chunksizes=(1, n),
+        )
+        var.long_name = long_name
+        var.units = units
+        if standard:
+            var.standard_name = standard
+        if projection is not None and name in ("x", "y"):
+            var.grid_mapping = GRID_MAPPING
+    for name, (long_name, units) in RUN_VARIABLES.items():
+        var = ds.createVariable(name, "i8" if name == "step" else "f8", ("time",))
+        var.long_name = long_name
+        var.units = units
+
+
+def _write_geometry(ds: netCDF4.Dataset, model) -> None:
+    """The walls and open boundaries of the model."""
+    ds.createDimension("wall", model.walls.count)
+    ds.createDimension("segment_end", 4)
+    walls = ds.createVariable("wall_segments", "f8", ("wall", "segment_end"))
+    walls.long_name = "wall segments (x0, y0, x1, y1)"
+    walls.units = "m"
+    walls[:] = model.walls.segments
+    ds.createDimension("open_boundary", len(model.open_boundaries))
+    ds.createDimension("open_boundary_field", 6)
+    opens = ds.createVariable("open_boundaries", "f8", ("open_boundary", "open_boundary_field"))
+    opens.long_name = "open boundary segments (x0, y0, x1, y1) and unit outward normal (nx, ny)"
+    opens.units = "m"
+    if model.open_boundaries:
+        opens[:] = model.open_boundary_rows
 
 
 def _records_before(path: Path, time: float | None) -> list[dict[str, np.ndarray]]:

@@ -6,7 +6,7 @@ Wind and current are *fields*: a Python object that says how to evaluate the vel
 point and time. Analytic fields (uniform, Flato's vortex) are evaluated inside the compiled time
 step from a kind code and a short parameter vector; a :class:`FunctionField` wraps any Python
 function of (x, y, t) and is sampled at the particles from Python between batches of steps.
-Gridded fields (:mod:`floedem.io.forcing_files`) hand the step two time records of a grid,
+Gridded fields (:mod:`floedem.forcing.gridded`) hand the step two time records of a grid,
 ``records`` of shape (2, ny, nx, 2), and are interpolated bilinearly in space and linearly in
 time at each particle inside the compiled step (:func:`gridded_pair`). Every field passes the same
 array types to the kernels (analytic fields pass the small :data:`NO_RECORDS`, :data:`NO_LOOKUP`)
@@ -15,6 +15,7 @@ so that numba compiles one signature whatever the kinds.
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,15 +28,47 @@ from floedem.errors import InputError
 EARTH_ROTATION_RATE = 7.2921e-5
 """Angular velocity of the Earth Omega (rad/s)."""
 
-FIELD_SAMPLED = 0
-FIELD_UNIFORM = 1
-FIELD_VORTEX = 2
-FIELD_GRIDDED = 3
 
-TILT_NONE = 0
-TILT_GRADIENT = 1
-TILT_GEOSTROPHIC = 2
-TILT_SSH = 3
+class FieldKind(enum.IntEnum):
+    """How the step evaluates a velocity field (the code the kernels read)."""
+
+    SAMPLED = 0  # sampled from Python into a per-particle array
+    UNIFORM = 1
+    VORTEX = 2
+    GRIDDED = 3  # interpolated in compiled code from loaded records
+
+
+class TiltKind(enum.IntEnum):
+    """How the step evaluates the sea-surface tilt term of Eq. (1)."""
+
+    NONE = 0
+    GRADIENT = 1  # a uniform slope
+    GEOSTROPHIC = 2  # from the current, f k x V_w
+    SSH = 3  # the gradient of a gridded sea-surface height
+
+
+class FieldStatus(enum.IntEnum):
+    """What a forcing lookup found at a particle."""
+
+    OK = 0
+    OUTSIDE = 1  # the particle is outside the forcing grid
+    NAN = 2  # the forcing is NaN there (land mask, missing data)
+    TIME = 3  # the step's time is outside the two loaded records
+
+
+# plain integers, as the compiled kernels compare them
+FIELD_SAMPLED = int(FieldKind.SAMPLED)
+FIELD_UNIFORM = int(FieldKind.UNIFORM)
+FIELD_VORTEX = int(FieldKind.VORTEX)
+FIELD_GRIDDED = int(FieldKind.GRIDDED)
+TILT_NONE = int(TiltKind.NONE)
+TILT_GRADIENT = int(TiltKind.GRADIENT)
+TILT_GEOSTROPHIC = int(TiltKind.GEOSTROPHIC)
+TILT_SSH = int(TiltKind.SSH)
+STATUS_OK = int(FieldStatus.OK)
+STATUS_OUTSIDE = int(FieldStatus.OUTSIDE)
+STATUS_NAN = int(FieldStatus.NAN)
+STATUS_TIME = int(FieldStatus.TIME)
 
 FIELD_PARAMETER_COUNT = 16
 
@@ -61,13 +94,6 @@ east and north unit vectors stored in the lookup, else 0."""
 LOOKUP_CHANNELS = 6
 """A lookup node holds fi, fj (fractional source indices), then east (ex, ey), north (nx, ny)."""
 
-STATUS_OK = 0
-STATUS_OUTSIDE = 1
-"""The particle is outside the forcing grid."""
-STATUS_NAN = 2
-"""The forcing is NaN there (land mask, missing data)."""
-STATUS_TIME = 3
-"""The step's time is outside the two loaded records."""
 
 TIME_SLACK = 1.0e-6
 """Relative slack on the time weight before a step counts as outside its two records."""
@@ -211,12 +237,6 @@ def field_velocity(
     if kind == FIELD_VORTEX:
         return vortex_velocity(x, y, p[0], p[1], p[2], p[3])
     return sampled[i, 0], sampled[i, 1]
-
-
-@kernel
-def drag_rate(density_times_coefficient: float, area: float, du: float, dv: float) -> float:
-    """Linearised drag rate A rho C |V_rel| (kg/s) of the stress rho C |V_rel| V_rel, Eq. (1)."""
-    return density_times_coefficient * area * math.sqrt(du * du + dv * dv)
 
 
 @kernel

@@ -7,7 +7,7 @@ Files are opened lazily with xarray (no dask): on construction only the coordina
 are read and an index of (file, time index) per record is kept; the two records bracketing the
 current time are read when the model reaches them, across file boundaries. The compiled step
 interpolates them bilinearly in space and linearly in time at every particle
-(:func:`floedem.physics.forcing.gridded_pair`).
+(:func:`floedem.forcing.fields.gridded_pair`).
 
 Grids:
 
@@ -17,7 +17,7 @@ Grids:
   ``vectors="east_north"`` (then they are rotated with the projection);
 - a **longitude/latitude** grid (``longitude``/``latitude``/``lon``/``lat``, units
   ``degrees_east``/``degrees_north`` or the standard names) needs a
-  :class:`~floedem.projection.MapProjection`. Eastward/northward components are rotated to the
+  :class:`~floedem.setup.projection.MapProjection`. Eastward/northward components are rotated to the
   plane's x/y at the particle. Once, a lookup table on a regular plane grid
   ``lookup_refinement`` times finer than the source grid stores, at each of its nodes, the
   fractional source indices and the east and north unit vectors in the plane; the step
@@ -49,7 +49,7 @@ import numpy as np
 
 from floedem._jit import kernel
 from floedem.errors import InputError
-from floedem.physics.forcing import (
+from floedem.forcing.fields import (
     FIELD_GRIDDED,
     FIELD_PARAMETER_COUNT,
     GRID_INV_DT,
@@ -72,7 +72,7 @@ from floedem.physics.forcing import (
     grid_position,
     gridded_pair,
 )
-from floedem.projection import MapProjection
+from floedem.setup.projection import MapProjection
 
 if TYPE_CHECKING:
     import xarray as xr

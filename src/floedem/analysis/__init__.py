@@ -1,0 +1,1 @@
+"""Analysis of model states and output: gridding, contact diagnostics, jam theory, run summaries."""

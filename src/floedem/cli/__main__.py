@@ -1,0 +1,5 @@
+"""python -m floedem.cli."""
+
+from floedem.cli.main import main
+
+main()

@@ -1,1 +1,0 @@
-"""Subcommands of the ``floedem`` command line, registered on the main group in ``cli.py``."""

@@ -1,0 +1,1 @@
+"""External forcing: wind, current and sea-surface tilt fields, analytic or read from files."""

@@ -1,0 +1,1 @@
+"""Output writers: particle snapshots, gridded fields and checkpoints in NetCDF."""

@@ -1,0 +1,1 @@
+"""Setting a run up: map projection, coastlines and initial ice from files."""
