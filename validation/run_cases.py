@@ -21,12 +21,9 @@ import numba
 import numpy as np
 
 from floedem.analysis.jam_theory import measure_jam
+from floedem.config import load_config
 from floedem.errors import FloedemError
-from floedem.output.netcdf import NetCDFWriter
-from floedem.parameters import PlasticityParameters
-from floedem.scenarios import channel, jam, vortex
-from floedem.scenarios.jam import jam_parameters
-from floedem.simulation import Simulation, TimeInterval
+from floedem.runner import build_simulation
 from floedem.units import DAY
 
 OUTPUT = Path(__file__).parent / "output"
@@ -41,44 +38,41 @@ READINGS = {
 """The plasticity readings the jam and ridging checks are run with (default first)."""
 
 
-def _jam_frictionless(**plasticity):
-    parameters = jam_parameters(0.0, 0.0)
-    parameters = parameters.model_copy(update={"plasticity": PlasticityParameters(**plasticity)})
-    return jam(
-        width=8e3,
-        loose_length=57e3,
-        days=3.0,
-        lattice="hexagonal",
-        jitter=20.0,
-        parameters=parameters,
-    )
+def _settings(plasticity: dict) -> list[str]:
+    return [f"plasticity.{k}={json.dumps(v)}" for k, v in plasticity.items()]
 
 
-CASES = {
+JAM = ['domain.lattice="hexagonal"', "domain.jitter=20.0"]
+JAM_FRICTIONLESS = [*JAM, "domain.width=8e3", "domain.loose_length=57e3", "time.days=3.0"]
+
+CASES: dict[str, tuple[str, list[str]]] = {
+    # name: (scenario, --set overrides), run as `floedem run` would (runner.build_simulation).
     # The channel runs use the automatic T_bc/20: with the paper's 1.83 s both presets ridge at
     # the boom until 1.83 s is above the stability limit (the "-paper-dt" cases, which stop with
     # a StabilityError; report.py reports how far they got).
-    "channel-table1": lambda: channel(preset="table1", output_interval=0.05 * DAY),
-    "channel-ca-0.0015": lambda: channel(preset="ca-0.0015", output_interval=0.05 * DAY),
-    "channel-table1-paper-dt": lambda: channel(
-        preset="table1", dt="paper", output_interval=0.05 * DAY
-    ),
-    "channel-ca-0.0015-paper-dt": lambda: channel(
-        preset="ca-0.0015", dt="paper", output_interval=0.05 * DAY
-    ),
-    "vortex": lambda: vortex(dt="paper", output_interval=0.1 * DAY),
     **{
-        f"jam-frictionless{suffix}": (lambda p=plasticity: _jam_frictionless(**p))
+        f"channel-{preset}{suffix}": (
+            "channel",
+            [f'run.preset="{preset}"', "output.interval_hours=1.2", *dt],
+        )
+        for preset in ("table1", "ca-0.0015")
+        for suffix, dt in (("", []), ("-paper-dt", ['time.time_step="paper"']))
+    },
+    "vortex": ("vortex", ['time.time_step="paper"', "output.interval_hours=2.4"]),
+    **{
+        f"jam-frictionless{suffix}": ("jam", [*JAM_FRICTIONLESS, *_settings(plasticity)])
         for suffix, plasticity in READINGS.items()
     },
-    "jam-friction": lambda: jam(
-        width=4e3,
-        loose_length=150e3,
-        days=6.0,
-        lattice="hexagonal",
-        jitter=20.0,
-        bank_friction=None,
-        output_interval=0.25 * DAY,
+    "jam-friction": (
+        "jam",
+        [
+            *JAM,
+            "domain.width=4e3",
+            "domain.loose_length=150e3",
+            "time.days=6.0",
+            "output.interval_hours=6.0",
+            "contact.wall_friction_coefficient=0.5",  # the banks as rough as the ice
+        ],
     ),
 }
 
@@ -129,13 +123,11 @@ def run_ridging(name: str) -> dict:
 def run(name: str) -> dict:
     if name in RIDGING:
         return run_ridging(name)
-    case = CASES[name]()
+    scenario, settings = CASES[name]
     OUTPUT.mkdir(exist_ok=True)
     path = OUTPUT / f"{name}.nc"
-    sim = Simulation(case.model, dt=case.dt, stop_time=case.stop_time)
-    sim.add_writer(
-        NetCDFWriter(path, {**case.metadata, "case": name}), TimeInterval(case.output_interval)
-    )
+    config = load_config({"run": {"scenario": scenario}}, [*settings, f'output.path="{path}"'])
+    sim, case = build_simulation(config, {"case": name})
     start = time.perf_counter()
     error = None
     try:
@@ -145,7 +137,7 @@ def run(name: str) -> dict:
         error = str(exc)
     if name.startswith("jam"):
         # the lateral stress ratio needs the live contacts (springs), so measure now
-        measured = measure_jam(case.model, case.metadata["width_m"])
+        measured = measure_jam(case.model, config.domain.width)
         with netCDF4.Dataset(path, "a") as ds:
             ds.jam_measurement = json.dumps(
                 {k: np.asarray(v).tolist() for k, v in measured.items()}

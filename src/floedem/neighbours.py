@@ -40,6 +40,9 @@ class Search(enum.IntEnum):
 SEARCH_CELLS = int(Search.CELLS)
 SEARCH_DIRECT = int(Search.DIRECT)
 
+LIST_NAMES = ("partners", "counts", "springs", "wall_features", "wall_counts", "wall_springs")
+"""The arrays of ``Contacts.lists``, in the order the kernels take them."""
+
 
 @kernel
 def cell_grid(position, diameter, active, skin):

@@ -273,13 +273,9 @@ class Simulation:
         if dt is not None:
             model.check_time_step(dt)
         self.dt = dt
-        if stop_time is not None and not (math.isfinite(stop_time) and stop_time >= 0):
-            raise InputError(f"stop_time: {stop_time!r}; must be a finite time >= 0 s")
         self.stops: list[StopCondition] = []
-        if stop_time is not None:
-            self.stops.append(StopTime(stop_time))
-        if stop_iteration is not None:
-            self.stops.append(StopAfterSteps(int(stop_iteration)))
+        self.stop_time = stop_time
+        self.stop_iteration = stop_iteration
         if wall_time_limit is not None:
             if not (math.isfinite(wall_time_limit) and wall_time_limit > 0):
                 raise InputError(f"wall_time_limit: {wall_time_limit!r}; must be > 0 s")
@@ -306,11 +302,25 @@ class Simulation:
         times = [c.time for c in self.stops if isinstance(c, StopTime)]
         return min(times) if times else None
 
+    @stop_time.setter
+    def stop_time(self, value: float | None) -> None:
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            raise InputError(f"stop_time: {value!r}; must be a finite time >= 0 s")
+        self.stops = [c for c in self.stops if not isinstance(c, StopTime)]
+        if value is not None:
+            self.stops.append(StopTime(value))
+
     @property
     def stop_iteration(self) -> int | None:
         """The step the run ends after, if a :class:`StopAfterSteps` is set."""
         steps = [c.iterations for c in self.stops if isinstance(c, StopAfterSteps)]
         return min(steps) if steps else None
+
+    @stop_iteration.setter
+    def stop_iteration(self, value: int | None) -> None:
+        self.stops = [c for c in self.stops if not isinstance(c, StopAfterSteps)]
+        if value is not None:
+            self.stops.append(StopAfterSteps(int(value)))
 
     def add_stop(self, condition: StopCondition) -> None:
         """Attach a stop condition (asked after every batch)."""

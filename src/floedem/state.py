@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from floedem.errors import InputError
+from floedem.parameters import ICE_DENSITY
 
 _FLOAT_FIELDS = (
     "position",
@@ -87,7 +88,7 @@ class ParticleState:
         diameter: float | np.ndarray,
         concentration: float | np.ndarray,
         thickness: float | np.ndarray,
-        ice_density: float = 917.0,
+        ice_density: float = ICE_DENSITY,
         velocity: np.ndarray | None = None,
     ) -> ParticleState:
         """Build a state at rest (or with ``velocity``), the mass following from D, N and h."""

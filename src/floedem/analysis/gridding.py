@@ -62,6 +62,7 @@ import numpy as np
 from floedem._jit import kernel
 from floedem.errors import InputError
 from floedem.output.schema import GRID_VARIABLES
+from floedem.parameters import ICE_DENSITY
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -72,8 +73,6 @@ SAMPLE_POINTS = 65
 MAX_CELLS = 100_000_000
 """Largest number of cells a :class:`RegularGrid` may have."""
 
-DEFAULT_ICE_DENSITY = 917.0
-"""rho_i (kg m-3) used for particle masses when a snapshot has no masses and no parameters."""
 
 _GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
@@ -508,7 +507,7 @@ def _ice_density(attrs: Mapping[str, Any]) -> float:
             return float(json.loads(text)["ice"]["ice_density"])
         except (ValueError, KeyError, TypeError):
             pass
-    return DEFAULT_ICE_DENSITY
+    return ICE_DENSITY
 
 
 def _as_snapshot(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], Any]:

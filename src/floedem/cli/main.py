@@ -202,6 +202,9 @@ def list_scenarios() -> None:
         click.echo(f"{name:10s} {spec.description}{presets}")
 
 
+_preset_option = click.option(
+    "--preset", default=None, help="The scenario's preset (floedem list names them)."
+)
 _set_option = click.option(
     "--set",
     "settings",
@@ -232,7 +235,7 @@ _set_option = click.option(
     default=None,
     help="Hours between snapshots (output.interval_hours).",
 )
-@click.option("--preset", default=None, help="The scenario's preset (floedem list names them).")
+@_preset_option
 @click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
 @click.option(
     "--clear-overlaps",
@@ -269,7 +272,7 @@ def run(
 
 @main.command("show-config")
 @click.argument("scenario", type=click.Choice(sorted(SCENARIOS)))
-@click.option("--preset", default=None, help="The scenario's preset (floedem list names them).")
+@_preset_option
 @_set_option
 def show_config(scenario: str, preset: str | None, settings: tuple[str, ...]) -> None:
     """Print the complete resolved configuration of SCENARIO as TOML (copy it, edit it, run it)."""

@@ -25,7 +25,7 @@ Grids:
   the east/north pair to x/y. A field linear in longitude and latitude is thus reproduced to the
   error of interpolating the smooth map (plane -> index, rotation) on the fine table, which falls
   as refinement^-2: on a 0.25 degree grid over the Bohai, 1.5e-6 m/s for winds of 2-10 m/s at
-  the default refinement 8 (5e-6 at 4, 4e-5 at 1; tests/physics/test_forcing_files.py). Points
+  the default refinement 8 (5e-6 at 4, 4e-5 at 1; tests/forcing/test_gridded_drift.py). Points
   within a lookup cell of the grid's edge are interpolated from indices extrapolated past it, so
   coverage is exact. The lookup has at most MAX_LOOKUP_NODES nodes (coarser for huge domains).
 
@@ -72,6 +72,7 @@ from floedem.forcing.fields import (
     grid_position,
     gridded_pair,
 )
+from floedem.forcing.names import COORDINATE_NAMES, VARIABLE_NAMES, find_variable
 from floedem.setup.projection import MapProjection
 
 if TYPE_CHECKING:
@@ -80,49 +81,6 @@ if TYPE_CHECKING:
 KINDS = ("wind", "current", "ssh")
 """What a gridded file can give: wind (u, v), ocean current (u, v), sea-surface height."""
 
-VARIABLE_NAMES: dict[str, dict[str, tuple[tuple[str, ...], tuple[str, ...]]]] = {
-    # kind: {component: (usual variable names, CF standard names)}
-    "wind": {
-        "u": (("u10", "U10", "u10m", "uas", "10u"), ("eastward_wind", "x_wind")),
-        "v": (("v10", "V10", "v10m", "vas", "10v"), ("northward_wind", "y_wind")),
-    },
-    "current": {
-        "u": (
-            ("uo", "ucur", "water_u", "vozocrtx", "u_surface"),
-            (
-                "eastward_sea_water_velocity",
-                "surface_eastward_sea_water_velocity",
-                "sea_water_x_velocity",
-            ),
-        ),
-        "v": (
-            ("vo", "vcur", "water_v", "vomecrty", "v_surface"),
-            (
-                "northward_sea_water_velocity",
-                "surface_northward_sea_water_velocity",
-                "sea_water_y_velocity",
-            ),
-        ),
-    },
-    "ssh": {
-        "ssh": (
-            ("zos", "ssh", "sossheig", "zeta", "sea_surface_height"),
-            (
-                "sea_surface_height_above_geoid",
-                "sea_surface_height_above_sea_level",
-                "sea_surface_height_above_mean_sea_level",
-            ),
-        ),
-    },
-}
-
-COORDINATE_NAMES = {
-    "time": ("time", "valid_time", "time_counter", "t"),
-    "lon": ("longitude", "lon", "nav_lon", "long"),
-    "lat": ("latitude", "lat", "nav_lat"),
-    "x": ("x", "projection_x_coordinate", "easting"),
-    "y": ("y", "projection_y_coordinate", "northing"),
-}
 LONGITUDE_UNITS = ("degrees_east", "degree_east", "degrees_e", "degree_e", "degreese", "degreee")
 LATITUDE_UNITS = ("degrees_north", "degree_north", "degrees_n", "degree_n", "degreesn", "degreen")
 DEPTH_NAMES = ("depth", "deptht", "depthu", "depthv", "lev", "level", "z", "height")
@@ -201,27 +159,19 @@ def _attribute(da: xr.DataArray, name: str) -> str:
     return str(da.attrs.get(name, "")).strip().lower()
 
 
-def find_variable(ds: xr.Dataset, kind: str, component: str, given: str | None, path: Path) -> str:
+def forcing_variable(
+    ds: xr.Dataset, kind: str, component: str, given: str | None, path: Path
+) -> str:
     """Name of the data variable giving ``component`` of a ``kind`` field in ``ds``."""
     names, standard = VARIABLE_NAMES[kind][component]
-    available = ", ".join(map(str, ds.data_vars)) or "none"
-    if given is not None:
-        if given not in ds.data_vars:
-            raise InputError(
-                f"{kind} files: {str(path)!r} has no variable {given!r} (names[{component!r}]); "
-                f"its variables are: {available}"
-            )
-        return given
-    for name in names:
-        if name in ds.data_vars:
-            return name
-    for name, da in ds.data_vars.items():
-        if _attribute(da, "standard_name") in standard:
-            return str(name)
-    raise InputError(
-        f"{kind} files: {str(path)!r} has no {kind} {component} variable (looked for names "
-        f"{', '.join(names)} or standard_name {', '.join(standard)}); its variables are: "
-        f"{available}; name the one to use with names={{{component!r}: ...}}"
+    return find_variable(
+        ds,
+        names,
+        standard,
+        f"{kind} {component}",
+        f"{kind} files: {str(path)!r}",
+        given=given,
+        hint=f"; name the one to use with names={{{component!r}: ...}}",
     )
 
 
@@ -422,7 +372,7 @@ class GriddedField(Field):
         try:
             components = ("ssh",) if kind == "ssh" else ("u", "v")
             variables = tuple(
-                find_variable(ds, kind, c, names.get(c), files[0]) for c in components
+                forcing_variable(ds, kind, c, names.get(c), files[0]) for c in components
             )
             coordinates = cls._coordinates(ds, names, files[0], kind)
         finally:

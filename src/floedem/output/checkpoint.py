@@ -8,6 +8,7 @@ never leaves a broken checkpoint behind.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -15,26 +16,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from floedem.errors import InputError
+from floedem.neighbours import LIST_NAMES
 from floedem.simulation import RunState
+from floedem.state import ParticleState
 
 if TYPE_CHECKING:
     from floedem.model import Model
     from floedem.simulation import Simulation
 
-STATE_FIELDS = (
-    "position",
-    "velocity",
-    "angular_velocity",
-    "mass",
-    "diameter",
-    "concentration",
-    "thickness",
-    "active",
-    "width",
-)
+STATE_FIELDS = tuple(f.name for f in dataclasses.fields(ParticleState))
+"""Every array of the particle state."""
 OPTIONAL_STATE_FIELDS = {"width": "diameter"}
 """Fields that checkpoints written before they existed lack, and what stands in for them."""
-LIST_FIELDS = ("partners", "counts", "springs", "wall_features", "wall_counts", "wall_springs")
+LIST_FIELDS = LIST_NAMES
 STATISTICS_FIELDS = (
     "steps",
     "dt_min",

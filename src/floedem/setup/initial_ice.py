@@ -37,7 +37,9 @@ from shapely.geometry.base import BaseGeometry
 from floedem.boundaries import Walls
 from floedem.errors import InputError
 from floedem.forcing.gridded import fill_missing
+from floedem.forcing.names import COORDINATE_NAMES, VARIABLE_NAMES, find_variable
 from floedem.neighbours import wall_features_near
+from floedem.parameters import ICE_DENSITY
 from floedem.setup.geography import Coastline
 from floedem.setup.projection import MapProjection
 from floedem.state import ParticleState
@@ -45,8 +47,6 @@ from floedem.state import ParticleState
 if TYPE_CHECKING:
     import xarray as xr
 
-DEFAULT_ICE_DENSITY = 917.0
-"""rho_i (kg m-3), Table 1."""
 
 ICE_EDGE_CONCENTRATION = 0.15
 """Default threshold: field cells with a lower concentration (-) get no particle (the usual
@@ -57,15 +57,6 @@ PERCENT = 100.0
 
 PERCENT_SLACK = 1.0 + 1e-6
 """Concentrations up to this are still read as fractions (round-off above 1)."""
-
-CONCENTRATION_NAMES = ("siconc", "sic", "ice_conc", "aice", "ci", "concentration")
-THICKNESS_NAMES = ("sithick", "hi", "sea_ice_thickness", "sit", "hice", "thickness")
-CONCENTRATION_STANDARD_NAMES = ("sea_ice_area_fraction",)
-THICKNESS_STANDARD_NAMES = ("sea_ice_thickness",)
-LON_NAMES = ("lon", "longitude", "nav_lon", "x_lon")
-LAT_NAMES = ("lat", "latitude", "nav_lat", "y_lat")
-X_NAMES = ("x", "xc", "projection_x_coordinate")
-Y_NAMES = ("y", "yc", "projection_y_coordinate")
 
 
 # ------------------------------------------------------------------------------ placing --
@@ -188,7 +179,7 @@ def ice_in_polygon(
     coastline: Coastline | None = None,
     walls: Walls | None = None,
     lattice: str = "square",
-    ice_density: float = DEFAULT_ICE_DENSITY,
+    ice_density: float = ICE_DENSITY,
 ) -> ParticleState:
     """Particles of uniform D (m), N (-) and h (m) on a lattice over ``area`` (plane, m).
 
@@ -219,23 +210,6 @@ def _open(path: str | Path | xr.Dataset) -> xr.Dataset:
         raise InputError(f"ice field file {str(path)!r}: not readable as NetCDF ({exc})") from None
 
 
-def find_variable(
-    ds: xr.Dataset, names: tuple[str, ...], standard_names: tuple[str, ...], what: str, source: str
-) -> str:
-    """Name of the data variable that holds ``what``: by name, then by CF standard name."""
-    lower = {str(k).lower(): str(k) for k in ds.data_vars}
-    for name in names:
-        if name in lower:
-            return lower[name]
-    for name, var in ds.data_vars.items():
-        if var.attrs.get("standard_name") in standard_names:
-            return str(name)
-    raise InputError(
-        f"ice field {source}: no {what} variable; looked for names {list(names)} and standard "
-        f"names {list(standard_names)}; the file has {sorted(map(str, ds.data_vars))}"
-    )
-
-
 def _axis(ds: xr.Dataset, var: xr.DataArray, names: tuple[str, ...], standard: str) -> str | None:
     for dim in var.dims:
         coord = ds[dim] if dim in ds.variables else None
@@ -249,10 +223,10 @@ def _axis(ds: xr.Dataset, var: xr.DataArray, names: tuple[str, ...], standard: s
 def _field_2d(ds: xr.Dataset, name: str, time_index: int, source: str):
     """(values (ny, nx), x axis name, y axis name, geographic?) of a variable."""
     var = ds[name]
-    lon = _axis(ds, var, LON_NAMES, "longitude")
-    lat = _axis(ds, var, LAT_NAMES, "latitude")
-    x = _axis(ds, var, X_NAMES, "projection_x_coordinate")
-    y = _axis(ds, var, Y_NAMES, "projection_y_coordinate")
+    lon = _axis(ds, var, COORDINATE_NAMES["lon"], "longitude")
+    lat = _axis(ds, var, COORDINATE_NAMES["lat"], "latitude")
+    x = _axis(ds, var, COORDINATE_NAMES["x"], "projection_x_coordinate")
+    y = _axis(ds, var, COORDINATE_NAMES["y"], "projection_y_coordinate")
     if lon and lat:
         xa, ya, geographic = lon, lat, True
     elif x and y:
@@ -370,7 +344,7 @@ def ice_from_field(
     threshold: float = ICE_EDGE_CONCENTRATION,
     time_index: int = 0,
     lattice: str = "square",
-    ice_density: float = DEFAULT_ICE_DENSITY,
+    ice_density: float = ICE_DENSITY,
     land_fill: int = 0,
 ) -> ParticleState:
     """Particles with N and h sampled bilinearly from a concentration/thickness field.
@@ -401,7 +375,7 @@ def ice_from_field(
     if not (0 <= threshold < 1):
         raise InputError(f"threshold: {threshold!r}; allowed range [0, 1) (a fraction)")
     c_name = concentration_name or find_variable(
-        ds, CONCENTRATION_NAMES, CONCENTRATION_STANDARD_NAMES, "concentration", source
+        ds, *VARIABLE_NAMES["ice"]["concentration"], "concentration", f"ice field {source}"
     )
     xs, ys, c_values, (xa, ya, geographic) = _read_field(ds, c_name, time_index, source, land_fill)
     if geographic and projection is None:
@@ -409,7 +383,7 @@ def ice_from_field(
     c_values = _as_fraction(c_values, str(ds[c_name].attrs.get("units", "")))
     if thickness is None:
         h_name = thickness_name or find_variable(
-            ds, THICKNESS_NAMES, THICKNESS_STANDARD_NAMES, "thickness", source
+            ds, *VARIABLE_NAMES["ice"]["thickness"], "thickness", f"ice field {source}"
         )
         hxs, hys, h_values, _ = _read_field(ds, h_name, time_index, source, land_fill)
     else:

@@ -106,7 +106,7 @@ def test_field_errors(tmp_path) -> None:
     xr.Dataset(
         {"sst": (("lat", "lon"), np.zeros((2, 2)))}, coords={"lat": [0, 1], "lon": [0, 1]}
     ).to_netcdf(tmp_path / "sst.nc")
-    with pytest.raises(InputError, match=r"no concentration variable.*the file has \['sst'\]"):
+    with pytest.raises(InputError, match=r"no concentration variable.*variables are: sst"):
         ice_from_field(tmp_path / "sst.nc", D, projection=PROJECTION)
     path = field_file(tmp_path)
     far = box(1e6, 1e6, 1.1e6, 1.1e6)

@@ -7,7 +7,7 @@ import pytest
 
 from floedem import Model, ParticleState, Walls
 
-from ..conftest import parameters
+from .conftest import parameters
 
 K = 1.0e7 * 0.2  # K_n = E h at N = N_max = 1
 

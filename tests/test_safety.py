@@ -24,7 +24,7 @@ from floedem.safety import (
 from floedem.setup.initial_ice import lattice_positions
 from floedem.simulation import Simulation, TimeInterval
 
-from ..conftest import parameters
+from .conftest import parameters
 
 D = 1000.0
 WALL_THROUGH_THE_ICE = (
