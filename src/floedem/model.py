@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
 from floedem.errors import FloedemWarning, InputError, StabilityError
-from floedem.forcing.fields import Field, SurfaceTilt, UniformField
+from floedem.forcing.fields import Field, SurfaceTilt, Tilt, UniformField
 from floedem.forcing.gridded import GriddedField, SeaSurfaceHeightTilt
 from floedem.integrate import (
     PROBLEM_CODE_BASE,
@@ -94,7 +94,7 @@ class Model:
         open_boundaries: Sequence[OpenBoundary] = (),
         wind: Field | None = None,
         current: Field | None = None,
-        tilt: SurfaceTilt | SeaSurfaceHeightTilt | None = None,
+        tilt: Tilt | None = None,
         coriolis: float | np.ndarray | str = 0.0,
         search: str = "cells",
         skin: float | None = None,
@@ -125,7 +125,7 @@ class Model:
         for name, value in (("wind", self.wind), ("current", self.current)):
             if not isinstance(value, Field):
                 raise InputError(f"{name}: expected a floedem Field, got {type(value).__name__}")
-        if not isinstance(self.tilt, SurfaceTilt | SeaSurfaceHeightTilt):
+        if not isinstance(self.tilt, Tilt):
             raise InputError(
                 "tilt: expected a SurfaceTilt or SeaSurfaceHeightTilt, got "
                 f"{type(self.tilt).__name__}"

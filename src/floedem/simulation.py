@@ -172,13 +172,16 @@ class StopAfterSteps:
 class WallTimeLimit:
     """Stop cleanly once the run has used ``seconds`` of wall time (at the end of a batch):
     writers with a ``stop`` method (checkpoints) write, and ``run`` returns normally with
-    the state :attr:`RunState.WALL_TIME`, so that the run can be resumed."""
+    the state :attr:`RunState.WALL_TIME`, so that the run can be resumed. Each call of ``run``
+    advances at least one batch before it can stop this way."""
 
     seconds: float
     state: RunState = RunState.WALL_TIME
 
     def reached(self, simulation: Simulation) -> bool:
-        return simulation.wall_seconds_this_run() >= self.seconds
+        # every part of a run advances by at least one batch, so that resuming makes progress
+        done = simulation.clock.iteration > simulation.iteration_at_start
+        return done and simulation.wall_seconds_this_run() >= self.seconds
 
     def next_time(self, time: float) -> float:
         return math.inf
@@ -295,6 +298,8 @@ class Simulation:
         snapshot and do not write the broken state."""
         self._limits: RunningLimits | None = None
         self._run_started = wallclock.perf_counter()
+        self.iteration_at_start = 0
+        """The step this call of :meth:`run` started from (a resumed run: the checkpoint's)."""
 
     @property
     def stop_time(self) -> float | None:
@@ -479,6 +484,7 @@ class Simulation:
         self._check_state()  # a state changed by hand since the last batch
         start = wallclock.perf_counter() - self.statistics.wall_seconds
         self._run_started = wallclock.perf_counter()
+        self.iteration_at_start = self.clock.iteration
         for writer, _ in self.writers:
             writer.open(self)
         self._set_state(RunState.RUNNING)

@@ -416,8 +416,36 @@ class FunctionField(Field):
         return {"type": "function", "name": getattr(self.func, "__name__", repr(self.func))}
 
 
+class Tilt:
+    """The sea-surface tilt term -g grad(xi) of Eq. (1), as the step reads it.
+
+    A tilt gives the kernels a kind code (:class:`TiltKind`) and parameters
+    (``kernel_arguments``), gridded records and a lookup (``kernel_arrays``), loads what a time
+    needs (``prepare``, returning until when it is valid) and names its next record time.
+    """
+
+    def kernel_arguments(self, gravity: float) -> tuple[int, np.ndarray]:
+        raise NotImplementedError
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Gridded records and lookup (dummies for a tilt that is not gridded)."""
+        return NO_RECORDS, NO_LOOKUP
+
+    def prepare(self, time: float) -> float:
+        """Load what ``time`` needs; returns until when it is valid (s)."""
+        return math.inf
+
+    def next_record_time(self, time: float) -> float | None:
+        """The next time the tilt changes records, or None."""
+        return None
+
+    def describe(self) -> dict:
+        """A JSON-serialisable description, for output metadata."""
+        return {"type": type(self).__name__}
+
+
 @dataclass(frozen=True)
-class SurfaceTilt:
+class SurfaceTilt(Tilt):
     """Sea-surface tilt term -g grad(xi) of Eq. (1).
 
     Attributes:
@@ -446,18 +474,6 @@ class SurfaceTilt:
         if self.mode == "geostrophic":
             return TILT_GEOSTROPHIC, p
         return TILT_NONE, p
-
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """Gridded records and lookup (dummies: this tilt is not gridded)."""
-        return NO_RECORDS, NO_LOOKUP
-
-    def prepare(self, time: float) -> float:
-        """Nothing to load; valid for ever."""
-        return math.inf
-
-    def next_record_time(self, time: float) -> float | None:
-        """None: this tilt never changes records."""
-        return None
 
     def describe(self) -> dict:
         """A JSON-serialisable description, for output metadata."""

@@ -69,6 +69,7 @@ from floedem.forcing.fields import (
     STATUS_TIME,
     TILT_SSH,
     Field,
+    Tilt,
     grid_position,
     gridded_pair,
 )
@@ -796,7 +797,7 @@ class GriddedField(Field):
         }
 
 
-class SeaSurfaceHeightTilt:
+class SeaSurfaceHeightTilt(Tilt):
     """Sea-surface tilt -g grad(xi) of Eq. (1) from gridded sea-surface height xi (m).
 
     Pass it as ``Model(tilt=...)``; build it with :meth:`from_files` (the same files as the
