@@ -1,0 +1,329 @@
+"""Command line: ``floedem run | list | show-config | resume | plot | animate | info``.
+
+Mistakes in the input end with one clear message per problem and a non-zero exit status, not a
+traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+import floedem
+from floedem.cli.figures import animate as animate_command
+from floedem.cli.figures import info as info_command
+from floedem.cli.figures import plot as plot_command
+from floedem.config import Config, ConfigError, load_config
+from floedem.errors import FloedemError, FloedemWarning, SimulationError
+from floedem.scenarios import SCENARIOS
+from floedem.simulation import RunState, Simulation
+from floedem.units import DAY
+
+console = Console(stderr=True, soft_wrap=True)
+
+EXIT_INPUT = 2
+EXIT_RUN_FAILED = 3
+"""The run started but its state went wrong (floedem.safety); the output keeps what was done."""
+EXIT_WALL_TIME = 4
+"""The run stopped at its wall-time limit (time.wall_hours) and can be resumed."""
+EXIT_INTERRUPTED = 130
+
+
+class _ProgressBar:
+    """Rich progress bar: simulated time, steps per second, particles and ETA."""
+
+    def __init__(self, stop_time: float, start_time: float, enabled: bool) -> None:
+        self.stop_time = stop_time
+        self.start_time = start_time
+        self._progress = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.fields[simulated]}"),
+            TextColumn("{task.fields[speed]} steps/s"),
+            TextColumn("{task.fields[particles]} particles"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=console,
+            disable=not enabled,
+        )
+        self._task = None
+
+    def __enter__(self) -> _ProgressBar:
+        self._progress.__enter__()
+        self._task = self._progress.add_task(
+            "run",
+            total=self.stop_time - self.start_time,
+            simulated="",
+            speed="-",
+            particles="-",
+        )
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._progress.__exit__(*exc)
+
+    def __call__(self, sim: Simulation) -> None:
+        stats = sim.statistics
+        speed = stats.steps / stats.wall_seconds if stats.wall_seconds > 0 else 0.0
+        self._progress.update(
+            self._task,
+            completed=sim.clock.time - self.start_time,
+            simulated=f"{sim.clock.time / DAY:.3f} / {self.stop_time / DAY:.3f} d",
+            speed=f"{speed:,.0f}",
+            particles=f"{int(sim.model.state.active.sum()):,}",
+        )
+
+
+def _fail(problems: str | list[str]) -> None:
+    for line in [problems] if isinstance(problems, str) else problems:
+        console.print(f"[red]error:[/red] {escape(line)}", highlight=False)
+    sys.exit(EXIT_INPUT)
+
+
+def _overrides(
+    settings: tuple[str, ...],
+    days: float | None,
+    out: Path | None,
+    dt: str | None,
+    output_interval: float | None,
+) -> list[str]:
+    """Command-line options as ``section.key=value`` overrides (after any --set)."""
+    extra = list(settings)
+    if days is not None:
+        extra.append(f"time.days={days!r}")
+    if out is not None:
+        extra.append(f'output.path="{out}"')
+    if dt is not None:
+        extra.append(f"time.time_step={dt}" if _is_number(dt) else f'time.time_step="{dt}"')
+    if output_interval is not None:
+        extra.append(f"output.interval_hours={output_interval!r}")
+    return extra
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _load(target: str, preset: str | None, overrides: list[str]) -> Config:
+    if target in SCENARIOS:
+        source: dict | str = {"run": {"scenario": target, **({"preset": preset} if preset else {})}}
+    else:
+        path = Path(target)
+        if path.suffix != ".toml" and not path.exists():
+            _fail(f"{target!r} is neither a scenario ({', '.join(SCENARIOS)}) nor a TOML file")
+        source = target
+        if preset is not None:
+            overrides = [f'run.preset="{preset}"', *overrides]
+    return load_config(source, overrides)
+
+
+def _execute(
+    config: Config, quiet: bool, checkpoint: dict | None = None, clear_overlaps: bool = False
+) -> None:
+    """Run a configuration (or resume it) with a progress bar and a closing summary."""
+    from floedem.runner import build_simulation
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FloedemWarning)
+        sim, case = build_simulation(
+            config, {"command": " ".join(["floedem", *sys.argv[1:]])}, checkpoint, clear_overlaps
+        )
+    for w in caught:
+        console.print(f"[yellow]warning:[/yellow] {escape(str(w.message))}", highlight=False)
+    if "initial_overlaps_cleared" in case.metadata:
+        console.print(
+            f"initial overlaps cleared: {case.metadata['initial_overlaps_cleared']}",
+            highlight=False,
+        )
+    out = config.output.path
+    interactive = console.is_terminal and not quiet
+    try:
+        with _ProgressBar(case.stop_time, sim.clock.time, interactive) as bar:
+            stats = sim.run(progress=bar)
+    except KeyboardInterrupt:
+        where = f"at t = {sim.clock.time / DAY:.4f} d"
+        ck = config.output.checkpoint_file if config.output.checkpoint_interval_hours else None
+        console.print(
+            f"[yellow]interrupted[/yellow] {where}; finished snapshots are in {out}"
+            + (f"; resume with: floedem resume {ck}" if ck is not None and ck.exists() else "")
+        )
+        sys.exit(EXIT_INTERRUPTED)
+    except SimulationError as exc:
+        console.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False)
+        console.print(
+            f"the run stopped; the snapshots written before it are in {out} (its run_status "
+            "attribute says why)",
+            highlight=False,
+        )
+        sys.exit(EXIT_RUN_FAILED)
+    ns = stats.ns_per_particle_step
+    cut = stats.extra.get("stiffened_batches", 0)
+    console.print(
+        f"{config.run.scenario}: {stats.steps:,} steps to t = {sim.clock.time / DAY:.3f} d in "
+        f"{stats.wall_seconds:.1f} s ({ns:.1f} ns per particle-step, dt "
+        f"{stats.dt_min:.4g}-{stats.dt_max:.4g} s"
+        + (f"; {cut:,} batches cut short as a contact stiffened" if cut else "")
+        + f"); output: {out}",
+        highlight=False,
+    )
+    if sim.state is RunState.WALL_TIME:
+        ck = config.output.checkpoint_file
+        console.print(
+            f"[yellow]stopped at the wall-time limit[/yellow] ({config.time.wall_hours:g} h) at "
+            f"t = {sim.clock.time / DAY:.4f} d"
+            + (f"; resume with: floedem resume {ck}" if ck.exists() else "; no checkpoint"),
+            highlight=False,
+        )
+        sys.exit(EXIT_WALL_TIME)
+
+
+@click.group()
+@click.version_option(floedem.__version__, prog_name="floedem")
+def main() -> None:
+    """floedem: discrete-element simulation of sea-ice dynamics (Li et al., 2014)."""
+
+
+@main.command("list")
+def list_scenarios() -> None:
+    """List the ready-made scenarios."""
+    for name, spec in SCENARIOS.items():
+        presets = f" (presets: {', '.join(spec.presets)})" if spec.presets else ""
+        click.echo(f"{name:10s} {spec.description}{presets}")
+
+
+_preset_option = click.option(
+    "--preset", default=None, help="The scenario's preset (floedem list names them)."
+)
+_set_option = click.option(
+    "--set",
+    "settings",
+    multiple=True,
+    metavar="SECTION.KEY=VALUE",
+    help="Override any configuration key (repeatable), e.g. --set drag.air_drag_coefficient=0.0015",
+)
+
+
+@main.command()
+@click.argument("target")
+@_set_option
+@click.option("--days", type=float, default=None, help="Simulated days (time.days).")
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Output NetCDF file (output.path).",
+)
+@click.option(
+    "--dt",
+    default=None,
+    help="Time step: seconds, 'auto' (T_bc/20 of Eq. 10) or 'paper' (time.time_step).",
+)
+@click.option(
+    "--output-interval",
+    type=float,
+    default=None,
+    help="Hours between snapshots (output.interval_hours).",
+)
+@_preset_option
+@click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
+@click.option(
+    "--clear-overlaps",
+    is_flag=True,
+    help="Push ice that starts overlapping walls or other particles clear (particles centred "
+    "on a wall line are removed) instead of refusing the run.",
+)
+def run(
+    target: str,
+    settings: tuple[str, ...],
+    days: float | None,
+    out: Path | None,
+    dt: str | None,
+    output_interval: float | None,
+    preset: str | None,
+    quiet: bool,
+    clear_overlaps: bool,
+) -> None:
+    """Run TARGET: a scenario name (see `floedem list`) or a TOML configuration file.
+
+    Writes particle snapshots (CF NetCDF), optional gridded fields and checkpoints; Ctrl-C stops
+    cleanly with a checkpoint that `floedem resume` continues from.
+    """
+    try:
+        config = _load(target, preset, _overrides(settings, days, out, dt, output_interval))
+        _execute(config, quiet, clear_overlaps=clear_overlaps)
+    except ConfigError as exc:
+        _fail(exc.problems)
+    except FloedemError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
+
+
+@main.command("show-config")
+@click.argument("scenario", type=click.Choice(sorted(SCENARIOS)))
+@_preset_option
+@_set_option
+def show_config(scenario: str, preset: str | None, settings: tuple[str, ...]) -> None:
+    """Print the complete resolved configuration of SCENARIO as TOML (copy it, edit it, run it)."""
+    try:
+        click.echo(_load(scenario, preset, list(settings)).to_toml(), nl=False)
+    except ConfigError as exc:
+        _fail(exc.problems)
+
+
+@main.command()
+@click.argument("checkpoint", type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--days", type=float, default=None, help="New total simulated days (default: the run's own)."
+)
+@click.option(
+    "--wall-hours",
+    type=float,
+    default=None,
+    help="Wall-time limit of this part of the run (h); default: the run's own time.wall_hours.",
+)
+@click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
+def resume(checkpoint: Path, days: float | None, wall_hours: float | None, quiet: bool) -> None:
+    """Continue a run from CHECKPOINT; its output file continues where the checkpoint was taken.
+
+    A run stopped at its wall-time limit (time.wall_hours, exit status 4) is continued the same
+    way; each part gets the limit afresh."""
+    from floedem.runner import config_from_checkpoint
+
+    try:
+        overrides = [f"time.days={days!r}"] if days is not None else []
+        if wall_hours is not None:
+            overrides.append(f"time.wall_hours={wall_hours!r}")
+        config, data = config_from_checkpoint(checkpoint, overrides)
+        if float(data["clock"][0]) >= config.time.days * DAY * (1 - 1e-12):
+            _fail(
+                f"{checkpoint}: the run already reached {config.time.days} d; give a later "
+                "stop with --days"
+            )
+        _execute(config, quiet, data)
+    except ConfigError as exc:
+        _fail(exc.problems)
+    except FloedemError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
+
+
+main.add_command(plot_command)
+main.add_command(animate_command)
+main.add_command(info_command)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,243 @@
+"""Particle snapshots in a CF-style NetCDF file, written and flushed as the run goes.
+
+Layout: dimensions ``time`` (unlimited) and ``particle``; variables x, y, u, v, diameter,
+concentration, thickness and mass over (time, particle), NaN once a particle has left the model.
+The walls (``wall_segments``) and open boundaries are stored too, for plotting. When the model
+has a map projection, ``lon`` and ``lat`` (degrees) of every particle and record are written
+too, with a CF grid-mapping variable ``crs`` that x and y name. Global
+attributes carry the floedem version, the resolved parameters (JSON), the time steps used and
+the number of steps taken. Open with ``xarray.open_dataset``; to read a file while a run is still
+writing it, set ``HDF5_USE_FILE_LOCKING=FALSE`` in the reader's environment.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import netCDF4
+import numpy as np
+
+import floedem
+from floedem.output.schema import (
+    GRID_MAPPING,
+    LONLAT_VARIABLES,
+    PARTICLE_VARIABLES,
+    RUN_VARIABLES,
+)
+
+if TYPE_CHECKING:
+    from floedem.setup.projection import MapProjection
+    from floedem.simulation import Simulation
+
+
+def write_grid_mapping(ds: netCDF4.Dataset, projection: MapProjection) -> None:
+    """Add the CF grid-mapping variable ``crs`` describing the model plane."""
+    var = ds.createVariable(GRID_MAPPING, "i4", ())
+    for key, value in projection.cf_grid_mapping().items():
+        var.setncattr(key, value)
+
+
+def particle_lonlat(projection: MapProjection, x: np.ndarray, y: np.ndarray):
+    """Longitude and latitude (degrees) of particle centres x, y (m), NaN where x or y is."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    ok = np.isfinite(x) & np.isfinite(y)
+    lon = np.full(x.shape, np.nan)
+    lat = np.full(x.shape, np.nan)
+    lon[ok], lat[ok] = projection.to_lonlat(x[ok], y[ok])
+    return lon, lat
+
+
+class NetCDFWriter:
+    """Append particle snapshots to ``path``; every snapshot is flushed to disk when written.
+
+    On closing, the final state is written too, unless the state check stopped the run
+    (``simulation.state_failed``): the file then ends with the last good snapshot and its
+    ``run_status`` attribute gives the reason.
+
+    Args:
+        path: output file, overwritten if it exists.
+        metadata: extra global attributes (scenario name, command line, ...).
+        config_toml: the run's resolved configuration, stored as the ``config`` attribute.
+        resume_time: when resuming a run, keep the records of the existing file up to this
+            time (s) and continue after them.
+        keep: when resuming, which of those records to keep (default all), e.g. only those on
+            the output schedule, so that an off-schedule record written when the run was
+            interrupted is dropped and the resumed file equals an uninterrupted run's.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        metadata: dict | None = None,
+        config_toml: str | None = None,
+        resume_time: float | None = None,
+        keep=None,
+    ) -> None:
+        self.path = Path(path)
+        self.metadata = dict(metadata or {})
+        self.config_toml = config_toml
+        self.resume_time = resume_time
+        self.keep = keep
+        self._ds: netCDF4.Dataset | None = None
+        self._last_time = math.nan
+
+    def open(self, simulation: Simulation) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        kept = _records_before(self.path, self.resume_time)
+        if self.keep is not None:
+            kept = [r for r in kept if self.keep(float(r["time"]))]
+        ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        model = simulation.model
+        _define_particle_variables(ds, model.state.size, model.projection)
+        _write_geometry(ds, model)
+        self._write_global_attributes(ds, simulation)
+        projection = model.projection
+        self._ds = ds
+        for k, record in enumerate(kept):
+            for name, values in record.items():
+                ds[name][k, ...] = values
+            if projection is not None:
+                ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(
+                    projection, record["x"], record["y"]
+                )
+            self._last_time = float(record["time"])
+        self._update_run_attributes(simulation)
+        ds.sync()
+
+    def _write_global_attributes(self, ds: netCDF4.Dataset, simulation: Simulation) -> None:
+        model = simulation.model
+        ds.Conventions = "CF-1.10"
+        ds.featureType = "trajectory"
+        ds.title = self.metadata.pop("title", "floedem particle output")
+        ds.source = f"floedem {floedem.__version__}"
+        ds.floedem_version = floedem.__version__
+        ds.history = f"{datetime.now(UTC).isoformat(timespec='seconds')} created by floedem"
+        ds.model = json.dumps(model.describe())
+        ds.parameters = json.dumps(model.parameters.model_dump())
+        ds.time_step_setting = (
+            "automatic (T_bc/20, Eq. 10)"
+            if simulation.dt is None
+            else (f"{simulation.dt} s (user)")
+        )
+        if self.config_toml is not None:
+            ds.config = self.config_toml
+        for key, value in self.metadata.items():
+            ds.setncattr(key, value if isinstance(value, str | int | float) else json.dumps(value))
+
+    def _update_run_attributes(self, simulation: Simulation) -> None:
+        stats = simulation.statistics
+        ds = self._ds
+        ds.number_of_steps = int(simulation.clock.iteration)
+        ds.time_step = float(stats.dt_last if stats.steps else simulation.current_time_step())
+        ds.time_step_min = float(stats.dt_min if stats.steps else ds.time_step)
+        ds.time_step_max = float(stats.dt_max if stats.steps else ds.time_step)
+        ds.wall_seconds = float(stats.wall_seconds)
+        ds.run_status = simulation.status
+
+    def write(self, simulation: Simulation) -> None:
+        ds = self._ds
+        if ds is None:
+            raise RuntimeError("NetCDFWriter.write called before open")
+        k = len(ds.dimensions["time"])
+        ds["time"][k] = simulation.clock.time
+        fields = simulation.model.state.output_fields()
+        for name, values in fields.items():
+            ds[name][k, :] = values
+        projection = simulation.model.projection
+        if projection is not None:
+            ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(projection, fields["x"], fields["y"])
+        ds["step"][k] = simulation.clock.iteration
+        ds["time_step"][k] = simulation.statistics.dt_last
+        ds["mass_left"][k] = simulation.model.mass_left()
+        ds["kinetic_energy"][k] = simulation.model.kinetic_energy()
+        self._update_run_attributes(simulation)
+        ds.sync()
+        self._last_time = simulation.clock.time
+
+    def close(self, simulation: Simulation) -> None:
+        if self._ds is None:
+            return
+        try:
+            # a run stopped by the state check keeps its last good snapshot, not the broken state
+            broken = getattr(simulation, "state_failed", False)
+            if simulation.clock.time != self._last_time and not broken:
+                self.write(simulation)
+            self._update_run_attributes(simulation)
+        finally:
+            self._ds.close()
+            self._ds = None
+
+
+RECORD_VARIABLES = (*PARTICLE_VARIABLES, "time", *RUN_VARIABLES)
+
+
+def _define_particle_variables(ds: netCDF4.Dataset, n: int, projection) -> None:
+    """The time and particle dimensions and the (time, particle) and (time,) variables."""
+    ds.createDimension("time", None)
+    ds.createDimension("particle", n)
+    t = ds.createVariable("time", "f8", ("time",))
+    t.units = "s"
+    t.long_name = "simulated time since the start of the run"
+    t.axis = "T"
+    pid = ds.createVariable("particle", "i8", ("particle",))
+    pid.long_name = "particle index"
+    pid.cf_role = "trajectory_id"
+    pid[:] = np.arange(n)
+    variables = dict(PARTICLE_VARIABLES)
+    if projection is not None:
+        variables.update(LONLAT_VARIABLES)
+        write_grid_mapping(ds, projection)
+    for name, (long_name, units, standard) in variables.items():
+        var = ds.createVariable(
+            name,
+            "f8",
+            ("time", "particle"),
+            zlib=True,
+            complevel=1,
+            fill_value=np.nan,
+            chunksizes=(1, n),
+        )
+        var.long_name = long_name
+        var.units = units
+        if standard:
+            var.standard_name = standard
+        if projection is not None and name in ("x", "y"):
+            var.grid_mapping = GRID_MAPPING
+    for name, (long_name, units) in RUN_VARIABLES.items():
+        var = ds.createVariable(name, "i8" if name == "step" else "f8", ("time",))
+        var.long_name = long_name
+        var.units = units
+
+
+def _write_geometry(ds: netCDF4.Dataset, model) -> None:
+    """The walls and open boundaries of the model."""
+    ds.createDimension("wall", model.walls.count)
+    ds.createDimension("segment_end", 4)
+    walls = ds.createVariable("wall_segments", "f8", ("wall", "segment_end"))
+    walls.long_name = "wall segments (x0, y0, x1, y1)"
+    walls.units = "m"
+    walls[:] = model.walls.segments
+    ds.createDimension("open_boundary", len(model.open_boundaries))
+    ds.createDimension("open_boundary_field", 6)
+    opens = ds.createVariable("open_boundaries", "f8", ("open_boundary", "open_boundary_field"))
+    opens.long_name = "open boundary segments (x0, y0, x1, y1) and unit outward normal (nx, ny)"
+    opens.units = "m"
+    if model.open_boundaries:
+        opens[:] = model.open_boundary_rows
+
+
+def _records_before(path: Path, time: float | None) -> list[dict[str, np.ndarray]]:
+    """Records of an existing output file at or before ``time`` (for a resumed run)."""
+    if time is None or not path.exists():
+        return []
+    with netCDF4.Dataset(path) as ds:
+        times = ds["time"][:]
+        count = int(np.searchsorted(times, time * (1 + 1e-12) + 1e-9, side="right"))
+        return [
+            {name: np.asarray(ds[name][k, ...]) for name in RECORD_VARIABLES} for k in range(count)
+        ]

@@ -1,0 +1,408 @@
+"""Initial ice for real seas: particles on a lattice over an ice area, at sea. Units: m, degrees.
+
+Two ways to place the ice:
+
+- :func:`ice_in_polygon`: uniform concentration N and thickness h over a polygon;
+- :func:`ice_from_field`: N and h sampled (bilinearly) from a concentration / thickness field in
+  a NetCDF file, on a longitude/latitude or projected (x, y in m) rectilinear grid.
+
+Either way the particles (diameter D) sit on a square or hexagonal lattice of spacing D (as
+:func:`lattice_positions`), are kept only inside the ice area, off land
+and at least D/2 from every wall, and get the mass rho_i h N pi D^2/4.
+
+Example::
+
+    from floedem.setup.geography import Coastline
+    from floedem.setup.initial_ice import ice_from_field
+    from floedem.setup.projection import MapProjection
+
+    projection = MapProjection(lon_0=120.5, lat_0=39.0)
+    coast = Coastline.from_file("bohai.geojson", projection, tolerance=250.0)
+    walls, opens = coast.boundaries((-150e3, -200e3, 150e3, 200e3), open_sides=("east",))
+    state = ice_from_field("ice.nc", diameter=2000.0, projection=projection,
+                           coastline=coast, walls=walls)
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon, box
+from shapely.geometry.base import BaseGeometry
+
+from floedem.boundaries import Walls
+from floedem.errors import InputError
+from floedem.forcing.gridded import fill_missing
+from floedem.forcing.names import COORDINATE_NAMES, VARIABLE_NAMES, find_variable
+from floedem.neighbours import wall_features_near
+from floedem.parameters import ICE_DENSITY
+from floedem.setup.geography import Coastline
+from floedem.setup.projection import MapProjection
+from floedem.state import ParticleState
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+
+ICE_EDGE_CONCENTRATION = 0.15
+"""Default threshold: field cells with a lower concentration (-) get no particle (the usual
+15% ice edge)."""
+
+PERCENT = 100.0
+"""A concentration field whose values pass 1 (or whose units say %) is in percent."""
+
+PERCENT_SLACK = 1.0 + 1e-6
+"""Concentrations up to this are still read as fractions (round-off above 1)."""
+
+
+# ------------------------------------------------------------------------------ placing --
+def lattice_positions(
+    x_min: float,
+    x_max: float,
+    y_min: float,
+    y_max: float,
+    spacing: float,
+    kind: str = "square",
+    jitter: float = 0.0,
+    seed: int = 0,
+) -> np.ndarray:
+    """Centres of a lattice filling the rectangle, disks of diameter ``spacing`` inside it.
+
+    ``kind`` is "square" (the paper's) or "hexagonal"; ``jitter`` moves each centre by a uniform
+    random offset of at most that many metres in x and y (seeded, reproducible).
+    """
+    if not (spacing > 0 and math.isfinite(spacing)):
+        raise InputError(f"lattice spacing: {spacing!r}; must be > 0 m")
+    if kind not in ("square", "hexagonal"):
+        raise InputError(f"lattice: {kind!r}; allowed 'square' or 'hexagonal'")
+    if x_max - x_min < spacing or y_max - y_min < spacing:
+        raise InputError(
+            f"lattice: the area [{x_min}, {x_max}] x [{y_min}, {y_max}] m is smaller than one "
+            f"particle of diameter {spacing} m"
+        )
+    r = 0.5 * spacing
+    row_step = spacing if kind == "square" else spacing * math.sqrt(3.0) / 2.0
+    ny = math.floor((y_max - y_min - spacing) / row_step + 1e-9) + 1
+    rows = []
+    for k in range(ny):
+        shift = r if (kind == "hexagonal" and k % 2) else 0.0
+        nx = math.floor((x_max - x_min - spacing - shift) / spacing + 1e-9) + 1
+        xs = x_min + r + shift + spacing * np.arange(nx)
+        rows.append(np.column_stack([xs, np.full(nx, y_min + r + k * row_step)]))
+    pts = np.vstack(rows)
+    if jitter:
+        rng = np.random.default_rng(seed)
+        pts = pts + rng.uniform(-jitter, jitter, size=pts.shape)
+    return pts
+
+
+def _no_wall_within(position: np.ndarray, diameter: float, walls: Walls | None) -> np.ndarray:
+    """True where no wall segment or end is closer than D/2 to the particle centre."""
+    n = len(position)
+    if walls is None or walls.count == 0 or n == 0:
+        return np.ones(n, dtype=bool)
+    features = np.full((n, 1), -1, dtype=np.int64)
+    counts = np.zeros(n, dtype=np.int64)
+    diameters = np.full(n, float(diameter))
+    wall_features_near(
+        np.ascontiguousarray(position, dtype=np.float64),
+        diameters,
+        np.ones(n, dtype=np.bool_),
+        0.0,
+        walls.segments,
+        walls.vertices(),
+        features,
+        counts,
+    )
+    return counts == 0
+
+
+def _check_positive(name: str, value: float) -> float:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise InputError(f"{name}: {value!r}; must be a finite number > 0")
+    return float(value)
+
+
+def lattice_at_sea(
+    area: BaseGeometry,
+    diameter: float,
+    *,
+    coastline: Coastline | None = None,
+    walls: Walls | None = None,
+    lattice: str = "square",
+) -> np.ndarray:
+    """Lattice centres (m) inside ``area``, off the coastline's land, >= D/2 from ``walls``."""
+    diameter = _check_positive("diameter", diameter)
+    if area.is_empty or area.area <= 0:
+        raise InputError("ice area: empty (it has no area)")
+    x0, y0, x1, y1 = area.bounds
+    if x1 - x0 < diameter or y1 - y0 < diameter:
+        raise InputError(
+            f"ice area: its box {x1 - x0:.6g} m x {y1 - y0:.6g} m is smaller than one particle "
+            f"of diameter {diameter} m"
+        )
+    pts = lattice_positions(x0, x1, y0, y1, diameter, lattice)
+    keep = shapely.contains_xy(area, pts[:, 0], pts[:, 1])
+    if coastline is not None:
+        keep &= ~coastline.on_land(pts[:, 0], pts[:, 1])
+    pts = pts[keep]
+    pts = pts[_no_wall_within(pts, diameter, walls)]
+    if not len(pts):
+        raise InputError(
+            "ice area: no particle fits (the area is on land, narrower than one diameter, or "
+            "closer than D/2 to walls everywhere)"
+        )
+    return pts
+
+
+def _as_polygon(area, name: str = "ice area") -> BaseGeometry:
+    if isinstance(area, BaseGeometry):
+        return area
+    try:
+        return Polygon(np.asarray(area, dtype=float))
+    except (ValueError, TypeError) as exc:
+        raise InputError(
+            f"{name}: {exc}; give a shapely polygon or a list of (x, y) corners (m)"
+        ) from None
+
+
+def ice_in_polygon(
+    area: BaseGeometry | list[tuple[float, float]],
+    diameter: float,
+    concentration: float,
+    thickness: float,
+    *,
+    coastline: Coastline | None = None,
+    walls: Walls | None = None,
+    lattice: str = "square",
+    ice_density: float = ICE_DENSITY,
+) -> ParticleState:
+    """Particles of uniform D (m), N (-) and h (m) on a lattice over ``area`` (plane, m).
+
+    Example: ``ice_in_polygon([(0, 0), (50e3, 0), (0, 40e3)], 1000.0, 0.8, 0.2,
+    coastline=coast, walls=walls)``.
+    """
+    if not (0 < concentration <= 1):
+        raise InputError(f"concentration: {concentration!r}; allowed range (0, 1]")
+    _check_positive("thickness", thickness)
+    pts = lattice_at_sea(
+        _as_polygon(area), diameter, coastline=coastline, walls=walls, lattice=lattice
+    )
+    return ParticleState.from_floes(pts, diameter, concentration, thickness, ice_density)
+
+
+# ----------------------------------------------------------------------- field reading --
+def _open(path: str | Path | xr.Dataset) -> xr.Dataset:
+    import xarray as xr  # here, so that runs without an ice field do not load xarray
+
+    if isinstance(path, xr.Dataset):
+        return path
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"ice field file {str(path)!r} does not exist")
+    try:
+        return xr.load_dataset(path)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"ice field file {str(path)!r}: not readable as NetCDF ({exc})") from None
+
+
+def _axis(ds: xr.Dataset, var: xr.DataArray, names: tuple[str, ...], standard: str) -> str | None:
+    for dim in var.dims:
+        coord = ds[dim] if dim in ds.variables else None
+        if str(dim).lower() in names:
+            return str(dim)
+        if coord is not None and coord.attrs.get("standard_name") == standard:
+            return str(dim)
+    return None
+
+
+def _field_2d(ds: xr.Dataset, name: str, time_index: int, source: str):
+    """(values (ny, nx), x axis name, y axis name, geographic?) of a variable."""
+    var = ds[name]
+    lon = _axis(ds, var, COORDINATE_NAMES["lon"], "longitude")
+    lat = _axis(ds, var, COORDINATE_NAMES["lat"], "latitude")
+    x = _axis(ds, var, COORDINATE_NAMES["x"], "projection_x_coordinate")
+    y = _axis(ds, var, COORDINATE_NAMES["y"], "projection_y_coordinate")
+    if lon and lat:
+        xa, ya, geographic = lon, lat, True
+    elif x and y:
+        xa, ya, geographic = x, y, False
+    else:
+        raise InputError(
+            f"ice field {source}: variable {name!r} has dimensions {list(var.dims)}; it needs "
+            "1-D lon/lat (or x/y in m) axes among them"
+        )
+    for dim in var.dims:
+        if dim in (xa, ya):
+            continue
+        if var.sizes[dim] == 1:
+            var = var.isel({dim: 0})
+        elif "time" in str(dim).lower():
+            if not -var.sizes[dim] <= time_index < var.sizes[dim]:
+                raise InputError(
+                    f"ice field {source}: time_index {time_index} outside the {var.sizes[dim]} "
+                    "times of the file"
+                )
+            var = var.isel({dim: time_index})
+        else:
+            raise InputError(
+                f"ice field {source}: variable {name!r} has an extra dimension {dim!r} of "
+                f"length {var.sizes[dim]}; allowed: lon/lat (or x/y) and time"
+            )
+    var = var.transpose(ya, xa)
+    return var, xa, ya, geographic
+
+
+def _sorted_axes(var: xr.DataArray, xa: str, ya: str):
+    """Axes (increasing) and values of a field, in float."""
+    var = var.sortby(xa).sortby(ya)
+    xs = np.asarray(var[xa].values, dtype=np.float64)
+    ys = np.asarray(var[ya].values, dtype=np.float64)
+    return xs, ys, np.asarray(var.values, dtype=np.float64)
+
+
+def bilinear(xs: np.ndarray, ys: np.ndarray, values: np.ndarray, x, y) -> np.ndarray:
+    """Bilinear interpolation of ``values`` (ny, nx) on increasing axes at points (x, y).
+
+    Points outside the axes' range are NaN; NaN values (a land mask) make their cells NaN.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    out = np.full(x.shape, np.nan)
+    inside = (x >= xs[0]) & (x <= xs[-1]) & (y >= ys[0]) & (y <= ys[-1])
+    if len(xs) < 2 or len(ys) < 2:
+        raise InputError("ice field: needs at least 2 points along each axis")
+    i = np.clip(np.searchsorted(xs, x[inside], side="right") - 1, 0, len(xs) - 2)
+    j = np.clip(np.searchsorted(ys, y[inside], side="right") - 1, 0, len(ys) - 2)
+    tx = (x[inside] - xs[i]) / (xs[i + 1] - xs[i])
+    ty = (y[inside] - ys[j]) / (ys[j + 1] - ys[j])
+    out[inside] = (
+        (1 - tx) * (1 - ty) * values[j, i]
+        + tx * (1 - ty) * values[j, i + 1]
+        + (1 - tx) * ty * values[j + 1, i]
+        + tx * ty * values[j + 1, i + 1]
+    )
+    return out
+
+
+def _as_fraction(values: np.ndarray, units: str) -> np.ndarray:
+    """Concentration as a fraction: values in percent (units % or values above 1) / 100."""
+    finite = values[np.isfinite(values)]
+    if units.strip() in ("%", "percent") or (finite.size and finite.max() > PERCENT_SLACK):
+        return values / PERCENT
+    return values
+
+
+def _field_outline(xs: np.ndarray, ys: np.ndarray, geographic: bool, projection) -> Polygon:
+    """The field's coverage as a polygon in the plane (m)."""
+    if not geographic:
+        return box(xs[0], ys[0], xs[-1], ys[-1])
+    edge_x = np.concatenate([xs, np.full(len(ys), xs[-1]), xs[::-1], np.full(len(ys), xs[0])])
+    edge_y = np.concatenate([np.full(len(xs), ys[0]), ys, np.full(len(xs), ys[-1]), ys[::-1]])
+    px, py = projection.to_plane(edge_x, edge_y)
+    return Polygon(np.column_stack([px, py]))
+
+
+def _read_field(ds: xr.Dataset, name: str, time_index: int, source: str, land_fill: int):
+    """One 2-D field on increasing axes, NaN nodes filled: (xs, ys, values, (xa, ya, lonlat))."""
+    if name not in ds:
+        raise InputError(f"ice field {source}: no variable {name!r}; it has {sorted(ds.data_vars)}")
+    var, xa, ya, geographic = _field_2d(ds, name, time_index, source)
+    xs, ys, values = _sorted_axes(var, xa, ya)
+    return xs, ys, fill_missing(values, land_fill), (xa, ya, geographic)
+
+
+def _ice_region(area, xs, ys, axes, projection, diameter: float, source: str):
+    """The plane polygon to fill with ice: ``area``, which the field must cover, or else the
+    field's whole extent."""
+    xa, ya, geographic = axes
+    outline = _field_outline(xs, ys, geographic, projection)
+    region = outline if area is None else _as_polygon(area)
+    if area is not None and not outline.buffer(diameter * 1e-6).contains(region):
+        raise InputError(
+            f"ice field {source}: the field ({xa} {xs[0]:.6g} to {xs[-1]:.6g}, {ya} {ys[0]:.6g} "
+            f"to {ys[-1]:.6g}) does not cover the whole ice area"
+        )
+    return region
+
+
+def ice_from_field(
+    path: str | Path | xr.Dataset,
+    diameter: float,
+    *,
+    area: BaseGeometry | list[tuple[float, float]] | None = None,
+    projection: MapProjection | None = None,
+    coastline: Coastline | None = None,
+    walls: Walls | None = None,
+    concentration_name: str | None = None,
+    thickness_name: str | None = None,
+    thickness: float | None = None,
+    threshold: float = ICE_EDGE_CONCENTRATION,
+    time_index: int = 0,
+    lattice: str = "square",
+    ice_density: float = ICE_DENSITY,
+    land_fill: int = 0,
+) -> ParticleState:
+    """Particles with N and h sampled bilinearly from a concentration/thickness field.
+
+    Args:
+        path: NetCDF file (or an open xarray Dataset) with the fields on 1-D lon/lat axes
+            (degrees; needs ``projection``) or x/y axes (plane m).
+        diameter: particle diameter D (m); the lattice spacing.
+        area: ice area (plane m); default the field's whole extent.
+        projection: ties the plane to lon/lat; required for a lon/lat field.
+        coastline, walls: particles are kept off land and at least D/2 from the walls.
+        concentration_name, thickness_name: variable names; default found by common names
+            (siconc, sic, ice_conc, ... / sithick, hi, sea_ice_thickness, ...) or by the CF
+            standard names sea_ice_area_fraction / sea_ice_thickness.
+        thickness: a uniform thickness (m) instead of a thickness variable.
+        threshold: no particle where the concentration (-) is below this (or NaN).
+        time_index: which time of the file, if it has a time axis.
+        land_fill: extend the fields this many grid cells into NaN nodes (a land mask), so
+            that ice reaches the coast (see :func:`floedem.forcing.gridded.fill_missing`).
+
+    Concentration may be a fraction or in percent; it is capped at 1.
+    """
+    import xarray as xr  # a field is read here: xarray is needed from now on
+
+    source = "dataset" if isinstance(path, xr.Dataset) else repr(str(path))
+    ds = _open(path)
+    diameter = _check_positive("diameter", diameter)
+    if not (0 <= threshold < 1):
+        raise InputError(f"threshold: {threshold!r}; allowed range [0, 1) (a fraction)")
+    c_name = concentration_name or find_variable(
+        ds, *VARIABLE_NAMES["ice"]["concentration"], "concentration", f"ice field {source}"
+    )
+    xs, ys, c_values, (xa, ya, geographic) = _read_field(ds, c_name, time_index, source, land_fill)
+    if geographic and projection is None:
+        raise InputError(f"ice field {source}: on lon/lat axes ({xa!r}, {ya!r}); give a projection")
+    c_values = _as_fraction(c_values, str(ds[c_name].attrs.get("units", "")))
+    if thickness is None:
+        h_name = thickness_name or find_variable(
+            ds, *VARIABLE_NAMES["ice"]["thickness"], "thickness", f"ice field {source}"
+        )
+        hxs, hys, h_values, _ = _read_field(ds, h_name, time_index, source, land_fill)
+    else:
+        _check_positive("thickness", thickness)
+    region = _ice_region(area, xs, ys, (xa, ya, geographic), projection, diameter, source)
+    pts = lattice_at_sea(region, diameter, coastline=coastline, walls=walls, lattice=lattice)
+    if geographic:
+        fx, fy = projection.to_lonlat(pts[:, 0], pts[:, 1])
+    else:
+        fx, fy = pts[:, 0], pts[:, 1]
+    n = np.minimum(bilinear(xs, ys, c_values, fx, fy), 1.0)
+    if thickness is None:
+        h = bilinear(hxs, hys, h_values, fx, fy)
+    else:
+        h = np.full(len(pts), float(thickness))
+    keep = np.isfinite(n) & (n >= threshold) & (n > 0) & np.isfinite(h) & (h > 0)
+    if not keep.any():
+        raise InputError(
+            f"ice field {source}: no ice in the ice area (concentration below threshold "
+            f"{threshold} or thickness not > 0 at every particle)"
+        )
+    return ParticleState.from_floes(pts[keep], diameter, n[keep], h[keep], ice_density)
