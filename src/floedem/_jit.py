@@ -54,6 +54,11 @@ _use_source_keyed_cache()
 kernel = numba.njit(cache=True, fastmath=False, nogil=True)
 """Decorator for serial compiled kernels."""
 
+inline_kernel = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
+"""Decorator for a kernel that takes arrays and is called once per particle or per contact:
+numba inlines it into its caller, so the arrays are not passed on every call (a call with
+twenty array arguments costs more than the contact it computes)."""
+
 
 def parallel_kernel(func):
     """Decorator for compiled kernels whose outer loop is a ``numba.prange``."""

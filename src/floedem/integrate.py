@@ -29,7 +29,7 @@ import math
 import numba
 import numpy as np
 
-from floedem._jit import kernel, parallel_kernel
+from floedem._jit import inline_kernel, kernel, parallel_kernel
 from floedem.forcing.fields import (
     FIELD_GRIDDED,
     STATUS_OK,
@@ -90,7 +90,7 @@ def particle_facets(
         facet[i] = facet_length(width[i], diameter[i], n)
 
 
-@kernel
+@inline_kernel
 def forces_from_partners(
     c,
     i,
@@ -147,7 +147,7 @@ def forces_from_partners(
     return fx, fy, tq, demand, target
 
 
-@kernel
+@inline_kernel
 def forces_from_walls(
     c,
     i,
@@ -299,7 +299,7 @@ def record_forcing_problem(problems, i, wind_status, cur_status, tilt_status, t,
     problems[i, 3] = y
 
 
-@kernel
+@inline_kernel
 def forcing_at(
     i, x, y, time, wind_kind, wind_p, wind_s, wind_g, wind_l, cur_kind, cur_p, cur_s, cur_g,
     cur_l, tilt_kind, tilt_p, tilt_g, tilt_l, coriolis, problems,
@@ -328,7 +328,7 @@ def forcing_at(
     return wu, wv, cu, cv, gx, gy
 
 
-@kernel
+@inline_kernel
 def deform(i, radius_reduction, mass, diameter, concentration, thickness, spin, c):
     """Step 4 for particle i: shrink by ``radius_reduction``, concentration then thickness up
     so that the mass is unchanged, spin up so that the angular momentum is, Sec. 2.3."""

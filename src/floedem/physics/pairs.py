@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from floedem._jit import kernel
+from floedem._jit import inline_kernel, kernel
 from floedem.neighbours import point_segment_distance
 from floedem.parameters import LENGTH_CELL
 from floedem.physics.contact import (
@@ -79,7 +79,7 @@ def own_strength(c, thickness, concentration):
     return side_strength(thickness, concentration, factor)
 
 
-@kernel
+@inline_kernel
 def _segment_covers(x, y, segments, vertices, v):
     """True if (x, y) projects strictly inside a segment ending at vertex v (that segment,
     not the vertex, is the contact), so that a wall is never felt twice."""
@@ -95,7 +95,7 @@ def _segment_covers(x, y, segments, vertices, v):
     return False
 
 
-@kernel
+@inline_kernel
 def wall_point(x, y, feature, segments, vertices):
     """Closest point (px, py) of wall feature ``feature`` (a segment, or a vertex numbered after
     the segments) to (x, y), and whether the particle can feel it there (see _segment_covers)."""
@@ -116,7 +116,7 @@ def wall_point(x, y, feature, segments, vertices):
     return vertices[v, 0], vertices[v, 1], True
 
 
-@kernel
+@inline_kernel
 def _clip_by_neighbours(
     low,
     high,
@@ -165,7 +165,7 @@ def _clip_by_neighbours(
     return low, high
 
 
-@kernel
+@inline_kernel
 def pair_cell_edge(
     i,
     j,
@@ -225,7 +225,7 @@ def pair_cell_edge(
     return max(high - low, chord, 0.0)
 
 
-@kernel
+@inline_kernel
 def wall_cell_edge(
     i,
     feature,
@@ -274,7 +274,7 @@ def wall_cell_edge(
     return max(high - low, chord, 0.0)
 
 
-@kernel
+@inline_kernel
 def pair_kinematics(i, j, position, velocity, spin, diameter):
     """Whether particles i and j touch, their overlap delta (m), the normal n from i to j, the
     approach speed d(delta)/dt (> 0 closing) and the sliding speed of the contact point of i
@@ -300,7 +300,7 @@ def pair_kinematics(i, j, position, velocity, spin, diameter):
     return True, overlap, nx, ny, rate, slide
 
 
-@kernel
+@inline_kernel
 def wall_kinematics(i, feature, position, velocity, spin, diameter, segments, vertices):
     """As :func:`pair_kinematics` for particle i and a wall feature (a body at rest), with the
     distance from the centre to the wall's nearest point (m) after the overlap."""
@@ -323,7 +323,7 @@ def wall_kinematics(i, feature, position, velocity, spin, diameter, segments, ve
     return True, overlap, dist, nx, ny, rate, slide
 
 
-@kernel
+@inline_kernel
 def pair_contact(
     c,
     i,
@@ -397,7 +397,7 @@ def pair_contact(
     return True, nx, ny, f_n, f_t, spring, yielded
 
 
-@kernel
+@inline_kernel
 def wall_contact(
     c,
     i,
