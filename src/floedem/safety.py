@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from floedem._jit import kernel
 from floedem.errors import InputError, SimulationError
 from floedem.forcing.fields import Field, UniformField, VortexField
 from floedem.forcing.gridded import GriddedField
@@ -64,22 +65,28 @@ HINT_INITIAL = (
 
 
 # ------------------------------------------------------------------------ geometry helpers --
+@kernel
+def _segment_distances(px, py, segments):
+    n = len(px)
+    d = np.empty(n)
+    t = np.empty(n)
+    for k in range(n):
+        d[k], t[k] = point_segment_distance(
+            px[k], py[k], segments[k, 0], segments[k, 1], segments[k, 2], segments[k, 3]
+        )
+    return d, t
+
+
 def segment_distances(
     px: np.ndarray, py: np.ndarray, segments: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Distance (m) from points (px, py) to segments (x0, y0, x1, y1), one per point, and the
-    segment parameter t in [0, 1] of the closest point.
-
-    The vectorised twin of :func:`floedem.neighbours.point_segment_distance` (same arithmetic).
-    """
-    x0, y0, x1, y1 = segments.T
-    tx = x1 - x0
-    ty = y1 - y0
-    t = ((px - x0) * tx + (py - y0) * ty) / (tx * tx + ty * ty)
-    t = np.minimum(np.maximum(t, 0.0), 1.0)
-    dx = px - (x0 + t * tx)
-    dy = py - (y0 + t * ty)
-    return np.sqrt(dx * dx + dy * dy), t
+    segment parameter t in [0, 1] of the closest point: the step's own
+    :func:`floedem.neighbours.point_segment_distance`, point by point."""
+    px = np.ascontiguousarray(px, dtype=float)
+    py = np.ascontiguousarray(py, dtype=float)
+    segments = np.ascontiguousarray(segments, dtype=float).reshape(-1, 4)
+    return _segment_distances(np.atleast_1d(px), np.atleast_1d(py), segments)
 
 
 def _row_entries(rows: np.ndarray, counts: np.ndarray, active: np.ndarray):
