@@ -16,6 +16,7 @@ from pydantic import ValidationError
 
 from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
 from floedem.errors import FloedemWarning, InputError, StabilityError
+from floedem.forcing.external import ForcingArrays
 from floedem.forcing.fields import Field, SurfaceTilt, Tilt, UniformField
 from floedem.forcing.gridded import GriddedField, SeaSurfaceHeightTilt
 from floedem.integrate import (
@@ -185,7 +186,7 @@ class Model:
         if sample and self.current.refresh_interval is not None:
             self._current_samples[:] = self.current.sample(*self.state.position.T, time)
         tilt_kind, tilt_p = self.tilt.kernel_arguments(self.parameters.ice.gravity)
-        return (
+        arrays = ForcingArrays(
             self.wind.kind,
             self.wind.parameters(),
             self._wind_samples,
@@ -200,6 +201,7 @@ class Model:
             self.coriolis,
             self._problems,
         )
+        return tuple(arrays)  # numba takes the plain tuple
 
     def _gridded(self) -> list:
         """The gridded fields (wind, current, SSH tilt) with their roles."""
