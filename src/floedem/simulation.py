@@ -438,10 +438,7 @@ class Simulation:
 
     def _set_state(self, state: RunState, detail: str = "") -> None:
         self.state = state
-        plain = state in (RunState.RUNNING, RunState.FINISHED, RunState.NOT_STARTED)
-        self.status = state.value if plain or not detail else f"{state.value}: {detail}"
-        if state is RunState.INTERRUPTED:  # the wording the output has always had
-            self.status = f"interrupted {detail}"
+        self.status = state.value + detail
 
     def _stop_writers(self) -> None:
         for writer, _ in self.writers:
@@ -522,12 +519,13 @@ class Simulation:
                     raise KeyboardInterrupt
             if stop.state is not RunState.FINISHED:
                 self._stop_writers()
-            self._set_state(stop.state, f"at t = {self.clock.time:.6g} s")
+            where = f" at t = {self.clock.time:.6g} s"
+            self._set_state(stop.state, "" if stop.state is RunState.FINISHED else where)
         except KeyboardInterrupt:
-            self._set_state(RunState.INTERRUPTED, f"at t = {self.clock.time:.6g} s")
+            self._set_state(RunState.INTERRUPTED, f" at t = {self.clock.time:.6g} s")
             raise
         except BaseException as exc:
-            self._set_state(RunState.FAILED, f"{type(exc).__name__}: {exc}")
+            self._set_state(RunState.FAILED, f": {type(exc).__name__}: {exc}")
             raise
         finally:
             self.statistics.wall_seconds = wallclock.perf_counter() - start
