@@ -86,8 +86,7 @@ def model_bytes(model) -> int:
         model.contacts.reference,
         *model._work,
         model.coriolis,
-        model._wind_samples,
-        model._current_samples,
+        *model.forcing.samples.values(),
     ]
     return sum(a.nbytes for a in arrays)
 

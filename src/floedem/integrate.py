@@ -36,6 +36,7 @@ from floedem.forcing.fields import (
     TILT_SSH,
     field_velocity,
     gridded_pair,
+    record_forcing_problem,
     tilt_acceleration,
 )
 from floedem.neighbours import rebuild_lists
@@ -265,38 +266,6 @@ def has_left(x, y, boundaries):
             if 0.0 <= t <= 1.0:
                 return True
     return False
-
-
-class ForcingProblem(enum.IntEnum):
-    """Which forcing a particle's problem was found in (see :func:`record_forcing_problem`)."""
-
-    WIND = 1
-    CURRENT = 2
-    TILT = 3
-
-
-PROBLEM_WIND = int(ForcingProblem.WIND)
-PROBLEM_CURRENT = int(ForcingProblem.CURRENT)
-PROBLEM_TILT = int(ForcingProblem.TILT)
-PROBLEM_CODE_BASE = 10
-"""A forcing problem's code is PROBLEM_CODE_BASE * field + status (forcing.STATUS_*)."""
-
-
-@kernel
-def record_forcing_problem(problems, i, wind_status, cur_status, tilt_status, t, x, y):
-    """Write the first forcing problem of particle i: (code, time, x, y) in ``problems[i]``."""
-    if problems[i, 0] != 0.0:
-        return
-    if wind_status != STATUS_OK:
-        code = PROBLEM_CODE_BASE * PROBLEM_WIND + wind_status
-    elif cur_status != STATUS_OK:
-        code = PROBLEM_CODE_BASE * PROBLEM_CURRENT + cur_status
-    else:
-        code = PROBLEM_CODE_BASE * PROBLEM_TILT + tilt_status
-    problems[i, 0] = code
-    problems[i, 1] = t
-    problems[i, 2] = x
-    problems[i, 3] = y
 
 
 @inline_kernel

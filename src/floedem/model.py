@@ -16,14 +16,9 @@ from pydantic import ValidationError
 
 from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
 from floedem.errors import FloedemWarning, InputError, StabilityError
-from floedem.forcing.external import ForcingArrays
-from floedem.forcing.fields import Field, SurfaceTilt, Tilt, UniformField
-from floedem.forcing.gridded import GriddedField, SeaSurfaceHeightTilt
+from floedem.forcing.external import ExternalForcing
+from floedem.forcing.fields import Field, Tilt
 from floedem.integrate import (
-    PROBLEM_CODE_BASE,
-    PROBLEM_CURRENT,
-    PROBLEM_TILT,
-    PROBLEM_WIND,
     REBUILD_OVERFLOW,
     STEP_STALE_DT,
     contact_forces,
@@ -120,32 +115,16 @@ class Model:
         self.vertices = self.walls.vertices()
         self.open_boundaries = tuple(open_boundaries)
         self.open_boundary_rows = open_boundary_table(self.open_boundaries)
-        self.wind = wind if wind is not None else UniformField()
-        self.current = current if current is not None else UniformField()
-        self.tilt = tilt if tilt is not None else SurfaceTilt()
-        for name, value in (("wind", self.wind), ("current", self.current)):
-            if not isinstance(value, Field):
-                raise InputError(f"{name}: expected a floedem Field, got {type(value).__name__}")
-        if not isinstance(self.tilt, Tilt):
-            raise InputError(
-                "tilt: expected a SurfaceTilt or SeaSurfaceHeightTilt, got "
-                f"{type(self.tilt).__name__}"
-            )
-        self.coriolis_from_latitude = isinstance(coriolis, str)
-        if self.coriolis_from_latitude:
-            if coriolis != "latitude":
-                raise InputError(
-                    f"coriolis: {coriolis!r}; allowed a number (1/s), one per particle, or "
-                    "'latitude'"
-                )
-            if projection is None:
-                raise InputError("coriolis = 'latitude' needs projection= (a MapProjection)")
-            coriolis = projection.coriolis(*state.position.T)
-        coriolis = np.broadcast_to(np.asarray(coriolis, dtype=np.float64), (state.size,)).copy()
-        if not np.isfinite(coriolis).all():
-            raise InputError("coriolis: must be finite (1/s)")
-        self.coriolis = coriolis
-        self._check_gridded()
+        self.forcing = ExternalForcing(
+            wind,
+            current,
+            tilt,
+            coriolis,
+            position=state.position,
+            active=state.active,
+            gravity=parameters.ice.gravity,
+            projection=projection,
+        )
         if skin is None:
             skin = DEFAULT_SKIN_FRACTION * float(state.diameter.max())
         if search not in ("cells", "direct"):
@@ -157,11 +136,6 @@ class Model:
         # per-particle stiffest candidate rate and threshold thickness (physics.stability)
         self._rates = np.zeros(state.size)
         self._thresholds = np.full(state.size, np.inf)
-        # per-particle samples only for fields sampled from Python (one row for the others),
-        # per-particle forcing problems only for gridded fields (the only ones that have any)
-        self._wind_samples = _sample_array(self.wind, state.size)
-        self._current_samples = _sample_array(self.current, state.size)
-        self._problems = np.zeros((state.size if self._gridded() else 1, 4))
         self.rebuild()
 
     # ------------------------------------------------------------------ kernels' arguments --
@@ -180,110 +154,54 @@ class Model:
             s.width,
         )
 
-    def _forcing_tuple(self, time: float, sample: bool = True) -> tuple:
-        if sample and self.wind.refresh_interval is not None:
-            self._wind_samples[:] = self.wind.sample(*self.state.position.T, time)
-        if sample and self.current.refresh_interval is not None:
-            self._current_samples[:] = self.current.sample(*self.state.position.T, time)
-        tilt_kind, tilt_p = self.tilt.kernel_arguments(self.parameters.ice.gravity)
-        arrays = ForcingArrays(
-            self.wind.kind,
-            self.wind.parameters(),
-            self._wind_samples,
-            *self.wind.kernel_arrays(),
-            self.current.kind,
-            self.current.parameters(),
-            self._current_samples,
-            *self.current.kernel_arrays(),
-            tilt_kind,
-            tilt_p,
-            *self.tilt.kernel_arrays(),
-            self.coriolis,
-            self._problems,
-        )
-        return tuple(arrays)  # numba takes the plain tuple
+    # ---------------------------------------------------------------------- forcing --
+    @property
+    def wind(self) -> Field:
+        """The wind field (m/s); assigning one checks it anew."""
+        return self.forcing.wind
 
-    def _gridded(self) -> list:
-        """The gridded fields (wind, current, SSH tilt) with their roles."""
-        out = []
-        for role, f in (("wind", self.wind), ("current", self.current)):
-            if isinstance(f, GriddedField):
-                out.append((role, f))
-        if isinstance(self.tilt, SeaSurfaceHeightTilt):
-            out.append(("tilt", self.tilt.field))
-        return out
+    @wind.setter
+    def wind(self, field: Field) -> None:
+        self._replace_forcing(wind=field)
 
-    def _check_gridded(self) -> None:
-        gridded = self._gridded()
-        for role, f in gridded:
-            if f.field_kind == "ssh" and role != "tilt":
-                raise InputError(
-                    f"{role}: an SSH field is not a velocity; pass it as "
-                    "tilt=SeaSurfaceHeightTilt(...)"
-                )
-            if f.projection is not None and f.projection != self.projection:
-                raise InputError(
-                    f"{role}: the forcing files were indexed with projection {f.projection}, the "
-                    f"model has {self.projection}; pass the same projection= to both"
-                )
-        origins = {str(f.origin) for _, f in gridded}
-        if len(origins) > 1:
-            raise InputError(
-                "gridded forcing: wind, current and SSH start at different times "
-                f"({', '.join(sorted(origins))}); pass the same origin= to each from_files"
-            )
-        s = self.state
-        for role, f in gridded:
-            covered = f.covers(*s.position.T) | ~s.active
-            if not covered.all():
-                k = int(np.flatnonzero(~covered)[0])
-                raise InputError(
-                    f"{role}: {int((~covered).sum())} particles at the start lie outside the "
-                    f"forcing grid of {f.file_summary()} ({f.extent_text()}), e.g. one at "
-                    f"{f.where_text(*s.position[k])}; the grid must cover the ice"
-                )
+    @property
+    def current(self) -> Field:
+        """The ocean current field (m/s); assigning one checks it anew."""
+        return self.forcing.current
+
+    @current.setter
+    def current(self, field: Field) -> None:
+        self._replace_forcing(current=field)
+
+    @property
+    def tilt(self) -> Tilt:
+        """The sea-surface tilt; assigning one checks it anew."""
+        return self.forcing.tilt
+
+    @tilt.setter
+    def tilt(self, tilt: Tilt) -> None:
+        self._replace_forcing(tilt=tilt)
+
+    @property
+    def coriolis(self) -> np.ndarray:
+        """Coriolis parameter f of each particle (1/s)."""
+        return self.forcing.coriolis
+
+    def _replace_forcing(self, **fields) -> None:
+        self.forcing = self.forcing.replaced(self.state.position, self.state.active, **fields)
 
     def check_forcing_time(self, time: float) -> None:
         """InputError unless every gridded field's records cover model time ``time`` (s)."""
-        for _, f in self._gridded():
-            f.check_time(time)
+        self.forcing.check_time(time)
 
     def next_forcing_time(self, time: float) -> float | None:
         """First record time of a gridded field after ``time`` (s), or None."""
-        times = [f.next_record_time(time) for _, f in self._gridded()]
-        times = [t for t in times if t is not None]
-        return min(times) if times else None
-
-    def _prepare_forcing(self, time: float) -> float:
-        """Load the records for steps from ``time``; returns until when they hold (s)."""
-        until = math.inf
-        for _, f in self._gridded():
-            until = min(until, f.prepare(time))
-        if self.coriolis_from_latitude:
-            self.coriolis[:] = self.projection.coriolis(*self.state.position.T)
-        return until
-
-    def _raise_forcing_problem(self) -> None:
-        problems = self._problems
-        bad = np.flatnonzero(problems[:, 0] != 0.0)
-        k = bad[np.argmin(problems[bad, 1])]
-        code = int(problems[k, 0])
-        role = {PROBLEM_WIND: "wind", PROBLEM_CURRENT: "current", PROBLEM_TILT: "tilt"}[
-            code // PROBLEM_CODE_BASE
-        ]
-        field = dict(self._gridded()).get(role)
-        t, x, y = problems[k, 1:]
-        problems[:] = 0.0
-        if field is None:
-            raise InputError(f"{role}: forcing problem {code} at t = {t} s, x = {x}, y = {y} m")
-        raise InputError(field.problem_message(code % PROBLEM_CODE_BASE, t, x, y, bad.size))
+        return self.forcing.next_record_time(time)
 
     @property
     def sampling_interval(self) -> float | None:
         """Shortest refresh interval of the fields sampled from Python (s), or None."""
-        intervals = [f.refresh_interval for f in (self.wind, self.current)]
-        intervals = [i for i in intervals if i is not None]
-        return min(intervals) if intervals else None
+        return self.forcing.sampling_interval
 
     # ----------------------------------------------------------------------- operations --
     def rebuild(self) -> None:
@@ -330,8 +248,8 @@ class Model:
                 rate, _, _ = self.stiffest_contact(limit)
                 if rate > limit and remaining < nsteps:
                     break
-            until = self._prepare_forcing(time)
-            forcing = self._forcing_tuple(time, sample)
+            until = self.forcing.prepare(time, self.state.position, sample)
+            forcing = tuple(self.forcing.arrays())  # numba takes the plain tuple
             sample = False
             count = remaining
             if math.isfinite(until):  # no step may start after the second loaded record
@@ -357,8 +275,9 @@ class Model:
                 self._thresholds,
             )
             c.rebuilds += rebuilds
-            if self._problems[:, 0].any():
-                self._raise_forcing_problem()
+            problem = self.forcing.problem()
+            if problem is not None:
+                raise problem
             remaining -= done
             time += done * dt
             if status == REBUILD_OVERFLOW:
@@ -495,10 +414,7 @@ class Model:
         """JSON-serialisable description of the model, for output metadata."""
         return {
             "parameters": self.parameters.model_dump(),
-            "wind": self.wind.describe(),
-            "current": self.current.describe(),
-            "tilt": self.tilt.describe(),
-            "coriolis_range": [float(self.coriolis.min()), float(self.coriolis.max())],
+            **self.forcing.describe(),
             "search": self.contacts.method,
             "skin": self.contacts.skin,
             "wall_segments": int(self.walls.count),
@@ -507,7 +423,3 @@ class Model:
             "projection": None if self.projection is None else self.projection.describe(),
         }
 
-
-def _sample_array(field: Field, n: int) -> np.ndarray:
-    """Space for a field's samples at the particles: (n, 2) if sampled from Python, else (1, 2)."""
-    return np.zeros((n if field.refresh_interval is not None else 1, 2))

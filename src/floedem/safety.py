@@ -368,19 +368,22 @@ def _sampled_speed(samples: np.ndarray) -> float:
     return float(speed.max()) if speed.size else 0.0
 
 
-def field_peak_speed(velocity: Field, samples: np.ndarray | None = None) -> float:
+def field_peak_speed(
+    velocity: Field, samples: np.ndarray | None = None, records: np.ndarray | None = None
+) -> float:
     """Largest speed (m/s) of a wind or current field, as far as it can be read cheaply.
 
     Uniform: its speed. Vortex: sqrt(omega lambda), the peak of min(omega r, lambda / r).
-    Gridded: the largest speed of its two loaded records. Sampled from Python (FunctionField):
-    the largest of the ``samples`` at the particles. Otherwise DEFAULT_FIELD_SPEED.
+    Gridded: the largest speed of the two ``records`` a model has loaded (already scaled to
+    m/s). Sampled from Python (FunctionField): the largest of the ``samples`` at the particles.
+    Otherwise DEFAULT_FIELD_SPEED.
     """
     if isinstance(velocity, UniformField):
         return math.hypot(velocity.u, velocity.v)
     if isinstance(velocity, VortexField):
         return math.sqrt(velocity.angular_rate * velocity.circulation)
-    if isinstance(velocity, GriddedField):
-        return abs(velocity.scale) * _sampled_speed(velocity.records.reshape(-1, 2))
+    if isinstance(velocity, GriddedField) and records is not None:
+        return _sampled_speed(records.reshape(-1, 2))
     if velocity.refresh_interval is not None and samples is not None:
         return _sampled_speed(samples)
     return DEFAULT_FIELD_SPEED
@@ -394,9 +397,12 @@ def speed_limit(model: Model, reference_speed: float = 0.0) -> float:
     fastest particle at the start, for runs that start with moving ice), at least
     MIN_SPEED_LIMIT. Sea-surface tilt is not counted (its drift is far below the floor).
     """
-    # samples of the fields sampled from Python, as the model last took them
-    wind = field_peak_speed(model.wind, getattr(model, "_wind_samples", None))
-    current = field_peak_speed(model.current, getattr(model, "_current_samples", None))
+    # the records and samples as the model last took them
+    f = model.forcing
+    wind, current = (
+        field_peak_speed(getattr(f, role), f.samples[role], f.windows[role].records)
+        for role in ("wind", "current")
+    )
     drift = max(free_drift_speed(model, wind, current), reference_speed)
     return max(MIN_SPEED_LIMIT, SPEED_LIMIT_FACTOR * drift)
 

@@ -4,8 +4,15 @@ from __future__ import annotations
 
 import inspect
 
+import numpy as np
+import pytest
+
 from floedem import Model, ParticleState, UniformField
+from floedem.errors import InputError
 from floedem.forcing.external import ForcingArrays
+from floedem.forcing.fields import FieldKind
+from floedem.forcing.gridded import GriddedField
+from floedem.units import HOUR
 from floedem.integrate import advance_particles
 from floedem.state import ParticleState as State
 
@@ -19,7 +26,85 @@ def test_forcing_fields_are_the_steps_arguments_in_order() -> None:
 def test_the_model_fills_every_slot() -> None:
     state = ParticleState.from_floes([[0.0, 0.0], [2000.0, 0.0]], 1000.0, 0.9, 0.5)
     model = Model(state, wind=UniformField(5.0, 1.0))
-    arrays = ForcingArrays(*model._forcing_tuple(0.0))
+    model.forcing.prepare(0.0, model.state.position)
+    arrays = model.forcing.arrays()
+    assert isinstance(arrays, ForcingArrays)
     assert arrays.wind_kind == 1 and list(arrays.wind_p[:2]) == [5.0, 1.0]
     assert arrays.coriolis.shape == (2,)
     assert arrays.problems.ndim == 2  # one row per particle only with gridded forcing
+
+
+# ------------------------------------------------------------- one field, many models --
+def _two_record_current(tmp_path):
+    from .test_gridded_drift import hours, linear_u, linear_v, write_plane
+
+    x = np.linspace(-50e3, 50e3, 11)
+    y = np.linspace(-40e3, 40e3, 9)
+    path = tmp_path / "current.nc"
+    write_plane(path, x, y, hours(0, 1, 2, 3), uo=linear_u, vo=linear_v)
+    return path
+
+
+def _drifting(field, t0: float) -> Model:
+    from ..conftest import parameters
+
+    state = ParticleState.from_floes([[-20e3, 5e3], [30e3, -10e3]], 1000.0, 0.8, 0.2)
+    return Model(state, parameters(water_drag=0.0045), current=field)
+
+
+def test_one_gridded_field_serves_two_models_at_different_times(tmp_path) -> None:
+    """Two models stepping alternately at different hours through one shared field end as
+    each does with a field of its own: the loaded records belong to the model."""
+    path = _two_record_current(tmp_path)
+    shared = GriddedField.from_files(path, "current")
+    early, late = _drifting(shared, 0.0), _drifting(shared, 0.0)
+    alone_early = _drifting(GriddedField.from_files(path, "current"), 0.0)
+    alone_late = _drifting(GriddedField.from_files(path, "current"), 0.0)
+    dt = 30.0
+    for k in range(40):  # early runs 0-0.33 h, late 2.2-2.53 h: different record pairs
+        early.step(1, dt, k * dt)
+        late.step(1, dt, 2.2 * HOUR + k * dt)
+        alone_early.step(1, dt, k * dt)
+        alone_late.step(1, dt, 2.2 * HOUR + k * dt)
+    assert np.array_equal(early.state.velocity, alone_early.state.velocity)
+    assert np.array_equal(late.state.velocity, alone_late.state.velocity)
+    assert not np.array_equal(early.state.velocity, late.state.velocity)
+    assert not hasattr(shared, "records")  # the field itself holds no loaded records
+
+
+def test_windows_of_analytic_fields_share_no_arrays() -> None:
+    a = _drifting(UniformField(0.1, 0.0), 0.0).forcing.arrays()
+    b = _drifting(UniformField(0.1, 0.0), 0.0).forcing.arrays()
+    for name, x in a._asdict().items():
+        if isinstance(x, np.ndarray):
+            assert not np.shares_memory(x, getattr(b, name)), name
+
+
+def test_assigning_a_field_checks_it_anew(tmp_path) -> None:
+    path = _two_record_current(tmp_path)
+    model = _drifting(UniformField(), 0.0)
+    with pytest.raises(InputError, match="expected a floedem Field"):
+        model.wind = "strong"
+    model.current = GriddedField.from_files(path, "current")
+    assert model.forcing.arrays().cur_kind == int(FieldKind.GRIDDED)
+    assert model.forcing.problems.shape == (2, 4)  # per-particle problems with gridded forcing
+
+
+def test_peak_speed_of_a_scaled_field_counts_the_scale_once(tmp_path) -> None:
+    """Records are stored in m/s; a file in cm/s (scale 0.01) must not be scaled twice."""
+    from floedem.safety import field_peak_speed
+
+    path = _two_record_current(tmp_path)
+    model = _drifting(GriddedField.from_files(path, "current", scale=0.01), 0.0)
+    model.step(1, 10.0, 0.0)
+    window = model.forcing.windows["current"]
+    expected = float(np.hypot(window.records[..., 0], window.records[..., 1]).max())
+    assert expected > 0.002  # the test file's speeds are 0.2-0.7 (x 0.01)
+    got = field_peak_speed(model.current, model.forcing.samples["current"], window.records)
+    assert got == pytest.approx(expected, rel=1e-12)
+
+
+def test_a_wrong_number_of_coriolis_values_is_named() -> None:
+    state = ParticleState.from_floes([[0.0, 0.0], [2000.0, 0.0], [4000.0, 0.0]], 1000.0, 0.9, 0.5)
+    with pytest.raises(InputError, match="coriolis: 2 values for 3 particles"):
+        Model(state, coriolis=np.array([1e-4, 1e-4]))

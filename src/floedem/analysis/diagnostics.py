@@ -238,6 +238,6 @@ def drag_force(model: Model, time: float = 0.0) -> np.ndarray:
         s.concentration,
         s.active,
         s.velocity,
-        np.ascontiguousarray(model.wind.sample(*s.position.T, time), dtype=float),
-        np.ascontiguousarray(model.current.sample(*s.position.T, time), dtype=float),
+        np.ascontiguousarray(model.forcing.velocity("wind", s.position, time), dtype=float),
+        np.ascontiguousarray(model.forcing.velocity("current", s.position, time), dtype=float),
     )

@@ -8,9 +8,13 @@ step from a kind code and a short parameter vector; a :class:`FunctionField` wra
 function of (x, y, t) and is sampled at the particles from Python between batches of steps.
 Gridded fields (:mod:`floedem.forcing.gridded`) hand the step two time records of a grid,
 ``records`` of shape (2, ny, nx, 2), and are interpolated bilinearly in space and linearly in
-time at each particle inside the compiled step (:func:`gridded_pair`). Every field passes the same
-array types to the kernels (analytic fields pass the small :data:`NO_RECORDS`, :data:`NO_LOOKUP`)
-so that numba compiles one signature whatever the kinds.
+time at each particle inside the compiled step (:func:`gridded_pair`).
+
+What the step reads of a field is its *window* (:meth:`Field.window`): a kind code, a parameter
+vector, records and a lookup. A model makes one window per field and owns it, so fields are never
+changed by a run and one field can serve any number of models. Every window passes the same
+array types to the kernels (analytic fields pass small dummies, :func:`no_records`,
+:func:`no_lookup`) so that numba compiles one signature whatever the kinds.
 """
 
 from __future__ import annotations
@@ -98,10 +102,67 @@ LOOKUP_CHANNELS = 6
 TIME_SLACK = 1.0e-6
 """Relative slack on the time weight before a step counts as outside its two records."""
 
-NO_RECORDS = np.zeros((2, 2, 2, 2))
-"""Records passed by fields that are not gridded (shape of a 2 x 2 grid, never read)."""
-NO_LOOKUP = np.zeros((2, 2, LOOKUP_CHANNELS))
-"""Lookup passed by fields and grids that need none (never read)."""
+
+
+def no_records() -> np.ndarray:
+    """Records passed by fields that are not gridded (shape of a 2 x 2 grid, never read)."""
+    return np.zeros((2, 2, 2, 2))
+
+
+def no_lookup() -> np.ndarray:
+    """Lookup passed by fields and grids that need none (never read)."""
+    return np.zeros((2, 2, LOOKUP_CHANNELS))
+
+
+class ForcingProblem(enum.IntEnum):
+    """Which forcing a particle's problem was found in (see :func:`record_forcing_problem`)."""
+
+    WIND = 1
+    CURRENT = 2
+    TILT = 3
+
+
+PROBLEM_WIND = int(ForcingProblem.WIND)
+PROBLEM_CURRENT = int(ForcingProblem.CURRENT)
+PROBLEM_TILT = int(ForcingProblem.TILT)
+PROBLEM_CODE_BASE = 10
+"""A forcing problem's code is PROBLEM_CODE_BASE * field + status (FieldStatus)."""
+
+
+@kernel
+def record_forcing_problem(problems, i, wind_status, cur_status, tilt_status, t, x, y):
+    """Write the first forcing problem of particle i: (code, time, x, y) in ``problems[i]``."""
+    if problems[i, 0] != 0.0:
+        return
+    if wind_status != STATUS_OK:
+        code = PROBLEM_CODE_BASE * PROBLEM_WIND + wind_status
+    elif cur_status != STATUS_OK:
+        code = PROBLEM_CODE_BASE * PROBLEM_CURRENT + cur_status
+    else:
+        code = PROBLEM_CODE_BASE * PROBLEM_TILT + tilt_status
+    problems[i, 0] = code
+    problems[i, 1] = t
+    problems[i, 2] = x
+    problems[i, 3] = y
+
+
+class StaticWindow:
+    """The window of a field that never changes records: its kind, parameters and dummies.
+
+    A window is what the compiled step reads of one field for a batch of steps: ``kind``, the
+    parameter vector ``p``, ``records`` and ``lookup``. ``prepare(time)`` makes it ready for
+    steps from ``time`` and returns until when it holds (s); a static window always holds.
+    """
+
+    def __init__(self, kind: int, p: np.ndarray) -> None:
+        self.kind = int(kind)
+        self.p = np.array(p, dtype=np.float64)
+        self.records = no_records()
+        self.lookup = no_lookup()
+
+    def prepare(self, time: float) -> float:
+        """Nothing to load; valid for ever."""
+        return math.inf
 
 
 def coriolis_parameter(latitude_degrees: float | np.ndarray) -> float | np.ndarray:
@@ -277,18 +338,9 @@ class Field:
         """A JSON-serialisable description, for output metadata."""
         return {"type": type(self).__name__}
 
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """The gridded records and lookup the compiled kernel reads (dummies unless gridded)."""
-        return NO_RECORDS, NO_LOOKUP
-
-    def prepare(self, time: float) -> float:
-        """Make the field ready for steps starting at ``time`` (s); returns until when it stays
-        valid (s): the next record time for gridded fields, infinity otherwise."""
-        return math.inf
-
-    def next_record_time(self, time: float) -> float | None:
-        """First time after ``time`` (s) at which the field changes records, or None."""
-        return None
+    def window(self) -> StaticWindow:
+        """A new window of this field for one model (see :class:`StaticWindow`)."""
+        return StaticWindow(self.kind, self.parameters())
 
 
 @dataclass(frozen=True)
@@ -419,25 +471,13 @@ class FunctionField(Field):
 class Tilt:
     """The sea-surface tilt term -g grad(xi) of Eq. (1), as the step reads it.
 
-    A tilt gives the kernels a kind code (:class:`TiltKind`) and parameters
-    (``kernel_arguments``), gridded records and a lookup (``kernel_arrays``), loads what a time
-    needs (``prepare``, returning until when it is valid) and names its next record time.
+    A tilt gives each model a window (:class:`StaticWindow`, or a gridded one) whose kind
+    code is a :class:`TiltKind`.
     """
 
-    def kernel_arguments(self, gravity: float) -> tuple[int, np.ndarray]:
+    def window(self, gravity: float) -> StaticWindow:
+        """A new window of this tilt for one model, with gravity g (m/s^2)."""
         raise NotImplementedError
-
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """Gridded records and lookup (dummies for a tilt that is not gridded)."""
-        return NO_RECORDS, NO_LOOKUP
-
-    def prepare(self, time: float) -> float:
-        """Load what ``time`` needs; returns until when it is valid (s)."""
-        return math.inf
-
-    def next_record_time(self, time: float) -> float | None:
-        """The next time the tilt changes records, or None."""
-        return None
 
     def describe(self) -> dict:
         """A JSON-serialisable description, for output metadata."""
@@ -464,16 +504,16 @@ class SurfaceTilt(Tilt):
             )
         _require_finite("SurfaceTilt", gradient_x=self.gradient[0], gradient_y=self.gradient[1])
 
-    def kernel_arguments(self, gravity: float) -> tuple[int, np.ndarray]:
+    def window(self, gravity: float) -> StaticWindow:
         """Kind code and parameter vector (the acceleration -g grad(xi) for 'gradient')."""
         p = np.zeros(FIELD_PARAMETER_COUNT)
         if self.mode == "gradient":
             p[0] = -gravity * self.gradient[0]
             p[1] = -gravity * self.gradient[1]
-            return TILT_GRADIENT, p
+            return StaticWindow(TILT_GRADIENT, p)
         if self.mode == "geostrophic":
-            return TILT_GEOSTROPHIC, p
-        return TILT_NONE, p
+            return StaticWindow(TILT_GEOSTROPHIC, p)
+        return StaticWindow(TILT_NONE, p)
 
     def describe(self) -> dict:
         """A JSON-serialisable description, for output metadata."""

@@ -5,7 +5,8 @@ s for model time (seconds after the field's ``origin``).
 
 Files are opened lazily with xarray (no dask): on construction only the coordinates and times
 are read and an index of (file, time index) per record is kept; the two records bracketing the
-current time are read when the model reaches them, across file boundaries. The compiled step
+current time are read when the model reaches them, across file boundaries, into a
+:class:`RecordWindow` that belongs to the model (the field is never changed). The compiled step
 interpolates them bilinearly in space and linearly in time at every particle
 (:func:`floedem.forcing.fields.gridded_pair`).
 
@@ -62,7 +63,6 @@ from floedem.forcing.fields import (
     GRID_X0,
     GRID_Y0,
     LOOKUP_CHANNELS,
-    NO_LOOKUP,
     STATUS_NAN,
     STATUS_OK,
     STATUS_OUTSIDE,
@@ -72,6 +72,7 @@ from floedem.forcing.fields import (
     Tilt,
     grid_position,
     gridded_pair,
+    no_lookup,
 )
 from floedem.forcing.names import COORDINATE_NAMES, VARIABLE_NAMES, find_variable
 from floedem.setup.projection import MapProjection
@@ -310,8 +311,6 @@ class GriddedField(Field):
         first = self._dataset(0)
         self._grid_from(first, lookup_refinement)
         self._index_records(origin)
-        self.records = np.zeros((2, self.ny, self.nx, 2))
-        self._loaded: tuple[int, int] | None = None
 
     # ------------------------------------------------------------------ construction --
     @classmethod
@@ -482,7 +481,7 @@ class GriddedField(Field):
             dy = (y[-1] - y[0]) / (self.ny - 1)
             p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x[0], 1.0 / dx, y[0], 1 / dy
             node_x, node_y = np.meshgrid(x, y)
-            self.lookup = NO_LOOKUP
+            self.lookup = no_lookup()
             if east_north:
                 lon_grid, lat_grid = self.projection.to_lonlat(node_x, node_y)
         self.p = p
@@ -632,7 +631,7 @@ class GriddedField(Field):
             "select one level first (or name the depth with names={'depth': ...})"
         )
 
-    def _load(self, k: int) -> np.ndarray:
+    def read_record(self, k: int) -> np.ndarray:
         """Record k as (ny, nx, 2): plane x/y components, or grad(xi) for SSH (scaled)."""
         out = np.empty((self.ny, self.nx, 2))
         if self.field_kind == "ssh":
@@ -656,9 +655,6 @@ class GriddedField(Field):
     def parameters(self) -> np.ndarray:
         return self.p
 
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.records, self.lookup
-
     def time_span(self) -> tuple[float, float]:
         """First and last record times (s of model time)."""
         return float(self.times[0]), float(self.times[-1])
@@ -674,22 +670,15 @@ class GriddedField(Field):
                 "cover the whole run (or a shorter run)"
             )
 
-    def prepare(self, time: float) -> float:
-        """Load the two records bracketing ``time`` (s); returns the second record's time."""
-        time = float(time)
+    def window(self) -> RecordWindow:
+        """A new window of this field for one model: its own two records (none loaded yet)."""
+        return RecordWindow(self, self.p)
+
+    def record_index(self, time: float) -> int:
+        """Index k of the records (k, k + 1) that steps from ``time`` (s) interpolate between."""
         self.check_time(time)
         k = int(np.searchsorted(self.times, time + RECORD_TIME_TOLERANCE, side="right")) - 1
-        k = min(max(k, 0), len(self.times) - 2)
-        if self._loaded != (k, k + 1):
-            if self._loaded is not None and self._loaded[1] == k:
-                self.records[0] = self.records[1]
-            else:
-                self.records[0] = self._load(k)
-            self.records[1] = self._load(k + 1)
-            self._loaded = (k, k + 1)
-            self.p[GRID_T0] = self.times[k]
-            self.p[GRID_INV_DT] = 1.0 / (self.times[k + 1] - self.times[k])
-        return float(self.times[k + 1])
+        return min(max(k, 0), len(self.times) - 2)
 
     def next_record_time(self, time: float) -> float | None:
         """First record time after ``time`` (s), or None after the last."""
@@ -708,30 +697,11 @@ class GriddedField(Field):
         self, x: np.ndarray, y: np.ndarray, t: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """Interpolated pair (n, 2) and status (n,) at (x, y) (m), time t (s), as in the step."""
-        self.prepare(t)
-        x = np.ascontiguousarray(np.atleast_1d(x), dtype=float)
-        y = np.ascontiguousarray(np.atleast_1d(y), dtype=float)
-        out = np.empty((len(x), 2))
-        status = np.empty(len(x), dtype=np.int64)
-        sample_pairs(self.p, self.records, self.lookup, x, y, float(t), out, status)
-        return out, status
+        return self.window().sample_with_status(x, y, t)
 
     def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
         """Velocity (m/s) (grad(xi) for SSH) at (x, y) (m), time t (s); shape (n, 2)."""
-        out, status = self.sample_with_status(x, y, t)
-        bad = np.flatnonzero(status != STATUS_OK)
-        if bad.size:
-            k = bad[0]
-            raise InputError(
-                self.problem_message(
-                    int(status[k]),
-                    t,
-                    float(np.atleast_1d(x)[k]),
-                    float(np.atleast_1d(y)[k]),
-                    bad.size,
-                )
-            )
-        return out
+        return self.window().sample(x, y, t)
 
     # ----------------------------------------------------------------- messages --
     @property
@@ -837,21 +807,73 @@ class SeaSurfaceHeightTilt(Tilt):
             )
         )
 
-    def kernel_arguments(self, gravity: float) -> tuple[int, np.ndarray]:
-        """TILT_SSH and the SSH grid's parameters, scaled by -g."""
-        p = self.field.parameters().copy()
+    def window(self, gravity: float) -> RecordWindow:
+        """A window of the SSH field for one model, its pair scaled by -g (TILT_SSH)."""
+        p = self.field.p.copy()
         p[GRID_SCALE] = -gravity
-        return TILT_SSH, p
-
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.field.kernel_arrays()
-
-    def prepare(self, time: float) -> float:
-        return self.field.prepare(time)
-
-    def next_record_time(self, time: float) -> float | None:
-        return self.field.next_record_time(time)
+        return RecordWindow(self.field, p, kind=TILT_SSH)
 
     def describe(self) -> dict:
         """A JSON-serialisable description, for output metadata."""
         return {"mode": "ssh", "field": self.field.describe()}
+
+
+class RecordWindow:
+    """The two time records of a gridded field that one model's steps interpolate between.
+
+    A window belongs to one model (see :class:`floedem.forcing.fields.StaticWindow` for the
+    attributes the step reads); :meth:`prepare` loads the records a time needs. The field itself
+    is never changed, so one field can serve several models.
+    """
+
+    def __init__(self, field: GriddedField, p: np.ndarray, kind: int = FIELD_GRIDDED) -> None:
+        self.field = field
+        self.kind = int(kind)
+        self.p = np.array(p, dtype=np.float64)
+        self.records = np.zeros((2, field.ny, field.nx, 2))
+        self.lookup = field.lookup
+        self.loaded: tuple[int, int] | None = None
+
+    def prepare(self, time: float) -> float:
+        """Load the two records bracketing ``time`` (s); returns the second record's time."""
+        f = self.field
+        k = f.record_index(float(time))
+        if self.loaded != (k, k + 1):
+            if self.loaded is not None and self.loaded[1] == k:
+                self.records[0] = self.records[1]
+            else:
+                self.records[0] = f.read_record(k)
+            self.records[1] = f.read_record(k + 1)
+            self.loaded = (k, k + 1)
+            self.p[GRID_T0] = f.times[k]
+            self.p[GRID_INV_DT] = 1.0 / (f.times[k + 1] - f.times[k])
+        return float(f.times[k + 1])
+
+    def sample_with_status(
+        self, x: np.ndarray, y: np.ndarray, t: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Interpolated pair (n, 2) and status (n,) at (x, y) (m), time t (s), as in the step."""
+        self.prepare(t)
+        x = np.ascontiguousarray(np.atleast_1d(x), dtype=float)
+        y = np.ascontiguousarray(np.atleast_1d(y), dtype=float)
+        out = np.empty((len(x), 2))
+        status = np.empty(len(x), dtype=np.int64)
+        sample_pairs(self.p, self.records, self.lookup, x, y, float(t), out, status)
+        return out, status
+
+    def sample(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
+        """The pair at (x, y) (m), time t (s), shape (n, 2); InputError where it is missing."""
+        out, status = self.sample_with_status(x, y, t)
+        bad = np.flatnonzero(status != STATUS_OK)
+        if bad.size:
+            k = bad[0]
+            raise InputError(
+                self.field.problem_message(
+                    int(status[k]),
+                    t,
+                    float(np.atleast_1d(x)[k]),
+                    float(np.atleast_1d(y)[k]),
+                    bad.size,
+                )
+            )
+        return out
