@@ -422,4 +422,3 @@ class Model:
             "particles": int(self.state.size),
             "projection": None if self.projection is None else self.projection.describe(),
         }
-

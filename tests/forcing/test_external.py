@@ -1,4 +1,4 @@
-"""The forcing record and the compiled step agree on the order of its sixteen arrays."""
+"""The forcing a model holds: arrays in the step's order, windows of its own, checks anew."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from floedem.errors import InputError
 from floedem.forcing.external import ForcingArrays
 from floedem.forcing.fields import FieldKind
 from floedem.forcing.gridded import GriddedField
-from floedem.units import HOUR
 from floedem.integrate import advance_particles
 from floedem.state import ParticleState as State
+from floedem.units import HOUR
 
 
 def test_forcing_fields_are_the_steps_arguments_in_order() -> None:

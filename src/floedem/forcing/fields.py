@@ -103,7 +103,6 @@ TIME_SLACK = 1.0e-6
 """Relative slack on the time weight before a step counts as outside its two records."""
 
 
-
 def no_records() -> np.ndarray:
     """Records passed by fields that are not gridded (shape of a 2 x 2 grid, never read)."""
     return np.zeros((2, 2, 2, 2))
