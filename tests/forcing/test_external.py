@@ -35,31 +35,21 @@ def test_the_model_fills_every_slot() -> None:
 
 
 # ------------------------------------------------------------- one field, many models --
-def _two_record_current(tmp_path):
-    from .test_gridded_drift import hours, linear_u, linear_v, write_plane
-
-    x = np.linspace(-50e3, 50e3, 11)
-    y = np.linspace(-40e3, 40e3, 9)
-    path = tmp_path / "current.nc"
-    write_plane(path, x, y, hours(0, 1, 2, 3), uo=linear_u, vo=linear_v)
-    return path
-
-
-def _drifting(field, t0: float) -> Model:
+def _drifting(field) -> Model:
     from ..conftest import parameters
 
     state = ParticleState.from_floes([[-20e3, 5e3], [30e3, -10e3]], 1000.0, 0.8, 0.2)
     return Model(state, parameters(water_drag=0.0045), current=field)
 
 
-def test_one_gridded_field_serves_two_models_at_different_times(tmp_path) -> None:
+def test_one_gridded_field_serves_two_models_at_different_times(plane_current) -> None:
     """Two models stepping alternately at different hours through one shared field end as
     each does with a field of its own: the loaded records belong to the model."""
-    path = _two_record_current(tmp_path)
+    path = plane_current
     shared = GriddedField.from_files(path, "current")
-    early, late = _drifting(shared, 0.0), _drifting(shared, 0.0)
-    alone_early = _drifting(GriddedField.from_files(path, "current"), 0.0)
-    alone_late = _drifting(GriddedField.from_files(path, "current"), 0.0)
+    early, late = _drifting(shared), _drifting(shared)
+    alone_early = _drifting(GriddedField.from_files(path, "current"))
+    alone_late = _drifting(GriddedField.from_files(path, "current"))
     dt = 30.0
     for k in range(40):  # early runs 0-0.33 h, late 2.2-2.53 h: different record pairs
         early.step(1, dt, k * dt)
@@ -73,16 +63,16 @@ def test_one_gridded_field_serves_two_models_at_different_times(tmp_path) -> Non
 
 
 def test_windows_of_analytic_fields_share_no_arrays() -> None:
-    a = _drifting(UniformField(0.1, 0.0), 0.0).forcing.arrays()
-    b = _drifting(UniformField(0.1, 0.0), 0.0).forcing.arrays()
+    a = _drifting(UniformField(0.1, 0.0)).forcing.arrays()
+    b = _drifting(UniformField(0.1, 0.0)).forcing.arrays()
     for name, x in a._asdict().items():
         if isinstance(x, np.ndarray):
             assert not np.shares_memory(x, getattr(b, name)), name
 
 
-def test_assigning_a_field_checks_it_anew(tmp_path) -> None:
-    path = _two_record_current(tmp_path)
-    model = _drifting(UniformField(), 0.0)
+def test_assigning_a_field_checks_it_anew(plane_current) -> None:
+    path = plane_current
+    model = _drifting(UniformField())
     with pytest.raises(InputError, match="expected a floedem Field"):
         model.wind = "strong"
     model.current = GriddedField.from_files(path, "current")
@@ -90,12 +80,12 @@ def test_assigning_a_field_checks_it_anew(tmp_path) -> None:
     assert model.forcing.problems.shape == (2, 4)  # per-particle problems with gridded forcing
 
 
-def test_peak_speed_of_a_scaled_field_counts_the_scale_once(tmp_path) -> None:
+def test_peak_speed_of_a_scaled_field_counts_the_scale_once(plane_current) -> None:
     """Records are stored in m/s; a file in cm/s (scale 0.01) must not be scaled twice."""
     from floedem.safety import field_peak_speed
 
-    path = _two_record_current(tmp_path)
-    model = _drifting(GriddedField.from_files(path, "current", scale=0.01), 0.0)
+    path = plane_current
+    model = _drifting(GriddedField.from_files(path, "current", scale=0.01))
     model.step(1, 10.0, 0.0)
     window = model.forcing.windows["current"]
     expected = float(np.hypot(window.records[..., 0], window.records[..., 1]).max())
