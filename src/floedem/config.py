@@ -340,16 +340,8 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
         raise ConfigError([*problems, f"run.scenario: missing; allowed: {', '.join(SCENARIOS)}"])
     defaults = default_config(run["scenario"], run.get("preset"))
     merged = _merge(defaults, {k: v for k, v in data.items() if k in SECTION_ORDER})
-    spec = SCENARIOS[run["scenario"]]
     sections: dict[str, object] = {}
-    models: dict[str, type[BaseModel]] = {
-        "run": RunSettings,
-        "time": TimeSettings,
-        **PHYSICS_SECTIONS,
-        "forcing": spec.forcing,
-        "domain": spec.domain,
-        "output": OutputSettings,
-    }
+    models = section_models(run["scenario"])
     for name, model in models.items():
         value = merged.get(name, {})
         if not isinstance(value, dict):
@@ -365,7 +357,7 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
         except ValidationError as exc:
             problems.extend(_format_errors("parameters", exc))
     if not problems:
-        problems.extend(spec.check(sections["forcing"], parameters))
+        problems.extend(SCENARIOS[run["scenario"]].check(sections["forcing"], parameters))
     if not problems:
         concentration = getattr(sections["domain"], "concentration", None)
         n_max = parameters.ice.max_concentration
@@ -386,10 +378,10 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
     )
 
 
-def to_toml(data: dict, scenario: str) -> str:
-    """A commented TOML document: each key followed by its description and units."""
+def section_models(scenario: str) -> dict[str, type[BaseModel]]:
+    """The settings class of each configuration section, for one scenario."""
     spec = SCENARIOS[scenario]
-    models: dict[str, type[BaseModel]] = {
+    return {
         "run": RunSettings,
         "time": TimeSettings,
         **PHYSICS_SECTIONS,
@@ -397,6 +389,11 @@ def to_toml(data: dict, scenario: str) -> str:
         "domain": spec.domain,
         "output": OutputSettings,
     }
+
+
+def to_toml(data: dict, scenario: str) -> str:
+    """A commented TOML document: each key followed by its description and units."""
+    models = section_models(scenario)
     doc = tomlkit.document()
     doc.add(
         tomlkit.comment(

@@ -46,7 +46,13 @@ from floedem.physics.contact import (
     overlap_share,
 )
 from floedem.physics.momentum import drag_area, drag_rate, momentum_update
-from floedem.physics.pairs import own_strength, pair_contact, wall_contact, wall_point
+from floedem.physics.pairs import (
+    own_strength,
+    pair_contact,
+    pair_kinematics,
+    wall_contact,
+    wall_kinematics,
+)
 from floedem.physics.plasticity import deformed_floes, shrunk_diameter
 from floedem.physics.stability import rates_exceed, thickened_past
 
@@ -54,6 +60,8 @@ from floedem.physics.stability import rates_exceed, thickened_past
 @parallel_kernel
 def particle_facets(
     position,
+    velocity,
+    spin,
     diameter,
     active,
     width,
@@ -66,27 +74,21 @@ def particle_facets(
     facet,
 ):
     """Facet length of every particle among its current contacts (pairs and walls), m; see
-    :func:`floedem.physics.contact.facet_length`. Overwrites ``facet``."""
+    :func:`floedem.physics.contact.facet_length`. A contact is one the step's own
+    :func:`~floedem.physics.pairs.pair_kinematics` / ``wall_kinematics`` finds touching.
+    Overwrites ``facet``."""
     for i in numba.prange(len(diameter)):
         if not active[i]:
             facet[i] = width[i]
             continue
-        xi = position[i, 0]
-        yi = position[i, 1]
-        ri = 0.5 * diameter[i]
         n = 0
         for a in range(counts[i]):
             j = partners[i, a]
-            if not active[j]:
-                continue
-            dx = position[j, 0] - xi
-            dy = position[j, 1] - yi
-            reach = ri + 0.5 * diameter[j]
-            if dx * dx + dy * dy < reach * reach:
+            if active[j] and pair_kinematics(i, j, position, velocity, spin, diameter)[0]:
                 n += 1
         for a in range(wall_counts[i]):
-            px, py, felt = wall_point(xi, yi, features[i, a], segments, vertices)
-            if felt and (px - xi) ** 2 + (py - yi) ** 2 < ri * ri:
+            f = features[i, a]
+            if wall_kinematics(i, f, position, velocity, spin, diameter, segments, vertices)[0]:
                 n += 1
         facet[i] = facet_length(width[i], diameter[i], n)
 
@@ -439,6 +441,8 @@ def contact_facets(state, lists, segments, vertices, c, facet):
         partners, counts, _, features, wall_counts, _ = lists
         particle_facets(
             state[0],
+            state[1],
+            state[2],
             state[4],
             state[7],
             state[8],

@@ -78,3 +78,36 @@ def test_drag_force_is_what_moves_a_free_particle() -> None:
     model.step(1, dt, 0.0)
     accel = (model.state.velocity - before) / dt * model.state.mass[:, None]
     np.testing.assert_allclose(accel, drag, rtol=1e-4)
+
+
+def test_facets_count_the_contacts_the_step_touches(rng) -> None:
+    """The facet of each particle is that of the n contacts the step's own pair and wall
+    kernels find touching (diagnostics' pair_forces and wall_forces), Sec. 2.3."""
+    from floedem.integrate import particle_facets
+    from floedem.physics.contact import facet_length
+
+    model = _pressed_pack(rng, "facet")
+    s = model.state
+    partners, counts, _, features, wall_counts, _ = model.contacts.lists
+    facet = np.full(s.size, np.nan)
+    particle_facets(
+        s.position,
+        s.velocity,
+        s.angular_velocity,
+        s.diameter,
+        s.active,
+        s.width,
+        partners,
+        counts,
+        features,
+        wall_counts,
+        model.segments,
+        model.vertices,
+        facet,
+    )
+    i, j, _ = pair_forces(model)
+    k, _, _ = wall_forces(model)
+    touching = np.bincount(np.concatenate([i, j, k]), minlength=s.size)
+    assert touching.max() > 2 and touching.min() <= 2  # open-sided and surrounded particles
+    expected = [facet_length(s.width[p], s.diameter[p], int(touching[p])) for p in range(s.size)]
+    np.testing.assert_array_equal(facet, expected)

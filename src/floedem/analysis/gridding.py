@@ -510,18 +510,23 @@ def _ice_density(attrs: Mapping[str, Any]) -> float:
     return ICE_DENSITY
 
 
+def _snapshot_names(source: Any, what: str, hint: str = "") -> list[str]:
+    """The particle variables to read from ``source``; InputError naming those it lacks."""
+    missing = [name for name in _REQUIRED if name not in source]
+    if missing:
+        raise InputError(
+            f"grid_snapshot: the {what} lacks {', '.join(missing)}; it needs the particle "
+            f"variables {', '.join(_REQUIRED)}{hint}"
+        )
+    return [*_REQUIRED, *(n for n in ("u", "v", "mass") if n in source)]
+
+
 def _as_snapshot(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], Any]:
     """Particle arrays (name -> array, with a leading time axis or not), attrs, time coord."""
     import xarray as xr  # here, as in grid_snapshot: a run's start-up does not load xarray
 
     if isinstance(source, xr.Dataset):
-        missing = [name for name in _REQUIRED if name not in source]
-        if missing:
-            raise InputError(
-                f"grid_snapshot: the dataset lacks {', '.join(missing)}; it needs the particle "
-                f"variables {', '.join(_REQUIRED)} (floedem NetCDF output)"
-            )
-        names = [*_REQUIRED, *(n for n in ("u", "v", "mass") if n in source)]
+        names = _snapshot_names(source, "dataset", " (floedem NetCDF output)")
         for name in names:
             extra = [d for d in source[name].dims if d not in ("time", "particle")]
             if extra:
@@ -537,13 +542,7 @@ def _as_snapshot(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], An
     if hasattr(source, "position") and hasattr(source, "diameter"):  # a ParticleState
         return source.output_fields(), {}, None
     if isinstance(source, Mapping):
-        missing = [name for name in _REQUIRED if name not in source]
-        if missing:
-            raise InputError(
-                f"grid_snapshot: the snapshot lacks {', '.join(missing)}; it needs "
-                f"{', '.join(_REQUIRED)}"
-            )
-        names = [*_REQUIRED, *(n for n in ("u", "v", "mass") if n in source)]
+        names = _snapshot_names(source, "snapshot")
         arrays = {n: np.asarray(source[n], dtype=np.float64) for n in names}
         return arrays, {}, source.get("time")
     raise InputError(

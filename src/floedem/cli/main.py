@@ -6,8 +6,10 @@ traceback.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import click
@@ -85,6 +87,19 @@ def _fail(problems: str | list[str]) -> None:
     for line in [problems] if isinstance(problems, str) else problems:
         console.print(f"[red]error:[/red] {escape(line)}", highlight=False)
     sys.exit(EXIT_INPUT)
+
+
+@contextlib.contextmanager
+def _errors_reported() -> Iterator[None]:
+    """Errors the user can fix become red lines naming the problem and exit status EXIT_INPUT."""
+    try:
+        yield
+    except ConfigError as exc:
+        _fail(exc.problems)
+    except FloedemError as exc:
+        _fail(str(exc))
+    except OSError as exc:
+        _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
 
 
 def _overrides(
@@ -259,15 +274,9 @@ def run(
     Writes particle snapshots (CF NetCDF), optional gridded fields and checkpoints; Ctrl-C stops
     cleanly with a checkpoint that `floedem resume` continues from.
     """
-    try:
+    with _errors_reported():
         config = _load(target, preset, _overrides(settings, days, out, dt, output_interval))
         _execute(config, quiet, clear_overlaps=clear_overlaps)
-    except ConfigError as exc:
-        _fail(exc.problems)
-    except FloedemError as exc:
-        _fail(str(exc))
-    except OSError as exc:
-        _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
 
 
 @main.command("show-config")
@@ -301,7 +310,7 @@ def resume(checkpoint: Path, days: float | None, wall_hours: float | None, quiet
     way; each part gets the limit afresh."""
     from floedem.runner import config_from_checkpoint
 
-    try:
+    with _errors_reported():
         overrides = [f"time.days={days!r}"] if days is not None else []
         if wall_hours is not None:
             overrides.append(f"time.wall_hours={wall_hours!r}")
@@ -312,12 +321,6 @@ def resume(checkpoint: Path, days: float | None, wall_hours: float | None, quiet
                 "stop with --days"
             )
         _execute(config, quiet, data)
-    except ConfigError as exc:
-        _fail(exc.problems)
-    except FloedemError as exc:
-        _fail(str(exc))
-    except OSError as exc:
-        _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
 
 
 main.add_command(plot_command)

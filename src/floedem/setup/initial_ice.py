@@ -270,23 +270,16 @@ def bilinear(xs: np.ndarray, ys: np.ndarray, values: np.ndarray, x, y) -> np.nda
 
     Points outside the axes' range are NaN; NaN values (a land mask) make their cells NaN.
     """
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    out = np.full(x.shape, np.nan)
-    inside = (x >= xs[0]) & (x <= xs[-1]) & (y >= ys[0]) & (y <= ys[-1])
+    from scipy.interpolate import RegularGridInterpolator
+
     if len(xs) < 2 or len(ys) < 2:
         raise InputError("ice field: needs at least 2 points along each axis")
-    i = np.clip(np.searchsorted(xs, x[inside], side="right") - 1, 0, len(xs) - 2)
-    j = np.clip(np.searchsorted(ys, y[inside], side="right") - 1, 0, len(ys) - 2)
-    tx = (x[inside] - xs[i]) / (xs[i + 1] - xs[i])
-    ty = (y[inside] - ys[j]) / (ys[j + 1] - ys[j])
-    out[inside] = (
-        (1 - tx) * (1 - ty) * values[j, i]
-        + tx * (1 - ty) * values[j, i + 1]
-        + (1 - tx) * ty * values[j + 1, i]
-        + tx * ty * values[j + 1, i + 1]
+    interpolate = RegularGridInterpolator(
+        (ys, xs), values, method="linear", bounds_error=False, fill_value=np.nan
     )
-    return out
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    return interpolate(np.stack([y, x], axis=-1))
 
 
 def _as_fraction(values: np.ndarray, units: str) -> np.ndarray:
