@@ -109,6 +109,11 @@ class OutputSettings(Settings):
     checkpoint_path: str | None = Field(
         None, description="Checkpoint file; unset: PATH stem + '.checkpoint.npz'."
     )
+    overwrite: bool = Field(
+        False,
+        description="Replace outputs (particles, grid, checkpoint) that exist already; "
+        "otherwise the run refuses to start.",
+    )
 
     @property
     def checkpoint_file(self) -> Path:
@@ -154,6 +159,8 @@ class Config:
     forcing: Settings
     domain: Settings
     output: OutputSettings
+    source_file: Path | None = None
+    """The TOML file the configuration was read from (an input no output may replace)."""
 
     def as_dict(self) -> dict:
         """Plain dict with every section (unset optional values left out)."""
@@ -297,7 +304,7 @@ def _read_source(source: str | Path | dict) -> dict:
     path = Path(source)
     origin = str(path)
     try:
-        return tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))  # a byte-order mark is fine
     except FileNotFoundError:
         raise ConfigError([f"{origin}: no such file"]) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -375,6 +382,7 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
         forcing=sections["forcing"],
         domain=sections["domain"],
         output=sections["output"],
+        source_file=None if isinstance(source, dict) else Path(source),
     )
 
 

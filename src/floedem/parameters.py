@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import enum
 import math
+import typing
 from typing import Literal, NamedTuple
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 ICE_DENSITY = 917.0
 """Ice density rho_i (kg/m^3), Table 1."""
@@ -27,6 +28,22 @@ class Settings(BaseModel):
     model_config = ConfigDict(
         extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False
     )
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_for_numbers(cls, value: object, info: ValidationInfo) -> object:
+        """true/false is not a number: pydantic would read it as 1 or 0."""
+        field = cls.model_fields[info.field_name]
+        if isinstance(value, bool) and not _takes_bool(field.annotation):
+            raise ValueError(f"{str(value).lower()} is a true/false flag; this key takes a value")
+        return value
+
+
+def _takes_bool(annotation: object) -> bool:
+    """Whether a field's type admits a bool (bool itself, or a union or list holding one)."""
+    if annotation is bool:
+        return True
+    return any(_takes_bool(arg) for arg in typing.get_args(annotation))
 
 
 class IceParameters(Settings):

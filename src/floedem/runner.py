@@ -1,24 +1,119 @@
-"""From a configuration to a running simulation: writers, checkpoints, resuming.
+"""From a configuration to a running simulation: writers, checkpoints, resuming, safe files.
 
 The command line and scripts share these functions, so that a run started from a TOML file and
 a run resumed from its checkpoint are set up identically (which is what makes a resumed run
-give the same result as an uninterrupted one).
+give the same result as an uninterrupted one). Before anything is built, the run's output files
+are checked and locked (:class:`floedem.output.files.RunFiles`); a resumed run first checks
+that its outputs are the files of the run the checkpoint belongs to.
 """
 
 from __future__ import annotations
 
+import glob
 import tomllib
+import uuid
 from collections.abc import Sequence
 from pathlib import Path
 
 from floedem.config import Config, ConfigError, load_config
-from floedem.output.checkpoint import CheckpointWriter, read_checkpoint, restore
+from floedem.output.checkpoint import (
+    CheckpointWriter,
+    checkpoint_outputs,
+    checkpoint_run_id,
+    read_checkpoint,
+    restore,
+)
+from floedem.output.files import RunFiles
 from floedem.output.gridded import GriddedWriter
-from floedem.output.netcdf import NetCDFWriter
+from floedem.output.netcdf import NetCDFWriter, check_resume_target
 from floedem.safety import clear_initial_overlaps
 from floedem.scenarios.common import Scenario
-from floedem.simulation import Simulation, TimeInterval
+from floedem.simulation import Never, Simulation, TimeInterval
 from floedem.units import HOUR
+
+OUTPUT_ROLES = {
+    "output": "output.path",
+    "grid": "gridded output (output.grid_spacing)",
+    "checkpoint": "output.checkpoint_path",
+}
+"""The writers' roles (as checkpoints name them) and how messages name their files."""
+
+
+def output_paths(config: Config) -> dict[str, Path]:
+    """The files the run writes, by role: particles, grid (if any) and checkpoint (if any)."""
+    out = config.output
+    paths = {"output": Path(out.path)}
+    if out.grid_spacing is not None:
+        paths["grid"] = out.grid_file
+    if out.checkpoint_interval_hours is not None:
+        paths["checkpoint"] = out.checkpoint_file
+    return paths
+
+
+def input_files(config: Config) -> dict[str, Path]:
+    """The files the run reads: the configuration file and every file its forcing and domain
+    settings name (globs expanded), by the key that names them."""
+    found: dict[str, Path] = {}
+    if config.source_file is not None:
+        found["configuration file"] = config.source_file
+
+    def visit(key: str, value: object) -> None:
+        if isinstance(value, dict):
+            for k, v in value.items():
+                visit(f"{key}.{k}", v)
+        elif isinstance(value, list | tuple):
+            for v in value:
+                visit(key, v)
+        elif isinstance(value, str) and value:
+            matches = glob.glob(value) if glob.has_magic(value) else [value]
+            for k, match in enumerate(m for m in matches if Path(m).is_file()):
+                found[f"{key} input" + (f" {k + 1}" if k else "")] = Path(match)
+
+    visit("forcing", config.forcing.model_dump())
+    visit("domain", config.domain.model_dump())
+    return found
+
+
+def run_files(config: Config, checkpoint: dict | None = None) -> RunFiles:
+    """The run's outputs, checked against its inputs; for a resumed run, the files the
+    checkpoint names may exist (they are checked by :func:`check_resumed_outputs`)."""
+    paths = output_paths(config)
+    existing = set()
+    if checkpoint is not None:
+        recorded = checkpoint_outputs(checkpoint)
+        for role, path in paths.items():
+            entry = recorded.get(role)
+            if entry is None and not recorded:  # format 1: no record, the files in the config
+                existing.add(OUTPUT_ROLES[role])
+            elif entry is not None and Path(entry["path"]) == path.resolve():
+                existing.add(OUTPUT_ROLES[role])
+    return RunFiles(
+        {OUTPUT_ROLES[role]: path for role, path in paths.items()},
+        input_files(config),
+        overwrite=config.output.overwrite,
+        existing=existing,
+    )
+
+
+def check_resumed_outputs(config: Config, checkpoint: dict) -> dict[str, bool]:
+    """Check the NetCDF outputs a resumed run continues; returns, per role, whether the run
+    continues that file (False: a new file, e.g. ``--out NEW.nc``)."""
+    recorded = checkpoint_outputs(checkpoint)
+    run_id = checkpoint_run_id(checkpoint)
+    time = float(checkpoint["clock"][0])
+    continues = {}
+    for role, path in output_paths(config).items():
+        if role == "checkpoint":
+            continue
+        entry = recorded.get(role)
+        if recorded and (entry is None or Path(entry["path"]) != path.resolve()):
+            continues[role] = False  # another file than the checkpoint's: a new one
+            continue
+        records = entry["records"] if entry is not None else 0
+        stored = None if run_id else str(checkpoint["config"])
+        check_resume_target(OUTPUT_ROLES[role], path, run_id, records, time, stored)
+        continues[role] = True
+    return continues
 
 
 def build_simulation(
@@ -29,11 +124,28 @@ def build_simulation(
 ) -> tuple[Simulation, Scenario]:
     """The Simulation a configuration describes, with its writers; resumed from ``checkpoint``.
 
-    ``clear_overlaps`` pushes ice that starts overlapping walls or other particles clear
-    (:func:`floedem.safety.clear_initial_overlaps`) instead of refusing it; what was done is
-    recorded as ``initial_overlaps_cleared`` in the scenario's metadata (and so in the output).
-    A resumed run is never changed.
+    The output files are checked and locked first (released when the run ends); a second run
+    on the same files stops here. ``clear_overlaps`` pushes ice that starts overlapping walls
+    or other particles clear (:func:`floedem.safety.clear_initial_overlaps`) instead of
+    refusing it; what was done is recorded as ``initial_overlaps_cleared`` in the scenario's
+    metadata (and so in the output). A resumed run is never changed.
     """
+    files = run_files(config, checkpoint)
+    files.acquire()
+    try:
+        sim, case = _build(config, metadata, checkpoint, clear_overlaps)
+    except BaseException:
+        files.release()
+        raise
+    sim.add_writer(files, Never())  # last: released after the other files are closed
+    return sim, case
+
+
+def _build(
+    config: Config, metadata: dict | None, checkpoint: dict | None, clear_overlaps: bool
+) -> tuple[Simulation, Scenario]:
+    continues = check_resumed_outputs(config, checkpoint) if checkpoint is not None else {}
+    run_id = (checkpoint_run_id(checkpoint) if checkpoint is not None else "") or uuid.uuid4().hex
     case = config.build()
     if clear_overlaps and checkpoint is None:
         case.metadata["initial_overlaps_cleared"] = clear_initial_overlaps(case.model).summary()
@@ -52,27 +164,44 @@ def build_simulation(
     toml = config.to_toml()
     out = config.output
     every = TimeInterval(out.interval_hours * 3600.0)
-    meta = {**case.metadata, **(metadata or {})}
+    meta = {**case.metadata, **(metadata or {}), "run_id": run_id}
 
     def on_schedule(t: float) -> bool:
         return every.due(t, 0)
 
-    sim.add_writer(NetCDFWriter(out.path, meta, toml, resume_time, keep=on_schedule), every)
+    def resumed(role: str) -> float | None:
+        return resume_time if continues.get(role) else None
+
+    writer = NetCDFWriter(
+        out.path, meta, toml, resumed("output"), keep=on_schedule, overwrite=out.overwrite
+    )
+    sim.add_writer(writer, every)
     if out.grid_spacing is not None:
         grid_writer = GriddedWriter(
-            out.grid_file, out.grid_spacing, resume_time=resume_time, keep=on_schedule
+            out.grid_file,
+            out.grid_spacing,
+            resume_time=resumed("grid"),
+            keep=on_schedule,
+            overwrite=out.overwrite,
+            run_id=run_id,
         )
         sim.add_writer(grid_writer, every)
     if out.checkpoint_interval_hours is not None:
         sim.add_writer(
-            CheckpointWriter(out.checkpoint_file, toml),
+            CheckpointWriter(out.checkpoint_file, toml, run_id),
             TimeInterval(out.checkpoint_interval_hours * 3600.0),
         )
     return sim, case
 
 
 def config_from_checkpoint(path: str | Path, overrides: Sequence[str] = ()) -> tuple[Config, dict]:
-    """The configuration stored in a checkpoint (with overrides, e.g. a later stop) and its data."""
+    """The configuration stored in a checkpoint (with overrides, e.g. a later stop) and its data.
+
+    Without an ``output.path`` override the run continues the files the checkpoint recorded
+    (absolute paths, so resuming from another folder finds them); with one (``--out NEW.nc``)
+    it writes a new output, and its checkpoints beside it unless ``output.checkpoint_path`` is
+    given too.
+    """
     data = read_checkpoint(path)
     try:
         stored = tomllib.loads(str(data["config"]))
@@ -80,4 +209,20 @@ def config_from_checkpoint(path: str | Path, overrides: Sequence[str] = ()) -> t
         raise ConfigError(
             [f"checkpoint {path}: its stored configuration is unreadable: {exc}"]
         ) from None
-    return load_config(stored, overrides), data
+    recorded = checkpoint_outputs(data)
+    keys = {text.split("=", 1)[0].strip() for text in overrides}
+    located: list[str] = []
+    if "output.path" not in keys:
+        for role, key in (("output", "output.path"), ("checkpoint", "output.checkpoint_path")):
+            if role in recorded:
+                located.append(f"{key}={toml_string(recorded[role]['path'])}")
+    elif "output.checkpoint_path" not in keys:
+        located.append('output.checkpoint_path="none"')
+    return load_config(stored, [*located, *overrides]), data
+
+
+def toml_string(value: str | Path) -> str:
+    """``value`` as a TOML string (quotes, backslashes and control characters escaped)."""
+    import tomlkit
+
+    return tomlkit.string(str(value)).as_string()

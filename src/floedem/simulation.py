@@ -11,6 +11,7 @@ from __future__ import annotations
 import enum
 import math
 import signal
+import sys
 import threading
 import time as wallclock
 from collections.abc import Callable
@@ -91,6 +92,26 @@ class IterationInterval:
 
     def due(self, time: float, iteration: int) -> bool:
         return iteration % self.interval == 0
+
+
+class Never:
+    """A schedule that is never due (for what only opens and closes with the run: file locks)."""
+
+    def next_time(self, time: float) -> float:
+        return math.inf
+
+    def next_iteration(self, iteration: int) -> int:
+        return sys.maxsize
+
+    def due(self, time: float, iteration: int) -> bool:
+        return False
+
+
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+"""Signals that stop a run cleanly at the end of its batch: Ctrl-C, and what batch schedulers
+and closing terminals send."""
 
 
 class Writer(Protocol):
@@ -257,9 +278,9 @@ class Simulation:
     3. close the writers, also when the run ends by an error or Ctrl-C, so that every finished
        snapshot stays readable.
 
-    Ctrl-C (SIGINT) is handled between batches: the run stops at the end of the batch, writers
-    with an ``interrupt`` method (checkpoints) write, and ``KeyboardInterrupt`` is raised. A
-    second Ctrl-C stops at once.
+    Ctrl-C (SIGINT), SIGTERM and SIGHUP are handled between batches: the run stops at the end of
+    the batch, writers with a ``stop`` method (checkpoints) write, and ``KeyboardInterrupt`` is
+    raised (``stop_signal`` says which signal). A second signal stops at once.
     """
 
     def __init__(
@@ -290,6 +311,8 @@ class Simulation:
         self.callbacks: list[_Attached] = []
         self.statistics = RunStatistics()
         self._interrupted = False
+        self.stop_signal: int | None = None
+        """The signal that stopped the run (SIGINT, SIGTERM, SIGHUP), or None."""
         self.state = RunState.NOT_STARTED
         self.status = RunState.NOT_STARTED.value
         """The state in words, with why the run stopped early (the exception) or where."""
@@ -449,6 +472,7 @@ class Simulation:
         if self._interrupted:
             raise KeyboardInterrupt
         self._interrupted = True
+        self.stop_signal = signum
 
     def run(
         self,
@@ -461,14 +485,15 @@ class Simulation:
         if self.state is RunState.RUNNING:
             raise InputError("run: this simulation is already running")
         self._interrupted = False
-        previous = None
+        self.stop_signal = None
+        previous = {}
         if handle_interrupt and threading.current_thread() is threading.main_thread():
-            previous = signal.signal(signal.SIGINT, self._on_interrupt)
+            previous = {s: signal.signal(s, self._on_interrupt) for s in STOP_SIGNALS}
         try:
             return self._run(progress)
         finally:
-            if previous is not None:
-                signal.signal(signal.SIGINT, previous)
+            for s, handler in previous.items():
+                signal.signal(s, handler)
 
     def _run(self, progress: Callable[[Simulation], None] | None) -> RunStatistics:
         self.model.check_forcing_time(self.clock.time)
@@ -522,7 +547,8 @@ class Simulation:
             where = f" at t = {self.clock.time:.6g} s"
             self._set_state(stop.state, "" if stop.state is RunState.FINISHED else where)
         except KeyboardInterrupt:
-            self._set_state(RunState.INTERRUPTED, f" at t = {self.clock.time:.6g} s")
+            by = f" by {signal.Signals(self.stop_signal).name}" if self.stop_signal else ""
+            self._set_state(RunState.INTERRUPTED, f"{by} at t = {self.clock.time:.6g} s")
             raise
         except BaseException as exc:
             self._set_state(RunState.FAILED, f": {type(exc).__name__}: {exc}")

@@ -1,15 +1,23 @@
 """Checkpoints: the full state of a run, so that it can be resumed exactly. Units: SI.
 
 A checkpoint holds the particle state, the neighbour rows with their tangential springs (the
-contact history), the clock, the run statistics and the run's configuration (TOML). It is a
-NumPy ``.npz`` file, written to a temporary name and then renamed, so a crash while writing
-never leaves a broken checkpoint behind.
+contact history), the clock, the run statistics and the run's configuration (TOML). It also
+names the run (``run_id``, written into the outputs' attributes too) and, for each output file,
+its absolute path and how many records it held, so that a resumed run can check that it appends
+to the files of the same run (:func:`floedem.output.netcdf.check_resume_target`).
+
+It is a NumPy ``.npz`` file without pickles, with a format version and a SHA-256 checksum of
+every array; it is written to a temporary name and then renamed, so a crash while writing never
+leaves a broken checkpoint behind, and a damaged, truncated or foreign file is named as such.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import os
+import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -38,10 +46,35 @@ STATISTICS_FIELDS = (
     "rebuilds",
     "particle_steps",
 )
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""Version 2: run id, output records and a checksum (version 1 had none of them)."""
+READABLE_VERSIONS = (1, 2)
+CHECKSUM = "checksum"
 
 
-def write_checkpoint(path: str | Path, simulation: Simulation, config_toml: str = "") -> Path:
+def checksum(data: dict[str, np.ndarray]) -> str:
+    """SHA-256 over every array's name, dtype, shape and bytes, in name order."""
+    digest = hashlib.sha256()
+    for key in sorted(k for k in data if k != CHECKSUM):
+        a = np.ascontiguousarray(data[key])
+        digest.update(f"{key}|{a.dtype.str}|{a.shape}|".encode())
+        digest.update(a.tobytes())
+    return digest.hexdigest()
+
+
+def output_records(simulation: Simulation) -> dict[str, dict]:
+    """Each output writer's absolute path and number of records now (for the checkpoint)."""
+    out = {}
+    for writer, _ in simulation.writers:
+        records = getattr(writer, "records", None)
+        if records is not None and getattr(writer, "role", None):
+            out[writer.role] = {"path": str(Path(writer.path).resolve()), "records": records}
+    return out
+
+
+def write_checkpoint(
+    path: str | Path, simulation: Simulation, config_toml: str = "", run_id: str = ""
+) -> Path:
     """Write ``simulation``'s full state to ``path`` (atomically)."""
     path = Path(path)
     model = simulation.model
@@ -54,7 +87,10 @@ def write_checkpoint(path: str | Path, simulation: Simulation, config_toml: str 
     for k in STATISTICS_FIELDS:
         data[f"stats_{k}"] = np.array(getattr(simulation.statistics, k))
     data["config"] = np.array(config_toml)
+    data["run_id"] = np.array(run_id)
+    data["outputs"] = np.array(json.dumps(output_records(simulation)))
     data["format_version"] = np.array(FORMAT_VERSION)
+    data[CHECKSUM] = np.array(checksum(data))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
@@ -66,21 +102,50 @@ def write_checkpoint(path: str | Path, simulation: Simulation, config_toml: str 
 
 
 def read_checkpoint(path: str | Path) -> dict[str, np.ndarray]:
-    """The arrays of a checkpoint; a clear error if the file is missing or not a checkpoint."""
+    """The arrays of a checkpoint; one clear line if the file is missing, damaged or foreign."""
     path = Path(path)
+    what = f"checkpoint {path}"
+    if path.is_dir():
+        raise InputError(f"{what}: is a folder, not a checkpoint file")
     try:
-        loaded = np.load(path, allow_pickle=False)
+        size = path.stat().st_size
     except FileNotFoundError:
-        raise InputError(f"checkpoint {path}: no such file") from None
-    except (OSError, ValueError) as exc:
-        raise InputError(f"checkpoint {path}: not a readable floedem checkpoint ({exc})") from None
-    if not isinstance(loaded, np.lib.npyio.NpzFile):
-        raise InputError(f"checkpoint {path}: not a floedem checkpoint (not an .npz archive)")
-    with loaded as f:
-        data = {k: f[k] for k in f.files}
-    if int(data.get("format_version", -1)) != FORMAT_VERSION:
-        raise InputError(f"checkpoint {path}: not a floedem checkpoint (format version missing)")
+        raise InputError(f"{what}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{what}: cannot be read: {exc.strerror or exc}") from None
+    if size == 0:
+        raise InputError(f"{what}: the file is empty (a checkpoint is never written empty)")
+    if not zipfile.is_zipfile(path):
+        raise InputError(
+            f"{what}: not a floedem checkpoint (not an .npz archive; it may be truncated)"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            data = {k: f[k] for k in f.files}
+    except zipfile.BadZipFile as exc:
+        raise InputError(f"{what}: damaged ({exc}); resume from an earlier copy") from None
+    except ValueError:  # object arrays need pickle, which is never used
+        raise InputError(
+            f"{what}: not a floedem checkpoint (it holds Python objects, which are never loaded)"
+        ) from None
+    except (OSError, EOFError, KeyError) as exc:
+        raise InputError(f"{what}: damaged or truncated ({exc})") from None
+    version = int(data["format_version"]) if "format_version" in data else None
+    if version not in READABLE_VERSIONS:
+        raise InputError(f"{what}: not a floedem checkpoint (format version {version})")
+    if version >= 2 and str(data.get(CHECKSUM, "")) != checksum(data):
+        raise InputError(f"{what}: damaged (its arrays do not match their checksum)")
     return data
+
+
+def checkpoint_outputs(data: dict[str, np.ndarray]) -> dict[str, dict]:
+    """The outputs a checkpoint names: role -> {"path", "records"} (empty for version 1)."""
+    return json.loads(str(data["outputs"])) if "outputs" in data else {}
+
+
+def checkpoint_run_id(data: dict[str, np.ndarray]) -> str:
+    """The run a checkpoint belongs to ("" for version 1, which named none)."""
+    return str(data["run_id"]) if "run_id" in data else ""
 
 
 def restore(simulation: Simulation, data: dict[str, np.ndarray]) -> None:
@@ -110,20 +175,26 @@ class CheckpointWriter:
     """Writes a checkpoint on its schedule, when the run stops early (Ctrl-C, SIGTERM, the
     wall-time limit) and at the end."""
 
-    def __init__(self, path: str | Path, config_toml: str = "") -> None:
+    role = "checkpoint"
+    """The name checkpoints give this writer's file (its path is recorded with the outputs)."""
+    records = 0
+    """A checkpoint holds no output records."""
+
+    def __init__(self, path: str | Path, config_toml: str = "", run_id: str = "") -> None:
         self.path = Path(path)
         self.config_toml = config_toml
+        self.run_id = run_id
 
     def open(self, simulation: Simulation) -> None:
         pass
 
     def write(self, simulation: Simulation) -> None:
         if simulation.clock.iteration > 0:
-            write_checkpoint(self.path, simulation, self.config_toml)
+            write_checkpoint(self.path, simulation, self.config_toml, self.run_id)
 
     def stop(self, simulation: Simulation) -> None:
-        write_checkpoint(self.path, simulation, self.config_toml)
+        write_checkpoint(self.path, simulation, self.config_toml, self.run_id)
 
     def close(self, simulation: Simulation) -> None:
         if simulation.state is RunState.FINISHED:
-            write_checkpoint(self.path, simulation, self.config_toml)
+            write_checkpoint(self.path, simulation, self.config_toml, self.run_id)

@@ -17,7 +17,12 @@ import numpy as np
 
 import floedem
 from floedem.analysis.gridding import RegularGrid, grid_snapshot
-from floedem.output.netcdf import GRID_MAPPING, write_grid_mapping
+from floedem.output.netcdf import (
+    GRID_MAPPING,
+    commit_dataset,
+    create_dataset,
+    write_grid_mapping,
+)
 
 if TYPE_CHECKING:
     from floedem.simulation import Simulation
@@ -36,7 +41,15 @@ def grid_for(simulation: Simulation, spacing: float) -> RegularGrid:
 
 
 class GriddedWriter:
-    """Append gridded fields to ``path`` at every scheduled time; flushed after each record."""
+    """Append gridded fields to ``path`` at every scheduled time; flushed after each record.
+
+    An existing file is refused unless ``overwrite`` or resuming (``resume_time``: the records
+    up to then are kept, in a file rebuilt under a temporary name and renamed over the old).
+    ``run_id`` is stored as an attribute, as in the particle output.
+    """
+
+    role = "grid"
+    """The name checkpoints give this writer's file."""
 
     def __init__(
         self,
@@ -45,13 +58,18 @@ class GriddedWriter:
         kernel_radius: float | None = None,
         resume_time: float | None = None,
         keep=None,
+        overwrite: bool = False,
+        run_id: str = "",
     ) -> None:
         self.path = Path(path)
+        self.overwrite = overwrite
+        self.run_id = run_id
         self.spacing = spacing
         self.kernel_radius = kernel_radius
         self.resume_time = resume_time
         self.keep = keep
         self._ds: netCDF4.Dataset | None = None
+        self._records: int | None = None
         self._last = math.nan
 
     def open(self, simulation: Simulation) -> None:
@@ -65,7 +83,7 @@ class GriddedWriter:
         kept = _records_before(self.path, self.resume_time)
         if self.keep is not None:
             kept = [r for r in kept if self.keep(r[0])]
-        ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        ds, temporary = create_dataset(self.path, self.resume_time is not None, self.overwrite)
         ds.createDimension("time", None)
         ds.createDimension("y", self.grid.ny)
         ds.createDimension("x", self.grid.nx)
@@ -97,9 +115,19 @@ class GriddedWriter:
         ds.floedem_version = floedem.__version__
         ds.grid_spacing = self.spacing
         ds.kernel_radius = self.kernel_radius
+        if self.run_id:
+            ds.run_id = self.run_id
         self._ds = ds
         for record in kept:
             self._append(record)
+        commit_dataset(ds, temporary, self.path)
+
+    @property
+    def records(self) -> int | None:
+        """Records in the file (None before it is opened); still known once it is closed."""
+        if self._ds is not None:
+            self._records = len(self._ds.dimensions["time"])
+        return self._records
 
     def _fields(self, simulation: Simulation):
         # particles that have left are NaN in output_fields, and the gridding skips them
@@ -135,6 +163,7 @@ class GriddedWriter:
             if simulation.clock.time != self._last:
                 self.write(simulation)
         finally:
+            self.records  # noqa: B018 (remember the count)
             self._ds.close()
             self._ds = None
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -22,6 +23,7 @@ import netCDF4
 import numpy as np
 
 import floedem
+from floedem.output.files import LONGEST_SUFFIX, OutputError
 from floedem.output.schema import (
     GRID_MAPPING,
     LONLAT_VARIABLES,
@@ -60,7 +62,7 @@ class NetCDFWriter:
     ``run_status`` attribute gives the reason.
 
     Args:
-        path: output file, overwritten if it exists.
+        path: output file; refused if it exists, unless ``overwrite`` (or resuming into it).
         metadata: extra global attributes (scenario name, command line, ...).
         config_toml: the run's resolved configuration, stored as the ``config`` attribute.
         resume_time: when resuming a run, keep the records of the existing file up to this
@@ -68,7 +70,14 @@ class NetCDFWriter:
         keep: when resuming, which of those records to keep (default all), e.g. only those on
             the output schedule, so that an off-schedule record written when the run was
             interrupted is dropped and the resumed file equals an uninterrupted run's.
+        overwrite: replace an existing file.
+
+    A resumed file is rewritten under a temporary name with the records kept, then renamed
+    over the old one, so that a crash at any moment leaves one complete file.
     """
+
+    role = "output"
+    """The name checkpoints give this writer's file."""
 
     def __init__(
         self,
@@ -77,21 +86,28 @@ class NetCDFWriter:
         config_toml: str | None = None,
         resume_time: float | None = None,
         keep=None,
+        overwrite: bool = False,
     ) -> None:
         self.path = Path(path)
+        self.overwrite = overwrite
         self.metadata = dict(metadata or {})
         self.config_toml = config_toml
         self.resume_time = resume_time
         self.keep = keep
         self._ds: netCDF4.Dataset | None = None
+        self._records: int | None = None
         self._last_time = math.nan
+        self._created = False
 
     def open(self, simulation: Simulation) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self._created:  # the simulation is run further: go on in the file it wrote
+            self._ds = netCDF4.Dataset(self.path, "a")
+            return
+        self._created = True
         kept = _records_before(self.path, self.resume_time)
         if self.keep is not None:
             kept = [r for r in kept if self.keep(float(r["time"]))]
-        ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        ds, temporary = create_dataset(self.path, self.resume_time is not None, self.overwrite)
         model = simulation.model
         _define_particle_variables(ds, model.state.size, model.projection)
         _write_geometry(ds, model)
@@ -107,7 +123,14 @@ class NetCDFWriter:
                 )
             self._last_time = float(record["time"])
         self._update_run_attributes(simulation)
-        ds.sync()
+        commit_dataset(ds, temporary, self.path)
+
+    @property
+    def records(self) -> int | None:
+        """Records in the file (None before it is opened); still known once it is closed."""
+        if self._ds is not None:
+            self._records = len(self._ds.dimensions["time"])
+        return self._records
 
     def _write_global_attributes(self, ds: netCDF4.Dataset, simulation: Simulation) -> None:
         model = simulation.model
@@ -169,6 +192,7 @@ class NetCDFWriter:
                 self.write(simulation)
             self._update_run_attributes(simulation)
         finally:
+            self.records  # noqa: B018 (remember the count)
             self._ds.close()
             self._ds = None
 
@@ -241,3 +265,71 @@ def _records_before(path: Path, time: float | None) -> list[dict[str, np.ndarray
         return [
             {name: np.asarray(ds[name][k, ...]) for name in RECORD_VARIABLES} for k in range(count)
         ]
+
+
+def create_dataset(
+    path: Path, resuming: bool, overwrite: bool
+) -> tuple[netCDF4.Dataset, Path | None]:
+    """A new NetCDF-4 file for ``path`` and the temporary name it has until
+    :func:`commit_dataset` (None: it is written at ``path`` itself).
+
+    A resumed file is built under a temporary name, so the file it replaces stays whole until
+    the rename; otherwise an existing file is refused unless ``overwrite``.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if resuming and path.exists():
+        temporary = path.with_name(path.name + LONGEST_SUFFIX)
+        return netCDF4.Dataset(temporary, "w", format="NETCDF4"), temporary
+    if path.exists() and not overwrite:
+        raise OutputError(
+            f"{path}: exists already; give another name, or overwrite=True to replace it"
+        )
+    return netCDF4.Dataset(path, "w", format="NETCDF4"), None
+
+
+def commit_dataset(ds: netCDF4.Dataset, temporary: Path | None, path: Path) -> None:
+    """Flush ``ds`` and, if it was built under a temporary name, rename it over ``path``."""
+    ds.sync()
+    if temporary is not None:
+        os.replace(temporary, path)
+
+
+def check_resume_target(
+    role: str, path: Path, run_id: str, records: int, time: float, config_toml: str | None = None
+) -> None:
+    """OutputError unless ``path`` is the file a checkpoint of run ``run_id`` continues: it
+    exists, names that run, and holds at least the ``records`` the run had written, none after
+    the checkpoint's ``time`` (s). A checkpoint of format 1 names no run; its output must then
+    hold the same configuration (``config_toml``)."""
+    fresh = (
+        f"resume with --out NEW.nc to start a new file holding the records from t = {time:g} s on"
+    )
+    if not path.exists():
+        raise OutputError(f"{role} {path}: missing; the checkpoint continues it. To go on, {fresh}")
+    try:
+        with netCDF4.Dataset(path) as ds:
+            attributes = {k: ds.getncattr(k) for k in ds.ncattrs()}
+            times = np.asarray(ds["time"][:], dtype=float)
+    except (OSError, KeyError, IndexError, RuntimeError) as exc:
+        raise OutputError(
+            f"{role} {path}: cannot be read ({exc}); it is not continued. To go on, {fresh}"
+        ) from None
+    if run_id:
+        other = attributes.get("run_id")
+        if other != run_id:
+            raise OutputError(
+                f"{role} {path}: written by another run (run_id {other or 'none'}; the "
+                f"checkpoint's run is {run_id}); it is left as it is. To go on, {fresh}"
+            )
+    elif config_toml is not None and attributes.get("config") != config_toml:
+        raise OutputError(
+            f"{role} {path}: its configuration differs from the checkpoint's; it is left as it "
+            f"is. To go on, {fresh}"
+        )
+    late = int(np.count_nonzero(times[:records] > time * (1 + 1e-12) + 1e-9))
+    if len(times) < records or late:
+        raise OutputError(
+            f"{role} {path}: holds {len(times)} records, {late} of them after the checkpoint, "
+            f"but the run had written {records} by t = {time:g} s; it is not the file the "
+            f"checkpoint continues and is left as it is. To go on, {fresh}"
+        )
