@@ -253,6 +253,11 @@ def _merge(base: dict, update: dict) -> dict:
     return out
 
 
+def toml_string(value: str | Path) -> str:
+    """``value`` as a TOML string (quotes, backslashes and control characters escaped)."""
+    return tomlkit.string(str(value)).as_string()
+
+
 def parse_override(text: str) -> tuple[list[str], object]:
     """``section.key=value`` to (path, value); the value is read as TOML, else as a string."""
     if "=" not in text:

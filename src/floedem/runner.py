@@ -13,9 +13,10 @@ import glob
 import tomllib
 import uuid
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-from floedem.config import Config, ConfigError, load_config
+from floedem.config import Config, ConfigError, load_config, toml_string
 from floedem.output.checkpoint import (
     CheckpointWriter,
     checkpoint_outputs,
@@ -24,8 +25,9 @@ from floedem.output.checkpoint import (
     restore,
 )
 from floedem.output.files import RunFiles
-from floedem.output.gridded import GriddedWriter
+from floedem.output.gridded import GriddedWriter, grid_for
 from floedem.output.netcdf import NetCDFWriter, check_resume_target
+from floedem.output.schema import GRID_VARIABLES
 from floedem.safety import clear_initial_overlaps
 from floedem.scenarios.common import Scenario
 from floedem.simulation import Never, Simulation, TimeInterval
@@ -221,8 +223,56 @@ def config_from_checkpoint(path: str | Path, overrides: Sequence[str] = ()) -> t
     return load_config(stored, [*located, *overrides]), data
 
 
-def toml_string(value: str | Path) -> str:
-    """``value`` as a TOML string (quotes, backslashes and control characters escaped)."""
-    import tomlkit
+MAX_OUTPUT_BYTES = 10e9
+"""A run whose outputs would exceed this (bytes, before compression) needs --force."""
+MAX_STEPS = 1e9
+"""A run of more time steps than this needs --force (days of computing at any size)."""
+VALUES_PER_PARTICLE = 10
+"""Values a snapshot stores per particle (x, y, u, v, D, N, h, mass, lon, lat), at most."""
 
-    return tomlkit.string(str(value)).as_string()
+
+@dataclass(frozen=True)
+class RunSize:
+    """What a run is about to do: steps, snapshots and output bytes (before compression)."""
+
+    steps: float
+    snapshots: float
+    output_bytes: float
+    dt: float
+
+    def problems(self) -> list[str]:
+        """Why the run looks like a runaway, one line per bound it exceeds."""
+        out = []
+        if self.steps > MAX_STEPS:
+            out.append(
+                f"the run would take about {self.steps:.3g} time steps (dt = {self.dt:.3g} s), "
+                f"more than {MAX_STEPS:.0e}; check time.time_step and the stiffness "
+                "(contact.elastic_modulus, ice.ice_density)"
+            )
+        if self.output_bytes > MAX_OUTPUT_BYTES:
+            out.append(
+                f"the outputs would hold about {self.output_bytes / 1e9:.3g} GB "
+                f"({self.snapshots:.3g} snapshots), more than {MAX_OUTPUT_BYTES / 1e9:g} GB; "
+                "check output.interval_hours (--output-interval) and output.grid_spacing"
+            )
+        return out
+
+
+def run_size(sim: Simulation, config: Config) -> RunSize:
+    """Estimate the steps, snapshots and output size of what is left of the run."""
+    remaining = max(0.0, sim.stop_time - sim.clock.time)
+    dt = sim.current_time_step()
+    snapshots = remaining / (config.output.interval_hours * HOUR) + 1.0
+    per_snapshot = VALUES_PER_PARTICLE * 8.0 * sim.model.state.size
+    for writer, _ in sim.writers:
+        if isinstance(writer, GriddedWriter):
+            grid = grid_for(sim, writer.spacing)
+            per_snapshot += len(GRID_VARIABLES) * 8.0 * grid.nx * grid.ny
+    return RunSize(remaining / dt, snapshots, snapshots * per_snapshot, dt)
+
+
+def release_files(sim: Simulation) -> None:
+    """Release the locks of a simulation built by :func:`build_simulation` that will not run."""
+    for writer, _ in sim.writers:
+        if isinstance(writer, RunFiles):
+            writer.release()

@@ -56,6 +56,23 @@ def particles_inside(ds: xr.Dataset) -> np.ndarray:
     return np.isfinite(np.asarray(ds["x"].values, dtype=np.float64)).sum(axis=1)
 
 
+def run_status(attrs: dict[str, Any], path: Path | str | None) -> str:
+    """The ``run_status`` attribute, and whether a run that says "running" still is: its
+    output's lock (:mod:`floedem.output.files`) is held only while the run's process lives."""
+    from floedem.output.files import holder
+
+    status = str(attrs.get("run_status", "unknown"))
+    if not status.startswith("running") or path is None:
+        return status
+    running = holder(path)
+    if running is not None:
+        return f"running ({running})"
+    return (
+        "not finished: the run that wrote it was killed or crashed (no process holds the "
+        "file); the records written before are complete, and its checkpoint can resume it"
+    )
+
+
 def _run_rows(ds: xr.Dataset, path: Path | str | None) -> Rows:
     attrs = dict(ds.attrs)
     rows: Rows = [] if path is None else [("file", str(path))]
@@ -63,7 +80,7 @@ def _run_rows(ds: xr.Dataset, path: Path | str | None) -> Rows:
         if key in attrs:
             rows.append((key.replace("_", " "), str(attrs[key])))
     rows.append(("floedem version", str(attrs.get("floedem_version", "unknown"))))
-    rows.append(("run status", str(attrs.get("run_status", "unknown"))))
+    rows.append(("run status", run_status(attrs, path)))
     if "command" in attrs:
         rows.append(("command", str(attrs["command"])))
     n = int(ds.sizes["particle"])

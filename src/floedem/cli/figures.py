@@ -96,6 +96,14 @@ def _open_output(path: Path) -> Iterator[xr.Dataset]:
     except IsADirectoryError:
         _fail(f"{path}: is a directory, not a floedem output file")
     except (OSError, ValueError, RuntimeError) as exc:
+        from floedem.output.files import holder
+
+        writer = holder(path)
+        if writer is not None:
+            _fail(
+                f"{path}: being written by a {writer}; to read it while it runs, set "
+                "HDF5_USE_FILE_LOCKING=FALSE in the environment of this command"
+            )
         text = str(exc)
         if "did not find a match" in text or "Unknown file format" in text:
             _fail(f"{path}: not a NetCDF file; expected the output of 'floedem run'")

@@ -7,6 +7,7 @@ traceback.
 from __future__ import annotations
 
 import contextlib
+import signal
 import sys
 import warnings
 from collections.abc import Iterator
@@ -21,11 +22,14 @@ import floedem
 from floedem.cli.figures import animate as animate_command
 from floedem.cli.figures import info as info_command
 from floedem.cli.figures import plot as plot_command
-from floedem.config import Config, ConfigError, load_config
+from floedem.config import Config, ConfigError, load_config, toml_string
 from floedem.errors import FloedemError, FloedemWarning, SimulationError
 from floedem.scenarios import SCENARIOS
-from floedem.simulation import RunState, Simulation
+from floedem.simulation import STOP_SIGNALS, RunState, Simulation
 from floedem.units import DAY
+
+MAX_STEPS = 1e9  # floedem.runner.MAX_STEPS, without importing the runner at start-up
+MAX_OUTPUT_BYTES = 10e9  # floedem.runner.MAX_OUTPUT_BYTES
 
 console = Console(stderr=True, soft_wrap=True)
 
@@ -35,6 +39,7 @@ EXIT_RUN_FAILED = 3
 EXIT_WALL_TIME = 4
 """The run stopped at its wall-time limit (time.wall_hours) and can be resumed."""
 EXIT_INTERRUPTED = 130
+"""Ctrl-C; SIGTERM and SIGHUP give 128 + their number (143, 129), as shells do."""
 
 
 class _ProgressBar:
@@ -89,17 +94,43 @@ def _fail(problems: str | list[str]) -> None:
     sys.exit(EXIT_INPUT)
 
 
+class _StartupStop(KeyboardInterrupt):
+    """A stop signal that came before the run started."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _stop_during_startup(signum: int, frame: object) -> None:
+    raise _StartupStop(signum)
+
+
 @contextlib.contextmanager
 def _errors_reported() -> Iterator[None]:
-    """Errors the user can fix become red lines naming the problem and exit status EXIT_INPUT."""
+    """Errors the user can fix become red lines naming the problem and exit status EXIT_INPUT;
+    a stop signal (Ctrl-C, SIGTERM, SIGHUP) before the run starts ends it without a traceback
+    (the run's own stops are handled by the simulation: checkpoint, then exit)."""
+    previous = {s: signal.signal(s, _stop_during_startup) for s in STOP_SIGNALS}
     try:
         yield
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        console.print(
+            f"[yellow]stopped[/yellow] by {signal.Signals(signum).name} before the run started; "
+            "no output was written",
+            highlight=False,
+        )
+        sys.exit(128 + signum)
     except ConfigError as exc:
         _fail(exc.problems)
     except FloedemError as exc:
         _fail(str(exc))
     except OSError as exc:
         _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def _overrides(
@@ -114,9 +145,9 @@ def _overrides(
     if days is not None:
         extra.append(f"time.days={days!r}")
     if out is not None:
-        extra.append(f'output.path="{out}"')
+        extra.append(f"output.path={toml_string(out)}")
     if dt is not None:
-        extra.append(f"time.time_step={dt}" if _is_number(dt) else f'time.time_step="{dt}"')
+        extra.append(f"time.time_step={dt if _is_number(dt) else toml_string(dt)}")
     if output_interval is not None:
         extra.append(f"output.interval_hours={output_interval!r}")
     return extra
@@ -144,10 +175,15 @@ def _load(target: str, preset: str | None, overrides: list[str]) -> Config:
 
 
 def _execute(
-    config: Config, quiet: bool, checkpoint: dict | None = None, clear_overlaps: bool = False
+    config: Config,
+    quiet: bool,
+    checkpoint: dict | None = None,
+    clear_overlaps: bool = False,
+    force: bool = False,
 ) -> None:
-    """Run a configuration (or resume it) with a progress bar and a closing summary."""
-    from floedem.runner import build_simulation
+    """Run a configuration (or resume it) with a progress bar and a closing summary; a run
+    that looks like a runaway (steps, output size) is refused unless ``force``."""
+    from floedem.runner import build_simulation, release_files, run_size
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FloedemWarning)
@@ -156,6 +192,10 @@ def _execute(
         )
     for w in caught:
         console.print(f"[yellow]warning:[/yellow] {escape(str(w.message))}", highlight=False)
+    size = run_size(sim, config)
+    if size.problems() and not force:
+        release_files(sim)
+        _fail([*size.problems(), "nothing was run; give --force to run it anyway"])
     if "initial_overlaps_cleared" in case.metadata:
         console.print(
             f"initial overlaps cleared: {case.metadata['initial_overlaps_cleared']}",
@@ -167,13 +207,14 @@ def _execute(
         with _ProgressBar(case.stop_time, sim.clock.time, interactive) as bar:
             stats = sim.run(progress=bar)
     except KeyboardInterrupt:
-        where = f"at t = {sim.clock.time / DAY:.4f} d"
+        signum = sim.stop_signal or signal.SIGINT
+        where = f"by {signal.Signals(signum).name} at t = {sim.clock.time / DAY:.4f} d"
         ck = config.output.checkpoint_file if config.output.checkpoint_interval_hours else None
         console.print(
             f"[yellow]interrupted[/yellow] {where}; finished snapshots are in {out}"
             + (f"; resume with: floedem resume {ck}" if ck is not None and ck.exists() else "")
         )
-        sys.exit(EXIT_INTERRUPTED)
+        sys.exit(128 + signum)  # 130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP
     except SimulationError as exc:
         console.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False)
         console.print(
@@ -220,6 +261,17 @@ def list_scenarios() -> None:
 _preset_option = click.option(
     "--preset", default=None, help="The scenario's preset (floedem list names them)."
 )
+_overwrite_option = click.option(
+    "--overwrite",
+    is_flag=True,
+    help="Replace outputs that exist already (output.overwrite); without it the run refuses.",
+)
+_force_option = click.option(
+    "--force",
+    is_flag=True,
+    help=f"Run even if the run would take more than {MAX_STEPS:.0e} steps or write more than "
+    f"{MAX_OUTPUT_BYTES / 1e9:g} GB.",
+)
 _set_option = click.option(
     "--set",
     "settings",
@@ -258,6 +310,8 @@ _set_option = click.option(
     help="Push ice that starts overlapping walls or other particles clear (particles centred "
     "on a wall line are removed) instead of refusing the run.",
 )
+@_overwrite_option
+@_force_option
 def run(
     target: str,
     settings: tuple[str, ...],
@@ -268,6 +322,8 @@ def run(
     preset: str | None,
     quiet: bool,
     clear_overlaps: bool,
+    overwrite: bool,
+    force: bool,
 ) -> None:
     """Run TARGET: a scenario name (see `floedem list`) or a TOML configuration file.
 
@@ -275,8 +331,11 @@ def run(
     cleanly with a checkpoint that `floedem resume` continues from.
     """
     with _errors_reported():
-        config = _load(target, preset, _overrides(settings, days, out, dt, output_interval))
-        _execute(config, quiet, clear_overlaps=clear_overlaps)
+        extra = _overrides(settings, days, out, dt, output_interval)
+        if overwrite:
+            extra.append("output.overwrite=true")
+        config = _load(target, preset, extra)
+        _execute(config, quiet, clear_overlaps=clear_overlaps, force=force)
 
 
 @main.command("show-config")
@@ -302,25 +361,50 @@ def show_config(scenario: str, preset: str | None, settings: tuple[str, ...]) ->
     default=None,
     help="Wall-time limit of this part of the run (h); default: the run's own time.wall_hours.",
 )
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write a new output file (with the records from the checkpoint on) instead of "
+    "continuing the run's own.",
+)
 @click.option("--quiet", is_flag=True, help="No progress bar (the closing summary stays).")
-def resume(checkpoint: Path, days: float | None, wall_hours: float | None, quiet: bool) -> None:
+@_overwrite_option
+@_force_option
+def resume(
+    checkpoint: Path,
+    days: float | None,
+    wall_hours: float | None,
+    out: Path | None,
+    quiet: bool,
+    overwrite: bool,
+    force: bool,
+) -> None:
     """Continue a run from CHECKPOINT; its output file continues where the checkpoint was taken.
 
-    A run stopped at its wall-time limit (time.wall_hours, exit status 4) is continued the same
-    way; each part gets the limit afresh."""
+    The output must be the run's own (its run id and records are checked; it is never changed
+    otherwise); with --out a new file is written instead. A run stopped at its wall-time limit
+    (time.wall_hours, exit status 4) is continued the same way; each part gets the limit
+    afresh."""
     from floedem.runner import config_from_checkpoint
 
     with _errors_reported():
         overrides = [f"time.days={days!r}"] if days is not None else []
         if wall_hours is not None:
             overrides.append(f"time.wall_hours={wall_hours!r}")
+        if out is not None:
+            overrides.append(f"output.path={toml_string(out)}")
+        if overwrite:
+            overrides.append("output.overwrite=true")
         config, data = config_from_checkpoint(checkpoint, overrides)
-        if float(data["clock"][0]) >= config.time.days * DAY * (1 - 1e-12):
+        reached = float(data["clock"][0]) / DAY
+        if reached >= config.time.days * (1 - 1e-12):
+            asked = "asked for" if days is not None else "the run's end"
             _fail(
-                f"{checkpoint}: the run already reached {config.time.days} d; give a later "
-                "stop with --days"
+                f"{checkpoint}: the run is at t = {reached:.6g} d, already past {asked} "
+                f"({config.time.days:g} d); give --days above {reached:.6g} to go on"
             )
-        _execute(config, quiet, data)
+        _execute(config, quiet, data, force=force)
 
 
 main.add_command(plot_command)
