@@ -8,7 +8,7 @@ import xarray as xr
 from click.testing import CliRunner
 
 from floedem import InputError, Model, ParticleState, SimulationError, UniformField, Walls
-from floedem.cli.main import EXIT_INPUT, main
+from floedem.cli.commands import EXIT_INPUT, main
 from floedem.config import load_config
 from floedem.output.netcdf import NetCDFWriter
 from floedem.safety import (

@@ -19,6 +19,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 ICE_DENSITY = 917.0
 """Ice density rho_i (kg/m^3), Table 1."""
+MIN_ICE_DENSITY = 100.0
+"""Lowest ice density accepted (kg/m^3): far below any ice, far above where the masses and
+stiffness rates of Eq. (10) stop being representable."""
 
 
 class Settings(BaseModel):
@@ -49,7 +52,11 @@ def _takes_bool(annotation: object) -> bool:
 class IceParameters(Settings):
     """Densities and gravity (Table 1; the air density is not in the paper)."""
 
-    ice_density: float = Field(ICE_DENSITY, gt=0, description="Ice density rho_i (kg/m^3).")
+    ice_density: float = Field(
+        ICE_DENSITY,
+        ge=MIN_ICE_DENSITY,
+        description="Ice density rho_i (kg/m^3); sea ice is about 840-940.",
+    )
     water_density: float = Field(1017.0, gt=0, description="Sea-water density rho_w (kg/m^3).")
     air_density: float = Field(1.3, gt=0, description="Air density rho_a (kg/m^3); ours.")
     gravity: float = Field(9.81, gt=0, description="Gravitational acceleration g (m/s^2).")

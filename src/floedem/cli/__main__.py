@@ -1,5 +1,5 @@
 """python -m floedem.cli."""
 
-from floedem.cli.main import main
+from floedem.cli.entry import main
 
 main()

@@ -47,13 +47,20 @@ def lock_file(path: str | Path) -> Path:
     return path.with_name(path.name + LOCK_SUFFIX)
 
 
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except OSError:  # e.g. a name too long to look up
+        return False
+
+
 def _same(a: Path, b: Path) -> bool:
     try:
         if a.exists() and b.exists():
             return os.path.samefile(a, b)
+        return a.resolve() == b.resolve()
     except OSError:
-        pass
-    return a.resolve() == b.resolve()
+        return False
 
 
 def holder(path: str | Path) -> str | None:
@@ -85,9 +92,14 @@ def _describe_holder(lock: Path) -> str:
 
 def _name_problem(role: str, path: Path) -> str | None:
     """A file name the folder cannot hold (with the run's suffixes), in words, or None."""
+    if os.sep == "/" and "\\" in path.name:
+        return (
+            f"{role} {path}: the name holds a backslash, which the NetCDF library reads as a "
+            "folder separator; use / between folders and no backslash in file names"
+        )
     folder = path.parent if str(path.parent) else Path(".")
     existing = folder
-    while not existing.exists() and existing != existing.parent:
+    while not _exists(existing) and existing != existing.parent:
         existing = existing.parent
     try:
         longest = os.pathconf(existing, "PC_NAME_MAX")
@@ -108,7 +120,7 @@ def _folder_problem(role: str, path: Path) -> str | None:
     if folder.exists() and not folder.is_dir():
         return f"{role} {path}: {folder} is a file, not a folder"
     existing = folder
-    while not existing.exists() and existing != existing.parent:
+    while not _exists(existing) and existing != existing.parent:
         existing = existing.parent
     if not existing.is_dir():
         return f"{role} {path}: {existing} is a file, not a folder"
@@ -146,6 +158,10 @@ class RunFiles:
         roles = list(self.outputs)
         for k, role in enumerate(roles):
             path = self.outputs[role]
+            named = _name_problem(role, path)
+            if named:
+                out.append(named)
+                continue
             for other in roles[:k]:
                 if _same(path, self.outputs[other]):
                     out.append(f"{role} {path}: the same file as {other}; give another name")
@@ -162,9 +178,9 @@ class RunFiles:
                     f"{role} {path}: exists already; give another name, or --overwrite "
                     "(output.overwrite = true) to replace it"
                 )
-            for problem in (_name_problem(role, path), _folder_problem(role, path)):
-                if problem:
-                    out.append(problem)
+            folder = _folder_problem(role, path)
+            if folder:
+                out.append(folder)
         return out
 
     def check(self) -> None:
