@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numba
 
-from floedem.config import load_config
+from floedem.config import load_config, toml_string
 from floedem.errors import FloedemError
 from floedem.runner import build_simulation
 from floedem.units import DAY
@@ -31,7 +31,8 @@ from floedem.units import DAY
 def one_run(case: str, dt: str, days: float | None, folder: Path, preset: str | None = None) -> str:
     """Run one case; a line with its wall time, steps, ns per particle-step and end time."""
     name = f"{case}-{preset}-{dt}" if preset else f"{case}-{dt}"
-    overrides = [f'time.time_step="{dt}"', f'output.path="{folder / f"{name}.nc"}"']
+    overrides = [f'time.time_step="{dt}"', f"output.path={toml_string(folder / f'{name}.nc')}"]
+    overrides.append("output.overwrite=true")  # a benchmark writes its files afresh
     if preset:
         overrides.append(f'run.preset="{preset}"')
     if days is not None:

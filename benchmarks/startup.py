@@ -29,7 +29,7 @@ def one_run(scenario: str, days: float, folder: Path) -> tuple[float, float]:
     """Wall time of one run and the stepping time its closing line reports (s)."""
     out = folder / f"{scenario}.nc"
     command = [sys.executable, "-m", "floedem.cli", "run", scenario, "--days", str(days)]
-    command += ["--out", str(out), "--quiet"]
+    command += ["--out", str(out), "--quiet", "--overwrite"]
     start = time.perf_counter()
     result = subprocess.run(command, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - start

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from floedem.analysis.jam_theory import measure_jam
-from floedem.config import load_config
+from floedem.config import load_config, toml_string
 from floedem.errors import FloedemError
 from floedem.runner import build_simulation
 from floedem.units import DAY
@@ -126,7 +126,10 @@ def run(name: str) -> dict:
     scenario, settings = CASES[name]
     OUTPUT.mkdir(exist_ok=True)
     path = OUTPUT / f"{name}.nc"
-    config = load_config({"run": {"scenario": scenario}}, [*settings, f'output.path="{path}"'])
+    config = load_config(
+        {"run": {"scenario": scenario}},
+        [*settings, f"output.path={toml_string(path)}", "output.overwrite=true"],
+    )
     sim, case = build_simulation(config, {"case": name})
     start = time.perf_counter()
     error = None
