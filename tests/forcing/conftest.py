@@ -15,20 +15,35 @@ def hours(*values: float) -> np.ndarray:
     return START + (np.asarray(values) * HOUR * 1e9).astype("timedelta64[ns]")
 
 
-def write_plane(path, x, y, times, **variables) -> None:
-    """A projected-grid file; each variable is a function f(X, Y, t_seconds)."""
+SSH_NAMES = ("zos", "ssh")
+
+
+def si_units(name: str) -> str:
+    """The SI units a test file gives a variable: m for sea-surface height, else m/s."""
+    return "m" if name in SSH_NAMES else "m s-1"
+
+
+def write_plane(path, x, y, times, units=None, xy_units="m", **variables) -> None:
+    """A projected-grid file; each variable is a function f(X, Y, t_seconds).
+
+    Each variable gets the units ``units[name]`` (default :func:`si_units`; None: no units
+    attribute), the coordinates x/y the units ``xy_units`` (the values are in them)."""
+    units = units or {}
     t = (times - START) / np.timedelta64(1, "s")
     X, Y, T = np.meshgrid(x, y, t, indexing="xy")
     T = np.moveaxis(T, 2, 0)
     X = np.moveaxis(X, 2, 0)
     Y = np.moveaxis(Y, 2, 0)
-    data = {name: (("time", "y", "x"), f(X, Y, T)) for name, f in variables.items()}
+    data = {}
+    for name, f in variables.items():
+        text = units.get(name, si_units(name))
+        data[name] = (("time", "y", "x"), f(X, Y, T), {} if text is None else {"units": text})
     ds = xr.Dataset(
         data,
         coords={
             "time": times,
-            "x": ("x", x, {"units": "m", "standard_name": "projection_x_coordinate"}),
-            "y": ("y", y, {"units": "m", "standard_name": "projection_y_coordinate"}),
+            "x": ("x", x, {"units": xy_units, "standard_name": "projection_x_coordinate"}),
+            "y": ("y", y, {"units": xy_units, "standard_name": "projection_y_coordinate"}),
         },
     )
     ds.to_netcdf(path)

@@ -18,6 +18,7 @@ from floedem.simulation import Simulation
 from floedem.units import HOUR
 
 from ..conftest import parameters
+from .conftest import si_units
 
 TIMES = np.datetime64("2021-01-15T00:00", "ns") + np.arange(3) * np.timedelta64(1, "h")
 PROJECTION = MapProjection(lon_0=120.0, lat_0=39.0)
@@ -35,10 +36,15 @@ def lonlat_dataset(
     coordinate_attrs=True,
     extra=None,
 ) -> xr.Dataset:
-    """Variables over (time, [extra], lat, lon); ``values[name] = (function(LON, LAT), attrs)``."""
+    """Variables over (time, [extra], lat, lon); ``values[name] = (function(LON, LAT), attrs)``.
+
+    A variable gets the units of :func:`si_units` unless its attrs give units (None: none)."""
     LONS, LATS = np.meshgrid(lon, lat)
     data = {}
-    for name, (f, attrs) in values.items():
+    for name, (f, given) in values.items():
+        attrs = {"units": si_units(name), **given}
+        if attrs["units"] is None:
+            del attrs["units"]
         field = np.broadcast_to(f(LONS, LATS), (len(TIMES), len(lat), len(lon)))
         dims = (time_name, lat_name, lon_name)
         if extra is not None:
@@ -107,7 +113,7 @@ def test_standard_names_only(tmp_path) -> None:
         {
             "a": (east(3.0), {"standard_name": "eastward_wind"}),
             "b": (east(4.0), {"standard_name": "northward_wind"}),
-            "c": (east(1.0), {"standard_name": "sea_surface_height_above_sea_level"}),
+            "c": (east(1.0), {"standard_name": "sea_surface_height_above_sea_level", "units": "m"}),
         },
         time_name="tt",
         lon_name="xc",
@@ -133,9 +139,15 @@ def test_user_given_names(tmp_path) -> None:
     names = {"u": "wu", "v": "wv", "x": "X", "y": "Y"}
     with pytest.raises(InputError, match="horizontal coordinates"):
         GriddedField.from_files(path, "wind", projection=PROJECTION, names={"u": "wu", "v": "wv"})
-    # X/Y carry no units: given explicitly they are taken as projected metres, unless named lon
-    field = GriddedField.from_files(path, "wind", names=names)
+    # X/Y carry no units: given explicitly they are projected, in units the user must declare
+    with pytest.raises(
+        InputError, match=r"projected coordinate 'X': no 'units'.*units=\{'x': 'm'\}"
+    ):
+        GriddedField.from_files(path, "wind", names=names)
+    field = GriddedField.from_files(path, "wind", names=names, units={"x": "m", "y": "km"})
     assert field.variables == ("wu", "wv") and not field.lonlat
+    np.testing.assert_allclose(field.x_axis, LON)
+    np.testing.assert_allclose(field.y_axis, 1000.0 * LAT)
 
 
 def test_projected_grid_by_standard_name(tmp_path) -> None:
@@ -143,8 +155,8 @@ def test_projected_grid_by_standard_name(tmp_path) -> None:
     y = np.linspace(0.0, 8e3, 5)
     ds = xr.Dataset(
         {
-            "uo": (("time", "yy", "xx"), np.ones((3, 5, 6))),
-            "vo": (("time", "yy", "xx"), np.zeros((3, 5, 6))),
+            "uo": (("time", "yy", "xx"), np.ones((3, 5, 6)), {"units": "m s-1"}),
+            "vo": (("time", "yy", "xx"), np.zeros((3, 5, 6)), {"units": "m s-1"}),
         },
         coords={
             "time": TIMES,
@@ -274,7 +286,7 @@ def test_inconsistent_model_and_fields(tmp_path) -> None:
 def test_settings_build_fields_and_name_bad_keys(tmp_path) -> None:
     path = tmp_path / "c.nc"
     lonlat_dataset(
-        {"cu": (east(0.3), {}), "cv": (east(0.0), {}), "eta": (east(0.0), {})}
+        {"cu": (east(0.3), {}), "cv": (east(0.0), {}), "eta": (east(0.0), {"units": "m"})}
     ).to_netcdf(path)
     settings = CurrentFileSettings(files=str(path), u="cu", v="cv", ssh="eta")
     current = settings.field(PROJECTION)

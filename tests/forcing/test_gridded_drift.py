@@ -16,7 +16,7 @@ from floedem.simulation import Simulation
 from floedem.units import HOUR
 
 from ..conftest import parameters
-from .conftest import START, hours, linear_u, linear_v, write_plane
+from .conftest import START, hours, linear_u, linear_v, si_units, write_plane
 
 PROJECTION = MapProjection(lon_0=120.0, lat_0=39.0)
 C_W = 0.0045
@@ -28,7 +28,7 @@ def write_lonlat(path, lon, lat, times, time_name="time", **variables) -> None:
     t = (times - START) / np.timedelta64(1, "s")
     T, LAT, LON = np.meshgrid(t, lat, lon, indexing="ij")
     data = {
-        name: ((time_name, "latitude", "longitude"), f(LON, LAT, T))
+        name: ((time_name, "latitude", "longitude"), f(LON, LAT, T), {"units": si_units(name)})
         for name, f in variables.items()
     }
     ds = xr.Dataset(

@@ -44,8 +44,8 @@ def test_polygon_ice_is_inside_at_sea_and_fills_the_area() -> None:
 
 
 def linear_field(lon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Concentration (percent) and thickness (m), both linear in lon and lat."""
-    conc = 40.0 + 50.0 * (lon - 119.5) + 30.0 * (lat - 38.7)
+    """Concentration (percent, 30-98) and thickness (m), both linear in lon and lat."""
+    conc = 30.0 + 50.0 * (lon - 119.5) + 30.0 * (lat - 38.7)
     thick = 0.1 + 0.2 * (lon - 119.5) - 0.1 * (lat - 38.7)
     return conc, thick
 

@@ -1,7 +1,15 @@
 """Wind, ocean current and sea-surface height from NetCDF files (reanalysis, ocean models).
 
 Units: m/s for velocities, m for SSH and plane coordinates, degrees for longitude/latitude,
-s for model time (seconds after the field's ``origin``).
+s for model time (seconds after the field's ``origin``). Each file's variables are converted to
+these from their own ``units`` attributes (:mod:`floedem.forcing.file_units`, cf-units): a wind
+in "km h-1" or an SSH in "cm" is read right, a wind in "K" is refused, and a variable without
+units is refused unless its units are declared (``units={'u': ..., 'v': ...}``). Projected x/y
+coordinates may be in m or km (their ``units`` say which).
+
+Records are put in time order across the files by :func:`floedem.forcing.records.index_records`:
+duplicated times with different data, files whose records interleave, and gaps longer than
+``max_gap`` (default 3 median spacings) are refused; duplicates of the same data are dropped.
 
 Files are opened lazily with xarray (no dask): on construction only the coordinates and times
 are read and an index of (file, time index) per record is kept; the two records bracketing the
@@ -74,7 +82,9 @@ from floedem.forcing.fields import (
     gridded_pair,
     no_lookup,
 )
+from floedem.forcing.file_units import UnitConversion, is_length, si_units, written_units
 from floedem.forcing.names import COORDINATE_NAMES, VARIABLE_NAMES, find_variable
+from floedem.forcing.records import index_records
 from floedem.setup.projection import MapProjection
 
 if TYPE_CHECKING:
@@ -90,6 +100,10 @@ DEPTH_NAMES = ("depth", "deptht", "depthu", "depthv", "lev", "level", "z", "heig
 NAME_KEYS = ("u", "v", "ssh", "time", "x", "y", "depth")
 """Keys of ``names``: variables u, v, ssh and coordinates time, x (or longitude), y (or
 latitude), depth."""
+UNIT_KEYS = ("u", "v", "ssh", "x", "y")
+"""Keys of ``units``: variables u, v, ssh and projected coordinates x, y."""
+QUANTITY = {"u": "velocity", "v": "velocity", "ssh": "length", "x": "length", "y": "length"}
+"""What each of the ``units`` keys is (:data:`floedem.forcing.file_units.SI_UNITS`)."""
 
 DEFAULT_LOOKUP_REFINEMENT = 8
 """Lookup nodes per source-grid spacing (lon/lat grids)."""
@@ -198,7 +212,8 @@ def find_coordinate(ds: xr.Dataset, role: str, given: str | None, path: Path, ki
     for name in COORDINATE_NAMES[role]:
         if name in candidates:
             da = candidates[name]
-            if role in ("x", "y") and _attribute(da, "units") not in ("m", "metre", "meter", ""):
+            units = written_units(da.attrs)
+            if role in ("x", "y") and units is not None and not is_length(units):
                 continue
             return name
     for name, da in candidates.items():
@@ -298,6 +313,8 @@ class GriddedField(Field):
         vectors: str,
         lookup_refinement: int,
         land_fill: int = 0,
+        units: Mapping[str, str] | None = None,
+        max_gap: float | None = None,
     ) -> None:
         self.field_kind = field_kind
         self.land_fill = int(land_fill)
@@ -307,6 +324,9 @@ class GriddedField(Field):
         self.projection = projection
         self.scale = float(scale)
         self.vectors = vectors
+        self.declared_units = dict(units or {})
+        self.max_gap = None if max_gap is None else float(max_gap)
+        self.conversions: list[dict[str, UnitConversion]] = []  # per file, per variable
         self._open: OrderedDict[int, xr.Dataset] = OrderedDict()
         first = self._dataset(0)
         self._grid_from(first, lookup_refinement)
@@ -325,8 +345,10 @@ class GriddedField(Field):
         vectors: str = "auto",
         lookup_refinement: int = DEFAULT_LOOKUP_REFINEMENT,
         land_fill: int = 0,
+        units: Mapping[str, str] | None = None,
+        max_gap: float | None = None,
     ) -> GriddedField:
-        """Index NetCDF forcing files (nothing but coordinates and times is read yet).
+        """Index NetCDF forcing files (nothing but coordinates, times and units is read yet).
 
         Args:
             paths: a file, a glob pattern ("era5/2021-01-*.nc") or a list of them.
@@ -335,7 +357,8 @@ class GriddedField(Field):
                 ``vectors="east_north"`` on a projected grid).
             names: variable and coordinate names where the usual ones are not found; keys
                 among u, v, ssh, time, x (or longitude), y (or latitude), depth.
-            scale: factor applied to the data (e.g. 0.01 for SSH in cm).
+            scale: a further factor applied to the data after their conversion to SI from
+                their units (1 for files whose units are right).
             origin: date and time of model time 0; default the first record's time. Wind,
                 current and SSH of one model must share it.
             vectors: "auto" (east/north on lon/lat grids, x/y on projected ones),
@@ -345,16 +368,25 @@ class GriddedField(Field):
                 an ocean model's land mask, so that ice next to the coast sees the nearest
                 sea values (see :func:`fill_missing`); 0 leaves NaN as it is (an error under
                 the ice).
+            units: units (UDUNITS text, e.g. "km h-1", "cm") of variables or projected
+                coordinates whose files have no ``units`` attribute; keys among u, v, ssh, x,
+                y. Files that do say their units are read by them.
+            max_gap: longest time (s) allowed between consecutive records; default three
+                times their median spacing. Longer gaps are refused, not interpolated across.
         """
         if kind not in KINDS:
             raise InputError(f"gridded field kind: {kind!r}; allowed {', '.join(KINDS)}")
         names = dict(names or {})
-        unknown = sorted(set(names) - set(NAME_KEYS))
-        if unknown:
-            raise InputError(
-                f"{kind} files: unknown names key(s) {', '.join(unknown)}; allowed: "
-                f"{', '.join(NAME_KEYS)}"
-            )
+        units = dict(units or {})
+        for given, allowed, label in ((names, NAME_KEYS, "names"), (units, UNIT_KEYS, "units")):
+            unknown = sorted(set(given) - set(allowed))
+            if unknown:
+                raise InputError(
+                    f"{kind} files: unknown {label} key(s) {', '.join(unknown)}; allowed: "
+                    f"{', '.join(allowed)}"
+                )
+        if max_gap is not None and not (math.isfinite(max_gap) and max_gap > 0):
+            raise InputError(f"{kind} files: max_gap = {max_gap!r}; must be a time > 0 s")
         if not (math.isfinite(scale) and scale != 0.0):
             raise InputError(f"{kind} files: scale = {scale!r}; must be a finite number != 0")
         if vectors not in ("auto", "east_north", "grid"):
@@ -374,7 +406,7 @@ class GriddedField(Field):
             variables = tuple(
                 forcing_variable(ds, kind, c, names.get(c), files[0]) for c in components
             )
-            coordinates = cls._coordinates(ds, names, files[0], kind)
+            coordinates = cls._coordinates(ds, names, units, files[0], kind)
         finally:
             ds.close()
         return cls(
@@ -388,10 +420,14 @@ class GriddedField(Field):
             vectors,
             int(lookup_refinement),
             int(land_fill),
+            units,
+            max_gap,
         )
 
     @staticmethod
-    def _coordinates(ds: xr.Dataset, names: dict, path: Path, kind: str) -> dict[str, str]:
+    def _coordinates(
+        ds: xr.Dataset, names: dict, units: dict, path: Path, kind: str
+    ) -> dict[str, str]:
         time = find_coordinate(ds, "time", names.get("time"), path, kind)
         if not time:
             raise InputError(
@@ -411,13 +447,14 @@ class GriddedField(Field):
             if not (x and y):
                 raise InputError(
                     f"{kind} files: {str(path)!r} has no horizontal coordinates (looked for "
-                    "longitude/latitude, lon/lat (degrees_east/north) or x/y in metres "
+                    "longitude/latitude, lon/lat (degrees_east/north) or x/y in m or km "
                     "(projection_x/y_coordinate)); its coordinates are: "
                     f"{', '.join(_coordinate_candidates(ds))}; name them with "
                     "names={'x': ..., 'y': ...}"
                 )
-            units = _attribute(ds[x], "units").replace(" ", "")
-            degrees = units in LONGITUDE_UNITS or _attribute(ds[x], "standard_name") == "longitude"
+            x_units = written_units(ds[x].attrs) or units.get("x") or ""
+            degrees = x_units.lower().replace(" ", "") in LONGITUDE_UNITS
+            degrees = degrees or _attribute(ds[x], "standard_name") == "longitude"
             grid = "lonlat" if degrees or x in COORDINATE_NAMES["lon"] else "plane"
             out.update(x=x, y=y, grid=grid)
         for role in ("x", "y"):
@@ -431,10 +468,26 @@ class GriddedField(Field):
         out["depth"] = names.get("depth", "")
         return out
 
+    def _axis_values(self, ds: xr.Dataset, role: str) -> np.ndarray:
+        """Coordinate x or y of the first file: degrees on lon/lat grids, else metres from
+        its units (m, km, ...)."""
+        name = self.coordinates[role]
+        values = np.asarray(ds[name].values, dtype=float)
+        if self.coordinates["grid"] == "lonlat":
+            return values
+        conversion = si_units(
+            written_units(ds[name].attrs),
+            self.declared_units.get(role),
+            "length",
+            f"{self.field_kind} files: {str(self.files[0])!r}, projected coordinate {name!r}",
+            f"units={{{role!r}: 'm'}} (or 'km'; config key units = {{{role} = 'm'}})",
+        )
+        return conversion(values)
+
     def _grid_from(self, ds: xr.Dataset, refinement: int) -> None:
         c = self.coordinates
-        x = np.asarray(ds[c["x"]].values, dtype=float)
-        y = np.asarray(ds[c["y"]].values, dtype=float)
+        x = self._axis_values(ds, "x")
+        y = self._axis_values(ds, "y")
         where = f"{self.field_kind} files: {str(self.files[0])!r}"
         for name, axis in ((c["x"], x), (c["y"], y)):
             if len(axis) < 2:
@@ -522,46 +575,18 @@ class GriddedField(Field):
         return np.ascontiguousarray(table), (x0, y0, h)
 
     def _index_records(self, origin: np.datetime64 | None) -> None:
-        files, steps, stamps = [], [], []
-        c = self.coordinates
-        for f, path in enumerate(self.files):
+        stamps = []
+        for f in range(len(self.files)):
             ds = self._dataset(f)
-            for role in ("time", "x", "y"):
-                if c[role] not in ds.variables:
-                    raise InputError(
-                        f"{self.field_kind} files: {str(path)!r} has no coordinate "
-                        f"{c[role]!r} (found in {str(self.files[0])!r})"
-                    )
-            for v in self.variables:
-                if v not in ds.data_vars:
-                    raise InputError(
-                        f"{self.field_kind} files: {str(path)!r} has no variable {v!r}; its "
-                        f"variables are: {', '.join(map(str, ds.data_vars))}"
-                    )
-            if len(ds[c["x"]]) != self.nx or len(ds[c["y"]]) != self.ny:
-                raise InputError(
-                    f"{self.field_kind} files: {str(path)!r} has a {len(ds[c['y']])} x "
-                    f"{len(ds[c['x']])} grid, {str(self.files[0])!r} a {self.ny} x {self.nx} "
-                    "one; all files must share the grid"
-                )
-            values = ds[c["time"]].values
-            if not np.issubdtype(values.dtype, np.datetime64):
-                raise InputError(
-                    f"{self.field_kind} files: {str(path)!r}: time {c['time']!r} does not decode "
-                    "to dates (needs CF units 'seconds/hours/days since ...' and a standard "
-                    "calendar)"
-                )
-            files.extend([f] * len(values))
-            steps.extend(range(len(values)))
-            stamps.append(values.astype("datetime64[ns]"))
-        stamps = np.concatenate(stamps)
-        order = np.argsort(stamps, kind="stable")
-        stamps = stamps[order]
-        keep = np.concatenate([[True], np.diff(stamps) > np.timedelta64(0, "ns")])
-        order = order[keep]
-        self.record_file = np.asarray(files)[order]
-        self.record_step = np.asarray(steps)[order]
-        self.record_stamps = stamps[keep]
+            self._check_file(f, ds)
+            self.conversions.append(self._file_units(f, ds))
+            stamps.append(self._file_stamps(f, ds))
+        index = index_records(
+            stamps, self.files, self._same_record, self.field_kind, max_gap=self.max_gap
+        )
+        self.record_file = index.file
+        self.record_step = index.step
+        self.record_stamps = index.stamps
         if len(self.record_stamps) < 2:
             raise InputError(
                 f"{self.field_kind} files: {len(self.record_stamps)} time record(s) in "
@@ -569,6 +594,67 @@ class GriddedField(Field):
             )
         self.origin = self.record_stamps[0] if origin is None else origin
         self.times = (self.record_stamps - self.origin) / np.timedelta64(1, "s")
+
+    def _check_file(self, f: int, ds: xr.Dataset) -> None:
+        """InputError unless file f has the coordinates, variables and grid size of the first."""
+        c = self.coordinates
+        path = self.files[f]
+        for role in ("time", "x", "y"):
+            if c[role] not in ds.variables:
+                raise InputError(
+                    f"{self.field_kind} files: {str(path)!r} has no coordinate "
+                    f"{c[role]!r} (found in {str(self.files[0])!r})"
+                )
+        for v in self.variables:
+            if v not in ds.data_vars:
+                raise InputError(
+                    f"{self.field_kind} files: {str(path)!r} has no variable {v!r}; its "
+                    f"variables are: {', '.join(map(str, ds.data_vars))}"
+                )
+        if len(ds[c["x"]]) != self.nx or len(ds[c["y"]]) != self.ny:
+            raise InputError(
+                f"{self.field_kind} files: {str(path)!r} has a {len(ds[c['y']])} x "
+                f"{len(ds[c['x']])} grid, {str(self.files[0])!r} a {self.ny} x {self.nx} "
+                "one; all files must share the grid"
+            )
+
+    def _file_units(self, f: int, ds: xr.Dataset) -> dict[str, UnitConversion]:
+        """The conversion to SI of each variable of file f, from its units attribute."""
+        components = ("ssh",) if self.field_kind == "ssh" else ("u", "v")
+        out = {}
+        for component, v in zip(components, self.variables, strict=True):
+            quantity = QUANTITY[component]
+            out[v] = si_units(
+                written_units(ds[v].attrs),
+                self.declared_units.get(component),
+                quantity,
+                f"{self.field_kind} files: {str(self.files[f])!r}, variable {v!r}",
+                f"units={{{component!r}: '{'m s-1' if quantity == 'velocity' else 'm'}'}} "
+                f"(config key units = {{{component} = ...}})",
+            )
+        return out
+
+    def _file_stamps(self, f: int, ds: xr.Dataset) -> np.ndarray:
+        """The record times of file f (datetime64[ns])."""
+        name = self.coordinates["time"]
+        values = ds[name].values
+        if not np.issubdtype(values.dtype, np.datetime64):
+            raise InputError(
+                f"{self.field_kind} files: {str(self.files[f])!r}: time {name!r} does not "
+                "decode to dates (needs CF units 'seconds/hours/days since ...' and a standard "
+                "calendar)"
+            )
+        return values.astype("datetime64[ns]")
+
+    def _same_record(self, file_a: int, step_a: int, file_b: int, step_b: int) -> bool:
+        """Whether two records (file, time index) hold the same values (in SI) of every
+        variable."""
+        for v in self.variables:
+            a = self._values(v, file_a, step_a)
+            b = self._values(v, file_b, step_b)
+            if not np.array_equal(a, b, equal_nan=True):
+                return False
+        return True
 
     # -------------------------------------------------------------------- reading --
     def _dataset(self, f: int) -> xr.Dataset:
@@ -589,7 +675,12 @@ class GriddedField(Field):
             ds.close()
 
     def _read(self, variable: str, k: int) -> np.ndarray:
-        f = int(self.record_file[k])
+        """Record k of ``variable`` in SI on the increasing grid, NaN nodes filled."""
+        values = self._values(variable, int(self.record_file[k]), int(self.record_step[k]))
+        return fill_missing(values, self.land_fill)
+
+    def _values(self, variable: str, f: int, step: int) -> np.ndarray:
+        """Time index ``step`` of ``variable`` in file f, in SI, on the increasing grid."""
         ds = self._dataset(f)
         da = ds[variable]
         path = str(self.files[f])
@@ -600,7 +691,7 @@ class GriddedField(Field):
             raise InputError(
                 f"{where}: dimensions {da.dims}; it needs {', '.join(map(str, needed))}"
             )
-        selection = {self.time_dim: int(self.record_step[k])}
+        selection = {self.time_dim: step}
         for dim in da.dims:
             if dim in needed:
                 continue
@@ -610,7 +701,7 @@ class GriddedField(Field):
             values = values[::-1]
         if self.flip_x:
             values = values[:, ::-1]
-        return fill_missing(values, self.land_fill)
+        return self.conversions[f][variable](values)
 
     def _surface_index(self, ds: xr.Dataset, dim: str, where: str) -> int:
         size = ds.sizes[dim]
@@ -764,6 +855,7 @@ class GriddedField(Field):
             "grid": "lonlat" if self.lonlat else "plane",
             "origin": str(np.datetime_as_string(self.origin, unit="s")),
             "scale": self.scale,
+            "units": {v: self.conversions[0][v].text for v in self.variables},
         }
 
 
@@ -792,8 +884,11 @@ class SeaSurfaceHeightTilt(Tilt):
         origin: str | np.datetime64 | datetime | None = None,
         lookup_refinement: int = DEFAULT_LOOKUP_REFINEMENT,
         land_fill: int = 0,
+        units: Mapping[str, str] | None = None,
+        max_gap: float | None = None,
     ) -> SeaSurfaceHeightTilt:
-        """Index SSH files; arguments as :meth:`GriddedField.from_files` (``names['ssh']``)."""
+        """Index SSH files; arguments as :meth:`GriddedField.from_files` (``names['ssh']``,
+        ``units['ssh']``)."""
         return cls(
             GriddedField.from_files(
                 paths,
@@ -804,6 +899,8 @@ class SeaSurfaceHeightTilt(Tilt):
                 origin=origin,
                 lookup_refinement=lookup_refinement,
                 land_fill=land_fill,
+                units=units,
+                max_gap=max_gap,
             )
         )
 

@@ -1,9 +1,10 @@
 """Configuration of forcing from NetCDF files: what a scenario's ``[forcing]`` section can hold.
 
-Units: m/s for velocities, m for SSH, before ``scale``. Each settings model is validated on
-construction (unknown keys and bad values raise :class:`pydantic.ValidationError` naming the key
-and what is allowed; :func:`floedem.config.load_config` turns them into one line per problem)
-and builds the objects :class:`floedem.Model` takes::
+Units: the files' own (their ``units`` attributes, converted to m/s for velocities and m for
+SSH; ``units`` declares them for files without), then times ``scale``. Each settings model is
+validated on construction (unknown keys and bad values raise :class:`pydantic.ValidationError`
+naming the key and what is allowed; :func:`floedem.config.load_config` turns them into one line
+per problem) and builds the objects :class:`floedem.Model` takes::
 
     wind = WindFileSettings(files="era5/2021-01-*.nc")
     current = CurrentFileSettings(files="cmems/*.nc", tilt="ssh")
@@ -24,6 +25,8 @@ In TOML, e.g.::
     [forcing.current_file]
     files = ["cmems/jan.nc", "cmems/feb.nc"]
     u = "uo"                          # optional: variable and coordinate names
+    units = { u = "cm s-1", v = "cm s-1" }  # only for variables whose files have no units
+    max_gap_hours = 12.0              # refuse longer gaps between records (default 3 spacings)
     tilt = "ssh"                      # "ssh", "geostrophic" or "none"
 """
 
@@ -37,6 +40,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from floedem.forcing.fields import SurfaceTilt
+from floedem.forcing.file_units import parse_units
 from floedem.forcing.gridded import (
     DEFAULT_LOOKUP_REFINEMENT,
     GriddedField,
@@ -45,6 +49,7 @@ from floedem.forcing.gridded import (
 )
 from floedem.parameters import Settings
 from floedem.setup.projection import MapProjection
+from floedem.units import HOUR
 
 DEFAULT_LAND_FILL = 2
 """Grid cells of "sea over land" fill by default: ocean-model files mask land with NaN, and ice
@@ -63,7 +68,19 @@ class ForcingFileSettings(Settings):
     x: str | None = Field(None, description="Longitude or projected x coordinate; unset: detected.")
     y: str | None = Field(None, description="Latitude or projected y coordinate; unset: detected.")
     depth: str | None = Field(None, description="Depth dimension (its surface level is used).")
-    scale: float = Field(1.0, description="Factor applied to the velocities (-), not 0.")
+    scale: float = Field(
+        1.0, description="Further factor applied to the velocities after their units (-), not 0."
+    )
+    units: dict[str, str] | None = Field(
+        None,
+        description="Units of variables (u, v) or projected coordinates (x, y) whose files "
+        "have no units attribute, e.g. {u = 'km h-1', v = 'km h-1'}.",
+    )
+    max_gap_hours: float | None = Field(
+        None,
+        gt=0,
+        description="Longest gap between records (h); unset: 3 times their median spacing.",
+    )
     vectors: Literal["auto", "east_north", "grid"] = Field(
         "auto",
         description="Components: 'auto' (east/north on lon/lat grids, x/y on projected ones), "
@@ -97,12 +114,31 @@ class ForcingFileSettings(Settings):
             raise ValueError("must be a finite number other than 0")
         return value
 
+    @field_validator("units")
+    @classmethod
+    def _unit_keys(cls, value):
+        if value is None:
+            return value
+        unknown = sorted(set(value) - set(cls.unit_keys))
+        if unknown:
+            raise ValueError(
+                f"unknown key(s) {', '.join(unknown)}; allowed: {', '.join(cls.unit_keys)}"
+            )
+        for key, text in value.items():
+            parse_units(text, f"units.{key}")
+        return value
+
     def names(self) -> dict[str, str]:
         """The names given explicitly, for :meth:`GriddedField.from_files`."""
         keys = ("u", "v", "time", "x", "y", "depth")
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
+    def max_gap(self) -> float | None:
+        """The longest gap between records (s), or None for the default."""
+        return None if self.max_gap_hours is None else self.max_gap_hours * HOUR
+
     field_kind: ClassVar[str] = "wind"
+    unit_keys: ClassVar[tuple[str, ...]] = ("u", "v", "x", "y")
 
     def field(
         self,
@@ -120,6 +156,8 @@ class ForcingFileSettings(Settings):
             vectors=self.vectors,
             lookup_refinement=self.lookup_refinement,
             land_fill=self.land_fill,
+            units={k: v for k, v in (self.units or {}).items() if k != "ssh"},
+            max_gap=self.max_gap(),
         )
 
 
@@ -133,6 +171,7 @@ class CurrentFileSettings(ForcingFileSettings):
     """Surface ocean current (CMEMS uo/vo) and, optionally, sea-surface height for the tilt."""
 
     field_kind: ClassVar[str] = "current"
+    unit_keys: ClassVar[tuple[str, ...]] = ("u", "v", "ssh", "x", "y")
     tilt: Literal["ssh", "geostrophic", "none"] = Field(
         "ssh",
         description="Sea-surface tilt: 'ssh' (-g grad of the SSH in the files), 'geostrophic' "
@@ -142,7 +181,9 @@ class CurrentFileSettings(ForcingFileSettings):
     ssh_files: str | list[str] | None = Field(
         None, description="Files of the SSH if not those of the current."
     )
-    ssh_scale: float = Field(1.0, description="Factor applied to the SSH (-), e.g. 0.01 for cm.")
+    ssh_scale: float = Field(
+        1.0, description="Further factor applied to the SSH after its units (-), not 0."
+    )
 
     @field_validator("ssh_scale")
     @classmethod
@@ -170,6 +211,7 @@ class CurrentFileSettings(ForcingFileSettings):
         names = {k: v for k, v in self.names().items() if k not in ("u", "v")}
         if self.ssh is not None:
             names["ssh"] = self.ssh
+        units = {k: v for k, v in (self.units or {}).items() if k not in ("u", "v")}
         return SeaSurfaceHeightTilt.from_files(
             self.ssh_files if self.ssh_files is not None else self.files,
             projection=projection,
@@ -178,6 +220,8 @@ class CurrentFileSettings(ForcingFileSettings):
             origin=origin,
             lookup_refinement=self.lookup_refinement,
             land_fill=self.land_fill,
+            units=units,
+            max_gap=self.max_gap(),
         )
 
 

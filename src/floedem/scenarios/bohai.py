@@ -28,7 +28,12 @@ from floedem.model import Model
 from floedem.parameters import ModelParameters, Settings
 from floedem.scenarios.common import Scenario, ScenarioSpec
 from floedem.setup.geography import Coastline, default_tolerance
-from floedem.setup.initial_ice import ICE_EDGE_CONCENTRATION, ice_from_field, ice_in_polygon
+from floedem.setup.initial_ice import (
+    ICE_EDGE_CONCENTRATION,
+    ICE_UNIT_KEYS,
+    ice_from_field,
+    ice_in_polygon,
+)
 from floedem.setup.projection import MapProjection
 from floedem.state import ParticleState
 from floedem.units import DAY
@@ -73,6 +78,11 @@ class BohaiDomain(Settings):
         None, description="Concentration variable; unset: detected."
     )
     thickness_name: str | None = Field(None, description="Thickness variable; unset: detected.")
+    ice_units: dict[str, str] | None = Field(
+        None,
+        description="Units of ice_file variables that have no units attribute, e.g. "
+        "{thickness = 'cm'}; keys concentration ('1' or '%'), thickness, x, y.",
+    )
     diameter: float = Field(3000.0, gt=0, description="Particle diameter D (m).")
     land_fill: int = Field(
         DEFAULT_LAND_FILL,
@@ -87,6 +97,11 @@ class BohaiDomain(Settings):
         description="No particle where the concentration is below this (-).",
     )
     lattice: Literal["square", "hexagonal"] = Field("square", description="Particle lattice.")
+    repair_coastline: bool = Field(
+        False,
+        description="Repair invalid (e.g. self-intersecting) coastline polygons with "
+        "shapely.make_valid instead of refusing them.",
+    )
     simplify_tolerance: float | None = Field(
         None, gt=0, description="Coastline simplification (m); unset: a quarter of D."
     )
@@ -110,6 +125,12 @@ class BohaiDomain(Settings):
             )
         if self.ice_polygon is not None and len(self.ice_polygon) < 3:
             raise ValueError(f"ice_polygon: {len(self.ice_polygon)} corners; needs at least 3")
+        unknown = sorted(set(self.ice_units or {}) - set(ICE_UNIT_KEYS))
+        if unknown:
+            raise ValueError(
+                f"ice_units: unknown key(s) {', '.join(unknown)}; allowed: "
+                f"{', '.join(ICE_UNIT_KEYS)}"
+            )
         return self
 
 
@@ -210,6 +231,7 @@ def _initial_ice(
         lattice=domain.lattice,
         ice_density=parameters.ice.ice_density,
         land_fill=domain.land_fill,
+        units=domain.ice_units,
     )
 
 
@@ -237,7 +259,9 @@ def bohai(
         else MapProjection(lon_0=domain.lon_0, lat_0=domain.lat_0)
     )
     tolerance = domain.simplify_tolerance or default_tolerance(domain.diameter)
-    coast = Coastline.from_file(domain.coastline, projection, tolerance=tolerance)
+    coast = Coastline.from_file(
+        domain.coastline, projection, tolerance=tolerance, repair=domain.repair_coastline
+    )
     walls = coast.walls()
     region = lonlat_box(projection, domain.region or lonlat_bounds(coast, projection))
     sea = coast.sea_polygon(region)

@@ -13,6 +13,12 @@ already in plane metres when it is not. A feature is an open-sea boundary when i
 ``boundary`` is ``"open"``; walking along it, the model's sea is on the left and the outside
 (where particles go) on the right.
 
+Land polygons must be valid (no self-intersection, holes inside their shells, ...): an invalid one
+is refused, naming the feature and, from shapely's ``explain_validity``, what is wrong and where,
+unless repair is asked for (``Coastline.from_file(..., repair=True)``; the Bohai scenario's
+``domain.repair_coastline``), which applies ``shapely.make_valid``. Repair guesses the intended
+shape: a self-intersecting ring becomes several pieces, which may not be the coast you meant.
+
 Coastlines are usually far more detailed than the particles can feel: :meth:`Coastline.simplified`
 (or the ``tolerance`` argument of :meth:`Coastline.from_file`) simplifies them with a tolerance
 in metres (Douglas-Peucker, topology kept) and drops land pieces smaller than tolerance^2 in
@@ -97,8 +103,8 @@ def _to_plane(geom: BaseGeometry, projection: MapProjection | None) -> BaseGeome
     return shapely.transform(geom, forward)
 
 
-def _read_geojson(path: Path) -> list[tuple[BaseGeometry, dict]]:
-    """(geometry, properties) of every feature of a GeoJSON file."""
+def _read_geojson(path: Path) -> list[tuple[int, BaseGeometry, dict]]:
+    """(feature number, geometry, properties) of every feature of a GeoJSON file."""
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -122,19 +128,19 @@ def _read_geojson(path: Path) -> list[tuple[BaseGeometry, dict]]:
             raise InputError(
                 f"coastline file {str(path)!r}: feature {k}: bad geometry ({exc})"
             ) from None
-        out.append((geom, dict(feature.get("properties") or {})))
+        out.append((k, geom, dict(feature.get("properties") or {})))
     return out
 
 
-def _read_shapefile(path: Path) -> list[tuple[BaseGeometry, dict]]:
-    """(geometry, attributes) of every shape of an ESRI shapefile."""
+def _read_shapefile(path: Path) -> list[tuple[int, BaseGeometry, dict]]:
+    """(shape number, geometry, attributes) of every shape of an ESRI shapefile."""
     import shapefile
 
     try:
         with shapefile.Reader(str(path)) as reader:
             records = [
-                (shape(item.shape.__geo_interface__), item.record.as_dict())
-                for item in reader.iterShapeRecords()
+                (k, shape(item.shape.__geo_interface__), item.record.as_dict())
+                for k, item in enumerate(reader.iterShapeRecords())
                 if item.shape.shapeType != shapefile.NULL
             ]
     except (shapefile.ShapefileException, OSError, ValueError) as exc:
@@ -167,6 +173,39 @@ def _polygons(geom: BaseGeometry) -> MultiPolygon:
     return MultiPolygon(parts)
 
 
+def valid_polygons(geom: BaseGeometry, repair: bool, where: str) -> list[Polygon]:
+    """The polygon parts of ``geom``, each valid.
+
+    An invalid part is an InputError naming ``where`` and what shapely finds wrong
+    (``explain_validity``, with the place in the geometry's coordinates), unless ``repair``:
+    then it is replaced by the polygons of ``shapely.make_valid``.
+    """
+    out: list[Polygon] = []
+    for polygon in _parts(geom, (Polygon,)):
+        if polygon.is_empty:
+            continue
+        if polygon.is_valid:
+            out.append(polygon)
+            continue
+        if not repair:
+            raise InputError(
+                f"{where}: invalid land polygon ({shapely.explain_validity(polygon)}); fix the "
+                "polygon in the file (e.g. QGIS 'Fix geometries'), or let floedem repair it "
+                "with shapely.make_valid (repair=True; config domain.repair_coastline = true) "
+                "and check the result"
+            )
+        repaired = shapely.make_valid(polygon)
+        out += [p for p in _parts(repaired, (Polygon,)) if not p.is_empty]
+    return out
+
+
+def _feature_name(path: Path, number: int, properties: dict) -> str:
+    """A feature of a coastline file, for messages."""
+    name = next((v for k, v in properties.items() if str(k).lower() == "name"), None)
+    label = f" ({str(name)!r})" if name is not None else ""
+    return f"coastline file {str(path)!r}, feature {number}{label}"
+
+
 def _ring_points(ring) -> np.ndarray:
     """(x, y) of a ring or line (m)."""
     return np.asarray(ring.coords, dtype=np.float64)[:, :2]
@@ -186,20 +225,23 @@ class Coastline:
     """Land polygons, coastline lines and open-sea lines in the model plane (m).
 
     Args:
-        land: land (continents, islands) as a shapely Polygon or MultiPolygon.
+        land: land (continents, islands) as a shapely Polygon or MultiPolygon; its polygons
+            may overlap (they are merged) but each must be valid.
         lines: coastlines given as open lines (walls).
         open_lines: open-sea boundaries; the outside is on the right when walking along one.
+        repair: make invalid land polygons valid (``shapely.make_valid``) instead of
+            refusing them (see :func:`valid_polygons`).
     """
 
     land: BaseGeometry = field(default_factory=MultiPolygon)
     lines: list[LineString] = field(default_factory=list)
     open_lines: list[LineString] = field(default_factory=list)
+    repair: bool = field(default=False, kw_only=True)
 
     def __post_init__(self) -> None:
-        land = _polygons(self.land)
-        if not land.is_valid:
-            land = _polygons(shapely.make_valid(land))
-        self.land = _polygons(shapely.unary_union(land)) if not land.is_empty else land
+        parts = valid_polygons(self.land, self.repair, "coastline land (plane m)")
+        land = MultiPolygon(parts)
+        self.land = _polygons(shapely.unary_union(parts)) if parts else land
         self.lines = [g for line in self.lines for g in _parts(line, (LineString,))]
         self.open_lines = [g for line in self.open_lines for g in _parts(line, (LineString,))]
 
@@ -211,6 +253,7 @@ class Coastline:
         projection: MapProjection | None = None,
         *,
         tolerance: float | None = None,
+        repair: bool = False,
     ) -> Coastline:
         """Read land polygons and lines from a GeoJSON file or a shapefile.
 
@@ -220,6 +263,9 @@ class Coastline:
                 file is in plane metres already.
             tolerance: simplify with this tolerance (m) (see :meth:`simplified`); None keeps
                 every point.
+            repair: make invalid (e.g. self-intersecting) land polygons valid with
+                ``shapely.make_valid``; False (the default) refuses them, naming the feature
+                and the problem (see :func:`valid_polygons`).
 
         Polygon features are land, LineString features coastlines (walls), and features whose
         property ``boundary`` is ``"open"`` open-sea boundaries. Points are ignored.
@@ -239,21 +285,24 @@ class Coastline:
         land: list[BaseGeometry] = []
         lines: list[LineString] = []
         open_lines: list[LineString] = []
-        for geom, properties in features:
+        for number, geom, properties in features:
             if projection is not None:
                 _check_lonlat(geom, path)
-            geom = _to_plane(geom, projection)
-            line_parts = _parts(geom, (LineString,))
+            line_parts = _parts(_to_plane(geom, projection), (LineString,))
             if _is_open(properties):
                 open_lines += line_parts
                 continue
-            land += _parts(geom, (Polygon,))
+            where = _feature_name(path, number, properties)
+            for polygon in valid_polygons(geom, repair, where):
+                land += _parts(_to_plane(polygon, projection), (Polygon,))
             lines += line_parts
         if not land and not lines and not open_lines:
             raise InputError(
                 f"coastline file {str(path)!r}: no Polygon, MultiPolygon or LineString feature"
             )
-        coast = cls(MultiPolygon(land) if land else MultiPolygon(), lines, open_lines)
+        coast = cls(
+            MultiPolygon(land) if land else MultiPolygon(), lines, open_lines, repair=repair
+        )
         return coast if tolerance is None else coast.simplified(tolerance)
 
     # ------------------------------------------------------------------------ operations --

@@ -4,7 +4,11 @@ Two ways to place the ice:
 
 - :func:`ice_in_polygon`: uniform concentration N and thickness h over a polygon;
 - :func:`ice_from_field`: N and h sampled (bilinearly) from a concentration / thickness field in
-  a NetCDF file, on a longitude/latitude or projected (x, y in m) rectilinear grid.
+  a NetCDF file, on a longitude/latitude or projected (x, y in m or km) rectilinear grid. The
+  variables' ``units`` attributes say what they are in (thickness in m, cm, ...; concentration
+  as a fraction "1" or in "%"), converted with cf-units (:mod:`floedem.forcing.file_units`); a
+  concentration without units is in percent when all its values lie in 0-100 and more than one
+  passes 1.5. Concentrations above 100% or below 0 are refused, never capped.
 
 Either way the particles (diameter D) sit on a square or hexagonal lattice of spacing D (as
 :func:`lattice_positions`), are kept only inside the ice area, off land
@@ -26,6 +30,7 @@ Example::
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -36,6 +41,7 @@ from shapely.geometry.base import BaseGeometry
 
 from floedem.boundaries import Walls
 from floedem.errors import InputError
+from floedem.forcing.file_units import UnitConversion, si_units, written_units
 from floedem.forcing.gridded import fill_missing
 from floedem.forcing.names import COORDINATE_NAMES, VARIABLE_NAMES, find_variable
 from floedem.neighbours import wall_features_near
@@ -53,10 +59,16 @@ ICE_EDGE_CONCENTRATION = 0.15
 15% ice edge)."""
 
 PERCENT = 100.0
-"""A concentration field whose values pass 1 (or whose units say %) is in percent."""
+"""Percent per unit fraction."""
 
-PERCENT_SLACK = 1.0 + 1e-6
-"""Concentrations up to this are still read as fractions (round-off above 1)."""
+PERCENT_EVIDENCE = 1.5
+"""A concentration without units is in percent if its values lie in 0-100 and pass this."""
+
+FRACTION_SLACK = 1e-6
+"""Round-off allowed outside [0, 1] in a concentration (as a fraction); clipped to [0, 1]."""
+
+ICE_UNIT_KEYS = ("concentration", "thickness", "x", "y")
+"""Keys of the ``units`` of :func:`ice_from_field`."""
 
 
 # ------------------------------------------------------------------------------ placing --
@@ -282,12 +294,71 @@ def bilinear(xs: np.ndarray, ys: np.ndarray, values: np.ndarray, x, y) -> np.nda
     return interpolate(np.stack([y, x], axis=-1))
 
 
-def _as_fraction(values: np.ndarray, units: str) -> np.ndarray:
-    """Concentration as a fraction: values in percent (units % or values above 1) / 100."""
+def _declare(key: str, example: str) -> str:
+    return f"units={{{key!r}: {example!r}}} (config: domain.ice_units = {{{key} = '{example}'}})"
+
+
+def _first_where(bad: np.ndarray, var: xr.DataArray, xa: str, ya: str) -> str:
+    """Where the first True of ``bad`` (ny, nx, in the file's order) is: indices and values."""
+    j, i = (int(k) for k in np.argwhere(bad)[0])
+    return (
+        f"first at {ya} index {j}, {xa} index {i} ({ya} = {float(var[ya].values[j]):.6g}, "
+        f"{xa} = {float(var[xa].values[i]):.6g})"
+    )
+
+
+def _is_percent(values: np.ndarray, where: str) -> bool:
+    """For a concentration without units: in percent if all values lie in 0-100 and more
+    than one passes PERCENT_EVIDENCE; one value alone does not decide (an InputError)."""
     finite = values[np.isfinite(values)]
-    if units.strip() in ("%", "percent") or (finite.size and finite.max() > PERCENT_SLACK):
-        return values / PERCENT
-    return values
+    evidence = int(np.count_nonzero(finite > PERCENT_EVIDENCE))
+    if not finite.size or finite.min() < 0 or finite.max() > PERCENT or evidence == 0:
+        return False
+    if evidence == 1:
+        raise InputError(
+            f"{where}: no units, and one value alone ({finite.max():.6g}) lies above "
+            f"{PERCENT_EVIDENCE}: it cannot tell a fraction from a percentage; declare the "
+            f"units with {_declare('concentration', '%')} (or '1' for a fraction)"
+        )
+    return True
+
+
+def concentration_fraction(
+    values: np.ndarray,
+    var: xr.DataArray,
+    axes: tuple[str, str],
+    where: str,
+    declared: str | None = None,
+) -> np.ndarray:
+    """A concentration field ``values`` (ny, nx, the file's order) as a fraction (-).
+
+    By its ``units`` (or ``declared`` ones): "1" a fraction, "%"/"percent" percent; with
+    neither, by :func:`_is_percent`. Values above 100% (1 as a fraction) or below 0 are an
+    InputError with their count and where the first is.
+    """
+    written = written_units(var.attrs)
+    if written is None and declared is None:
+        percent = _is_percent(values, where)
+        how = "no units: read as " + ("percent" if percent else "a fraction")
+        fraction = values / PERCENT if percent else np.asarray(values, dtype=np.float64)
+    else:
+        conversion = si_units(written, declared, "fraction", where, "")
+        percent = math.isclose(conversion.factor, 1.0 / PERCENT)
+        how = f"units {conversion.text!r}"
+        fraction = conversion(values)
+    xa, ya = axes
+    for bad, problem in (
+        (fraction > 1.0 + FRACTION_SLACK, "above 100% (above 1 as a fraction)"),
+        (fraction < -FRACTION_SLACK, "below 0"),
+    ):
+        if bad.any():
+            raise InputError(
+                f"{where} ({how}): {int(bad.sum())} value(s) {problem}, "
+                f"{_first_where(bad, var, xa, ya)}; a concentration lies in 0-1 (0-100%): fix "
+                "the file, or its units if they are wrong"
+                + ("" if percent else " (percent is declared with units '%')")
+            )
+    return np.clip(fraction, 0.0, 1.0)
 
 
 def _field_outline(xs: np.ndarray, ys: np.ndarray, geographic: bool, projection) -> Polygon:
@@ -300,12 +371,53 @@ def _field_outline(xs: np.ndarray, ys: np.ndarray, geographic: bool, projection)
     return Polygon(np.column_stack([px, py]))
 
 
-def _read_field(ds: xr.Dataset, name: str, time_index: int, source: str, land_fill: int):
-    """One 2-D field on increasing axes, NaN nodes filled: (xs, ys, values, (xa, ya, lonlat))."""
+def _plane_axis(
+    ds: xr.Dataset, name: str, role: str, source: str, units: Mapping[str, str]
+) -> UnitConversion:
+    """The conversion to m of a projected x or y axis, from its units (m, km, ...)."""
+    attrs = ds[name].attrs if name in ds.variables else {}
+    return si_units(
+        written_units(attrs),
+        units.get(role),
+        "length",
+        f"ice field {source}, projected coordinate {name!r}",
+        _declare(role, "m"),
+    )
+
+
+def _read_field(
+    ds: xr.Dataset,
+    name: str,
+    quantity: str,
+    time_index: int,
+    source: str,
+    land_fill: int,
+    units: Mapping[str, str],
+):
+    """One 2-D field in SI on increasing axes (degrees, or m), NaN nodes filled:
+    (xs, ys, values, (xa, ya, lonlat)). ``quantity`` "thickness" is converted to m,
+    "concentration" to a fraction (:func:`concentration_fraction`), by their units (or the
+    declared ``units``)."""
     if name not in ds:
         raise InputError(f"ice field {source}: no variable {name!r}; it has {sorted(ds.data_vars)}")
     var, xa, ya, geographic = _field_2d(ds, name, time_index, source)
-    xs, ys, values = _sorted_axes(var, xa, ya)
+    where = f"ice field {source}, variable {name!r}"
+    raw = np.asarray(var.values, dtype=np.float64)
+    if quantity == "concentration":
+        values = concentration_fraction(raw, var, (xa, ya), where, units.get("concentration"))
+    else:
+        conversion = si_units(
+            written_units(var.attrs),
+            units.get("thickness"),
+            "length",
+            where,
+            _declare("thickness", "m"),
+        )
+        values = conversion(raw)
+    xs, ys, values = _sorted_axes(var.copy(data=values), xa, ya)
+    if not geographic:
+        xs = _plane_axis(ds, xa, "x", source, units)(xs)
+        ys = _plane_axis(ds, ya, "y", source, units)(ys)
     return xs, ys, fill_missing(values, land_fill), (xa, ya, geographic)
 
 
@@ -339,6 +451,7 @@ def ice_from_field(
     lattice: str = "square",
     ice_density: float = ICE_DENSITY,
     land_fill: int = 0,
+    units: Mapping[str, str] | None = None,
 ) -> ParticleState:
     """Particles with N and h sampled bilinearly from a concentration/thickness field.
 
@@ -357,28 +470,39 @@ def ice_from_field(
         time_index: which time of the file, if it has a time axis.
         land_fill: extend the fields this many grid cells into NaN nodes (a land mask), so
             that ice reaches the coast (see :func:`floedem.forcing.gridded.fill_missing`).
+        units: units (UDUNITS text) for variables or projected axes whose file has no
+            ``units`` attribute; keys among concentration ("1" or "%"), thickness ("m",
+            "cm", ...), x, y ("m", "km").
 
-    Concentration may be a fraction or in percent; it is capped at 1.
+    Thickness and projected axes are read in their units (a thickness without units is an
+    InputError); concentration as described in :func:`concentration_fraction`.
     """
     import xarray as xr  # a field is read here: xarray is needed from now on
 
     source = "dataset" if isinstance(path, xr.Dataset) else repr(str(path))
+    units = dict(units or {})
+    unknown = sorted(set(units) - set(ICE_UNIT_KEYS))
+    if unknown:
+        raise InputError(
+            f"ice field {source}: unknown units key(s) {', '.join(unknown)}; allowed: "
+            f"{', '.join(ICE_UNIT_KEYS)}"
+        )
     ds = _open(path)
     diameter = _check_positive("diameter", diameter)
     if not (0 <= threshold < 1):
         raise InputError(f"threshold: {threshold!r}; allowed range [0, 1) (a fraction)")
+    read = {"time_index": time_index, "source": source, "land_fill": land_fill, "units": units}
     c_name = concentration_name or find_variable(
         ds, *VARIABLE_NAMES["ice"]["concentration"], "concentration", f"ice field {source}"
     )
-    xs, ys, c_values, (xa, ya, geographic) = _read_field(ds, c_name, time_index, source, land_fill)
+    xs, ys, c_values, (xa, ya, geographic) = _read_field(ds, c_name, "concentration", **read)
     if geographic and projection is None:
         raise InputError(f"ice field {source}: on lon/lat axes ({xa!r}, {ya!r}); give a projection")
-    c_values = _as_fraction(c_values, str(ds[c_name].attrs.get("units", "")))
     if thickness is None:
         h_name = thickness_name or find_variable(
             ds, *VARIABLE_NAMES["ice"]["thickness"], "thickness", f"ice field {source}"
         )
-        hxs, hys, h_values, _ = _read_field(ds, h_name, time_index, source, land_fill)
+        hxs, hys, h_values, _ = _read_field(ds, h_name, "thickness", **read)
     else:
         _check_positive("thickness", thickness)
     region = _ice_region(area, xs, ys, (xa, ya, geographic), projection, diameter, source)
@@ -387,7 +511,7 @@ def ice_from_field(
         fx, fy = projection.to_lonlat(pts[:, 0], pts[:, 1])
     else:
         fx, fy = pts[:, 0], pts[:, 1]
-    n = np.minimum(bilinear(xs, ys, c_values, fx, fy), 1.0)
+    n = bilinear(xs, ys, c_values, fx, fy)
     if thickness is None:
         h = bilinear(hxs, hys, h_values, fx, fy)
     else:
