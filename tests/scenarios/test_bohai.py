@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
+import shapely
 import xarray as xr
 from click.testing import CliRunner
+from shapely.geometry import Polygon
 
 from floedem.cli import main
 from floedem.config import ConfigError, load_config
@@ -151,3 +156,67 @@ def test_resumed_example_equals_the_uninterrupted_run(tmp_path):
         assert np.array_equal(a.time.values, b.time.values)
         for name in fields:
             assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+
+
+def test_units_declared_in_the_config_for_files_without(tmp_path):
+    """The example's ice thickness rewritten in cm and its wind in km/h, both without units
+    attributes: refused until declared, then the same ice and wind as the shipped files."""
+    with xr.open_dataset(example_file("ice.nc")) as ds:
+        ice = ds.load()
+    ice["sithick"] = 100.0 * ice.sithick
+    ice.sithick.attrs = {"standard_name": "sea_ice_thickness"}
+    ice.to_netcdf(tmp_path / "ice_cm.nc")
+    with xr.open_dataset(example_file("era5_wind.nc")) as ds:
+        wind = ds.load()
+    for name in ("u10", "v10"):
+        wind[name] = 3.6 * wind[name]
+        wind[name].attrs = {}
+    wind.to_netcdf(tmp_path / "wind_kmh.nc")
+    data = {
+        "run": {"scenario": "bohai-example"},
+        "domain": {"ice_file": str(tmp_path / "ice_cm.nc")},
+        "forcing": {"wind_file": {"files": str(tmp_path / "wind_kmh.nc")}},
+    }
+    with pytest.raises(ConfigError, match=r"variable 'sithick': no 'units'.*domain\.ice_units"):
+        load_config(data).build()
+    data["domain"]["ice_units"] = {"thickness": "cm"}
+    with pytest.raises(ConfigError, match=r"variable 'u10': no 'units'.*units = \{u = "):
+        load_config(data).build()
+    data["forcing"]["wind_file"]["units"] = {"u": "km h-1", "v": "km h-1"}
+    model = load_config(data).build().model
+    shipped = load_config({"run": {"scenario": "bohai-example"}}).build().model
+    np.testing.assert_array_equal(model.state.position, shipped.state.position)
+    np.testing.assert_allclose(model.state.thickness, shipped.state.thickness, rtol=1e-6)
+    x, y = model.state.position.T
+    np.testing.assert_allclose(
+        model.wind.sample(x, y, 3600.0), shipped.wind.sample(x, y, 3600.0), rtol=1e-6
+    )
+
+
+def test_an_invalid_coastline_is_refused_unless_repair_is_asked_for(tmp_path):
+    """A self-intersecting island in the ice of the example: refused, or repaired with
+    shapely.make_valid (domain.repair_coastline), and then no ice on either of its halves."""
+    coast = json.loads(Path(example_file("coast.geojson")).read_text())
+    bowtie = [[121.3, 40.5], [121.6, 40.7], [121.6, 40.5], [121.3, 40.7], [121.3, 40.5]]
+    coast["features"].append(
+        {
+            "type": "Feature",
+            "properties": {"name": "bow"},
+            "geometry": {"type": "Polygon", "coordinates": [bowtie]},
+        }
+    )
+    path = tmp_path / "coast.geojson"
+    path.write_text(json.dumps(coast))
+    data = {"run": {"scenario": "bohai-example"}, "domain": {"coastline": str(path)}}
+    with pytest.raises(
+        ConfigError, match=r"coast\.geojson', feature 3 \('bow'\): invalid land polygon"
+    ):
+        load_config(data).build()
+    data["domain"]["repair_coastline"] = True
+    model = load_config(data).build().model
+    lon, lat = model.projection.to_lonlat(*model.state.position.T)
+    repaired = shapely.make_valid(Polygon(bowtie))
+    assert repaired.area == pytest.approx(2 * 0.5 * 0.15 * 0.2)  # the two triangles
+    assert not shapely.contains_xy(repaired, lon, lat).any()
+    near = (np.abs(lon - 121.45) < 0.3) & (np.abs(lat - 40.6) < 0.25)
+    assert near.sum() > 20  # ice all around the island

@@ -160,3 +160,58 @@ def test_errors_name_the_file_and_what_is_allowed(tmp_path) -> None:
     points = write_geojson(tmp_path / "p.geojson", [("Point", [0, 0], {})])
     with pytest.raises(InputError, match="no Polygon"):
         Coastline.from_file(points)
+
+
+# ---------------------------------------------------------------------- invalid polygons --
+BOWTIE = [(119.9, 38.9), (120.1, 39.1), (120.1, 38.9), (119.9, 39.1)]  # crosses at 120.0, 39.0
+
+
+def test_a_self_intersecting_polygon_is_refused_naming_feature_and_place(tmp_path) -> None:
+    path = write_geojson(
+        tmp_path / "bowtie.geojson",
+        [
+            ("LineString", COAST, {}),
+            ("Polygon", [closed(BOWTIE)], {"name": "Bow island"}),
+        ],
+    )
+    with pytest.raises(
+        InputError,
+        match=r"coastline file '.*bowtie\.geojson', feature 1 \('Bow island'\): invalid land "
+        r"polygon \(Self-intersection\[120 39\]\).*repair_coastline = true",
+    ):
+        Coastline.from_file(path, PROJECTION)
+
+
+def test_repair_is_asked_for_and_gives_shapelys_valid_shape(tmp_path) -> None:
+    path = write_geojson(tmp_path / "bowtie.geojson", [("Polygon", [closed(BOWTIE)], {})])
+    coast = Coastline.from_file(path, PROJECTION, repair=True)
+    assert coast.land.is_valid and len(coast.land.geoms) == 2  # the two triangles of the bow
+    x, y = PROJECTION.to_plane(120.0, 39.0)
+    triangle = PROJECTION.to_plane(np.array([119.9, 120.0, 119.9]), np.array([38.9, 39.0, 39.1]))
+    expected = 2 * Polygon(np.column_stack(triangle)).area
+    assert coast.land.area == pytest.approx(expected, rel=1e-9)
+    assert not coast.on_land(np.array([x]), np.array([y + 5e3]))[0]  # above the crossing: sea
+
+
+def test_a_hole_outside_its_shell_is_refused_not_made_an_island(tmp_path) -> None:
+    """make_valid would turn the lake into land of its own: ice on an island nobody drew."""
+    shell = [(0.0, 0.0), (10e3, 0.0), (10e3, 10e3), (0.0, 10e3)]
+    lake = [(20e3, 0.0), (25e3, 0.0), (25e3, 5e3), (20e3, 5e3)]
+    path = write_geojson(
+        tmp_path / "lake.geojson", [("Polygon", [closed(shell), closed(lake)], {})]
+    )
+    with pytest.raises(InputError, match=r"feature 0: invalid land polygon \(Hole lies outside"):
+        Coastline.from_file(path)
+    with pytest.raises(InputError, match=r"coastline land \(plane m\): invalid land polygon"):
+        Coastline(Polygon(shell, [lake]))
+    assert Coastline(Polygon(shell, [lake]), repair=True).land.is_valid
+
+
+def test_overlapping_valid_polygons_are_merged_not_refused(tmp_path) -> None:
+    a = [(0.0, 0.0), (10e3, 0.0), (10e3, 10e3), (0.0, 10e3)]
+    b = [(5e3, 5e3), (15e3, 5e3), (15e3, 15e3), (5e3, 15e3)]
+    path = write_geojson(
+        tmp_path / "two.geojson", [("Polygon", [closed(a)], {}), ("Polygon", [closed(b)], {})]
+    )
+    coast = Coastline.from_file(path)
+    assert coast.land.area == pytest.approx(175e6)

@@ -147,3 +147,155 @@ def test_no_wall_within_half_a_diameter_matches_exact_distance(rng) -> None:
     )
     assert counts.sum() == 0
     assert state.size > 0.8 * np.pi * (15e3 - 1.3e3) ** 2 / D**2
+
+
+# ------------------------------------------------------------------- units of the ice file --
+LON = np.linspace(119.5, 120.5, 11)
+LAT = np.linspace(38.7, 39.3, 7)
+
+
+def write_ice(path, conc, thick, conc_units="%", thick_units="m"):
+    """An ice file on (LAT, LON); units None: no units attribute."""
+    ds = xr.Dataset(
+        {
+            "siconc": (("latitude", "longitude"), conc, {} if conc_units is None else {
+                "units": conc_units}),
+            "sithick": (("latitude", "longitude"), thick, {} if thick_units is None else {
+                "units": thick_units}),
+        },
+        coords={"latitude": LAT, "longitude": LON},
+    )  # fmt: skip
+    ds.to_netcdf(path)
+    return path
+
+
+def linear_ice():
+    return linear_field(*np.meshgrid(LON, LAT))
+
+
+def sampled(path, **kwargs):
+    """The ice of a file (no threshold) and the linear field's values at its particles."""
+    state = ice_from_field(path, 2000.0, projection=PROJECTION, threshold=0.0, **kwargs)
+    lon, lat = PROJECTION.to_lonlat(*state.position.T)
+    conc, thick = linear_field(lon, lat)
+    return state, conc / 100.0, thick
+
+
+def test_thickness_in_cm_is_read_in_metres(tmp_path) -> None:
+    conc, thick = linear_ice()
+    state, _, expected = sampled(write_ice(tmp_path / "cm.nc", conc, 100.0 * thick, "%", "cm"))
+    assert state.size > 50
+    np.testing.assert_allclose(state.thickness, expected, atol=1e-9)
+
+
+def test_thickness_without_units_is_refused_until_declared(tmp_path) -> None:
+    conc, thick = linear_ice()
+    path = write_ice(tmp_path / "bare.nc", conc, 100.0 * thick, "%", None)
+    with pytest.raises(
+        InputError,
+        match=r"ice field '.*bare\.nc', variable 'sithick': no 'units' attribute.*"
+        r"units=\{'thickness': 'm'\}.*domain\.ice_units",
+    ):
+        ice_from_field(path, 2000.0, projection=PROJECTION)
+    state, _, expected = sampled(path, units={"thickness": "cm"})
+    np.testing.assert_allclose(state.thickness, expected, atol=1e-9)
+    with pytest.raises(InputError, match="unknown units key"):
+        ice_from_field(path, 2000.0, projection=PROJECTION, units={"depth": "m"})
+
+
+def test_units_that_are_not_what_the_variable_is_are_refused(tmp_path) -> None:
+    conc, thick = linear_ice()
+    with pytest.raises(InputError, match=r"variable 'siconc': units 'm' are not a fraction"):
+        ice_from_field(write_ice(tmp_path / "a.nc", conc, thick, "m"), D, projection=PROJECTION)
+    with pytest.raises(InputError, match=r"variable 'sithick': units 'm s-1' are not a length"):
+        ice_from_field(
+            write_ice(tmp_path / "b.nc", conc, thick, "%", "m s-1"), D, projection=PROJECTION
+        )
+
+
+def test_concentration_without_units_is_percent_only_if_its_values_say_so(tmp_path) -> None:
+    conc, thick = linear_ice()  # 30-98 (%)
+    state, expected, _ = sampled(write_ice(tmp_path / "p.nc", conc, thick, None))
+    np.testing.assert_allclose(state.concentration, expected, atol=1e-9)
+    state, expected, _ = sampled(write_ice(tmp_path / "f.nc", conc / 100.0, thick, None))
+    np.testing.assert_allclose(state.concentration, expected, atol=1e-9)
+    state, expected, _ = sampled(write_ice(tmp_path / "pc.nc", conc, thick, "percent"))
+    np.testing.assert_allclose(state.concentration, expected, atol=1e-9)
+
+
+def test_one_value_of_1_05_in_a_fraction_field_is_refused(tmp_path) -> None:
+    """Not the whole field divided by 100 (today's reading), and not capped either."""
+    conc, thick = linear_ice()
+    fraction = conc / 100.0
+    fraction[2, 4] = 1.05
+    for units in (None, "1"):
+        path = write_ice(tmp_path / f"f{units}.nc", fraction, thick, units)
+        with pytest.raises(
+            InputError,
+            match=r"variable 'siconc' \(.*\): 1 value\(s\) above 100% .*first at latitude index "
+            r"2, longitude index 4 \(latitude = 38\.9, longitude = 119\.9\)",
+        ):
+            ice_from_field(path, 2000.0, projection=PROJECTION, threshold=0.0)
+
+
+def test_one_value_above_1_5_does_not_decide_percent(tmp_path) -> None:
+    conc, thick = linear_ice()
+    fraction = conc / 100.0
+    fraction[5, 1] = 2.0
+    path = write_ice(tmp_path / "one.nc", fraction, thick, None)
+    with pytest.raises(InputError, match=r"one value alone \(2\).*units=\{'concentration': '%'\}"):
+        ice_from_field(path, 2000.0, projection=PROJECTION, threshold=0.0)
+
+
+def test_concentration_above_100_percent_is_refused_with_count_and_place(tmp_path) -> None:
+    conc, thick = linear_ice()
+    high = 1.38 * conc  # 41-135 %
+    assert high.max() > 130.0
+    # in percent by its units: the values above 100; without units (values past 100 are no
+    # percentage) a fraction: every value above 1
+    for units, limit in (("%", 100.0), (None, 1.0)):
+        above = high > limit
+        j, i = np.argwhere(above)[0]
+        path = write_ice(tmp_path / f"high{units}.nc", high, thick, units)
+        with pytest.raises(
+            InputError,
+            match=rf"{above.sum()} value\(s\) above 100% \(above 1 as a fraction\), first at "
+            rf"latitude index {j}, longitude index {i} \(latitude = {LAT[j]:.6g}, "
+            rf"longitude = {LON[i]:.6g}\)",
+        ):
+            ice_from_field(path, 2000.0, projection=PROJECTION)
+
+
+def test_negative_concentration_is_refused(tmp_path) -> None:
+    conc, thick = linear_ice()
+    conc[6, 10] = -5.0
+    path = write_ice(tmp_path / "neg.nc", conc, thick, "%")
+    with pytest.raises(InputError, match=r"1 value\(s\) below 0, first at latitude index 6"):
+        ice_from_field(path, 2000.0, projection=PROJECTION)
+
+
+def test_projected_ice_axes_in_km(tmp_path) -> None:
+    x_km = np.linspace(-30.0, 30.0, 13)
+    y_km = np.linspace(-20.0, 20.0, 9)
+    X, Y = np.meshgrid(x_km, y_km)
+
+    def conc(x_m, y_m):
+        return 0.6 + 4e-6 * x_m - 3e-6 * y_m
+
+    x_attrs = {"units": "km", "standard_name": "projection_x_coordinate"}
+    y_attrs = {"units": "km", "standard_name": "projection_y_coordinate"}
+    ds = xr.Dataset(
+        {
+            "siconc": (("y", "x"), conc(1e3 * X, 1e3 * Y), {"units": "1"}),
+            "sithick": (("y", "x"), np.full(X.shape, 0.3), {"units": "m"}),
+        },
+        coords={"x": ("x", x_km, x_attrs), "y": ("y", y_km, y_attrs)},
+    )
+    ds.to_netcdf(tmp_path / "km.nc")
+    state = ice_from_field(tmp_path / "km.nc", 2000.0, threshold=0.0)
+    assert np.ptp(state.position[:, 0]) > 50e3  # in metres, over the 60 km of the grid
+    np.testing.assert_allclose(state.concentration, conc(*state.position.T), atol=1e-9)
+    ds["x"].attrs = {}
+    ds.to_netcdf(tmp_path / "bare.nc")
+    with pytest.raises(InputError, match=r"projected coordinate 'x': no 'units'.*'x': 'm'"):
+        ice_from_field(tmp_path / "bare.nc", 2000.0)

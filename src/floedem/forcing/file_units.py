@@ -112,7 +112,7 @@ def si_units(
     if written is None and declared is None:
         raise InputError(
             f"{where}: no 'units' attribute, so floedem cannot tell what the numbers are; "
-            f"declare them with {declare} (or add a units attribute to the file)"
+            f"declare them with {declare}, or add a units attribute to the file"
         )
     if written is not None and declared is not None:
         if parse_units(written, where) != parse_units(declared, f"{where} (declared)"):

@@ -328,9 +328,12 @@ class GriddedField(Field):
         self.max_gap = None if max_gap is None else float(max_gap)
         self.conversions: list[dict[str, UnitConversion]] = []  # per file, per variable
         self._open: OrderedDict[int, xr.Dataset] = OrderedDict()
-        first = self._dataset(0)
-        self._grid_from(first, lookup_refinement)
-        self._index_records(origin)
+        try:
+            self._grid_from(self._dataset(0), lookup_refinement)
+            self._index_records(origin)
+        except InputError:
+            self.close()
+            raise
 
     # ------------------------------------------------------------------ construction --
     @classmethod
@@ -480,7 +483,7 @@ class GriddedField(Field):
             self.declared_units.get(role),
             "length",
             f"{self.field_kind} files: {str(self.files[0])!r}, projected coordinate {name!r}",
-            f"units={{{role!r}: 'm'}} (or 'km'; config key units = {{{role} = 'm'}})",
+            f"units={{{role!r}: 'm'}} (or 'km'; in a configuration units = {{{role} = 'm'}})",
         )
         return conversion(values)
 
@@ -624,13 +627,14 @@ class GriddedField(Field):
         out = {}
         for component, v in zip(components, self.variables, strict=True):
             quantity = QUANTITY[component]
+            example = "m s-1" if quantity == "velocity" else "m"
             out[v] = si_units(
                 written_units(ds[v].attrs),
                 self.declared_units.get(component),
                 quantity,
                 f"{self.field_kind} files: {str(self.files[f])!r}, variable {v!r}",
-                f"units={{{component!r}: '{'m s-1' if quantity == 'velocity' else 'm'}'}} "
-                f"(config key units = {{{component} = ...}})",
+                f"units={{{component!r}: {example!r}}} (in a configuration units = "
+                f"{{{component} = {example!r}}})",
             )
         return out
 

@@ -48,6 +48,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon, box, shape
 from shapely.geometry.base import BaseGeometry
+from shapely.validation import explain_validity
 
 from floedem.boundaries import OpenBoundary, Walls
 from floedem.errors import InputError
@@ -189,7 +190,7 @@ def valid_polygons(geom: BaseGeometry, repair: bool, where: str) -> list[Polygon
             continue
         if not repair:
             raise InputError(
-                f"{where}: invalid land polygon ({shapely.explain_validity(polygon)}); fix the "
+                f"{where}: invalid land polygon ({explain_validity(polygon)}); fix the "
                 "polygon in the file (e.g. QGIS 'Fix geometries'), or let floedem repair it "
                 "with shapely.make_valid (repair=True; config domain.repair_coastline = true) "
                 "and check the result"

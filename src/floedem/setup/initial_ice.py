@@ -295,7 +295,11 @@ def bilinear(xs: np.ndarray, ys: np.ndarray, values: np.ndarray, x, y) -> np.nda
 
 
 def _declare(key: str, example: str) -> str:
-    return f"units={{{key!r}: {example!r}}} (config: domain.ice_units = {{{key} = '{example}'}})"
+    """How to declare the units of ``key`` of an ice file, for messages."""
+    return (
+        f"units={{{key!r}: {example!r}}} (in a configuration domain.ice_units = "
+        f"{{{key} = {example!r}}})"
+    )
 
 
 def _first_where(bad: np.ndarray, var: xr.DataArray, xa: str, ya: str) -> str:
@@ -340,6 +344,8 @@ def concentration_fraction(
     if written is None and declared is None:
         percent = _is_percent(values, where)
         how = "no units: read as " + ("percent" if percent else "a fraction")
+        if not percent and np.nanmax(values, initial=0.0) > PERCENT:
+            how += ", as values above 100 are no percentage either"
         fraction = values / PERCENT if percent else np.asarray(values, dtype=np.float64)
     else:
         conversion = si_units(written, declared, "fraction", where, "")
