@@ -100,10 +100,9 @@ DEPTH_NAMES = ("depth", "deptht", "depthu", "depthv", "lev", "level", "z", "heig
 NAME_KEYS = ("u", "v", "ssh", "time", "x", "y", "depth")
 """Keys of ``names``: variables u, v, ssh and coordinates time, x (or longitude), y (or
 latitude), depth."""
-UNIT_KEYS = ("u", "v", "ssh", "x", "y")
-"""Keys of ``units``: variables u, v, ssh and projected coordinates x, y."""
 QUANTITY = {"u": "velocity", "v": "velocity", "ssh": "length", "x": "length", "y": "length"}
-"""What each of the ``units`` keys is (:data:`floedem.forcing.file_units.SI_UNITS`)."""
+"""What each key of ``units`` (u, v or ssh, and projected x, y) is (see
+:data:`floedem.forcing.file_units.SI_UNITS`)."""
 
 DEFAULT_LOOKUP_REFINEMENT = 8
 """Lookup nodes per source-grid spacing (lon/lat grids)."""
@@ -290,6 +289,44 @@ def format_time(origin: np.datetime64, t: float) -> str:
     return f"{np.datetime_as_string(stamp, unit='s')} (t = {t:.6g} s)"
 
 
+def _check_options(
+    kind: str,
+    names: dict,
+    units: dict,
+    scale: float,
+    vectors: str,
+    land_fill: int,
+    lookup_refinement: int,
+    max_gap: float | None,
+) -> None:
+    """InputError naming the first bad argument of :meth:`GriddedField.from_files`."""
+    if kind not in KINDS:
+        raise InputError(f"gridded field kind: {kind!r}; allowed {', '.join(KINDS)}")
+    components = ("ssh",) if kind == "ssh" else ("u", "v")
+    unit_keys = (*components, "x", "y")
+    for given, allowed, label in ((names, NAME_KEYS, "names"), (units, unit_keys, "units")):
+        unknown = sorted(set(given) - set(allowed))
+        if unknown:
+            raise InputError(
+                f"{kind} files: unknown {label} key(s) {', '.join(unknown)}; allowed: "
+                f"{', '.join(allowed)}"
+            )
+    if max_gap is not None and not (math.isfinite(max_gap) and max_gap > 0):
+        raise InputError(f"{kind} files: max_gap = {max_gap!r}; must be a time > 0 s")
+    if not (math.isfinite(scale) and scale != 0.0):
+        raise InputError(f"{kind} files: scale = {scale!r}; must be a finite number != 0")
+    if vectors not in ("auto", "east_north", "grid"):
+        raise InputError(
+            f"{kind} files: vectors = {vectors!r}; allowed 'auto', 'east_north', 'grid'"
+        )
+    if int(land_fill) != land_fill or land_fill < 0:
+        raise InputError(f"{kind} files: land_fill = {land_fill!r}; must be an integer >= 0")
+    if int(lookup_refinement) != lookup_refinement or lookup_refinement < 1:
+        raise InputError(
+            f"{kind} files: lookup_refinement = {lookup_refinement!r}; must be an integer >= 1"
+        )
+
+
 # ---------------------------------------------------------------------- the field --
 class GriddedField(Field):
     """A field read from NetCDF files and interpolated at the particles in the compiled step.
@@ -377,35 +414,12 @@ class GriddedField(Field):
             max_gap: longest time (s) allowed between consecutive records; default three
                 times their median spacing. Longer gaps are refused, not interpolated across.
         """
-        if kind not in KINDS:
-            raise InputError(f"gridded field kind: {kind!r}; allowed {', '.join(KINDS)}")
-        names = dict(names or {})
-        units = dict(units or {})
-        for given, allowed, label in ((names, NAME_KEYS, "names"), (units, UNIT_KEYS, "units")):
-            unknown = sorted(set(given) - set(allowed))
-            if unknown:
-                raise InputError(
-                    f"{kind} files: unknown {label} key(s) {', '.join(unknown)}; allowed: "
-                    f"{', '.join(allowed)}"
-                )
-        if max_gap is not None and not (math.isfinite(max_gap) and max_gap > 0):
-            raise InputError(f"{kind} files: max_gap = {max_gap!r}; must be a time > 0 s")
-        if not (math.isfinite(scale) and scale != 0.0):
-            raise InputError(f"{kind} files: scale = {scale!r}; must be a finite number != 0")
-        if vectors not in ("auto", "east_north", "grid"):
-            raise InputError(
-                f"{kind} files: vectors = {vectors!r}; allowed 'auto', 'east_north', 'grid'"
-            )
-        if int(land_fill) != land_fill or land_fill < 0:
-            raise InputError(f"{kind} files: land_fill = {land_fill!r}; must be an integer >= 0")
-        if int(lookup_refinement) != lookup_refinement or lookup_refinement < 1:
-            raise InputError(
-                f"{kind} files: lookup_refinement = {lookup_refinement!r}; must be an integer >= 1"
-            )
+        names, units = dict(names or {}), dict(units or {})
+        _check_options(kind, names, units, scale, vectors, land_fill, lookup_refinement, max_gap)
+        components = ("ssh",) if kind == "ssh" else ("u", "v")
         files = expand_paths(paths, kind)
         ds = open_file(files[0], kind)
         try:
-            components = ("ssh",) if kind == "ssh" else ("u", "v")
             variables = tuple(
                 forcing_variable(ds, kind, c, names.get(c), files[0]) for c in components
             )

@@ -73,8 +73,9 @@ class ForcingFileSettings(Settings):
     )
     units: dict[str, str] | None = Field(
         None,
-        description="Units of variables (u, v) or projected coordinates (x, y) whose files "
-        "have no units attribute, e.g. {u = 'km h-1', v = 'km h-1'}.",
+        description="Units of variables (u, v; ssh for a current's SSH) or projected "
+        "coordinates (x, y) whose files have no units attribute, e.g. {u = 'km h-1', v = "
+        "'km h-1'}.",
     )
     max_gap_hours: float | None = Field(
         None,

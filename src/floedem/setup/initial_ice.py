@@ -441,6 +441,18 @@ def _ice_region(area, xs, ys, axes, projection, diameter: float, source: str):
     return region
 
 
+def _ice_units(units: Mapping[str, str] | None, source: str) -> dict[str, str]:
+    """The declared units of an ice file, keys checked."""
+    units = dict(units or {})
+    unknown = sorted(set(units) - set(ICE_UNIT_KEYS))
+    if unknown:
+        raise InputError(
+            f"ice field {source}: unknown units key(s) {', '.join(unknown)}; allowed: "
+            f"{', '.join(ICE_UNIT_KEYS)}"
+        )
+    return units
+
+
 def ice_from_field(
     path: str | Path | xr.Dataset,
     diameter: float,
@@ -486,13 +498,7 @@ def ice_from_field(
     import xarray as xr  # a field is read here: xarray is needed from now on
 
     source = "dataset" if isinstance(path, xr.Dataset) else repr(str(path))
-    units = dict(units or {})
-    unknown = sorted(set(units) - set(ICE_UNIT_KEYS))
-    if unknown:
-        raise InputError(
-            f"ice field {source}: unknown units key(s) {', '.join(unknown)}; allowed: "
-            f"{', '.join(ICE_UNIT_KEYS)}"
-        )
+    units = _ice_units(units, source)
     ds = _open(path)
     diameter = _check_positive("diameter", diameter)
     if not (0 <= threshold < 1):
@@ -513,10 +519,7 @@ def ice_from_field(
         _check_positive("thickness", thickness)
     region = _ice_region(area, xs, ys, (xa, ya, geographic), projection, diameter, source)
     pts = lattice_at_sea(region, diameter, coastline=coastline, walls=walls, lattice=lattice)
-    if geographic:
-        fx, fy = projection.to_lonlat(pts[:, 0], pts[:, 1])
-    else:
-        fx, fy = pts[:, 0], pts[:, 1]
+    fx, fy = projection.to_lonlat(pts[:, 0], pts[:, 1]) if geographic else pts.T
     n = bilinear(xs, ys, c_values, fx, fy)
     if thickness is None:
         h = bilinear(hxs, hys, h_values, fx, fy)
