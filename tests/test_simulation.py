@@ -147,6 +147,38 @@ def test_file_records_why_a_run_stopped(tmp_path) -> None:
         assert ds.attrs["run_status"] == "finished"
 
 
+def test_a_writer_that_fails_to_close_does_not_keep_the_others_open(tmp_path) -> None:
+    """A full disk makes a file's close fail too: every other writer is still closed (its
+    file complete, its locks released) and the first failure is what the run raises."""
+    import errno
+
+    from floedem.output.files import RunFiles, lock_file
+    from floedem.simulation import Never
+
+    class FullDisk:
+        def open(self, sim: Simulation) -> None:
+            pass
+
+        def write(self, sim: Simulation) -> None:
+            if sim.clock.time >= 300.0:
+                raise OSError(errno.ENOSPC, "No space left on device")
+
+        def close(self, sim: Simulation) -> None:
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    files = RunFiles({"output": tmp_path / "a.nc"})
+    files.acquire()
+    sim = Simulation(drifting_model(), stop_time=1000.0)
+    sim.add_writer(FullDisk(), TimeInterval(100.0))
+    sim.add_writer(NetCDFWriter(tmp_path / "a.nc"), TimeInterval(100.0))
+    sim.add_writer(files, Never())
+    with pytest.raises(OSError, match="No space left"):
+        sim.run()
+    with xr.open_dataset(tmp_path / "a.nc") as ds:
+        assert float(ds.time[-1]) == 300.0 and ds.attrs["run_status"].startswith("stopped early")
+    assert not lock_file(tmp_path / "a.nc").exists()
+
+
 def test_wall_time_limit_stops_cleanly_with_a_checkpoint(tmp_path) -> None:
     """The wall-time limit ends the run at the end of a batch, without an exception: the
     state says so, the output file is complete and readable, and the checkpoint holds the last

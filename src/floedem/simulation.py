@@ -546,15 +546,28 @@ class Simulation:
                 self._stop_writers()
             where = f" at t = {self.clock.time:.6g} s"
             self._set_state(stop.state, "" if stop.state is RunState.FINISHED else where)
-        except KeyboardInterrupt:
-            by = f" by {signal.Signals(self.stop_signal).name}" if self.stop_signal else ""
-            self._set_state(RunState.INTERRUPTED, f"{by} at t = {self.clock.time:.6g} s")
-            raise
         except BaseException as exc:
-            self._set_state(RunState.FAILED, f": {type(exc).__name__}: {exc}")
-            raise
-        finally:
+            if isinstance(exc, KeyboardInterrupt):
+                by = f" by {signal.Signals(self.stop_signal).name}" if self.stop_signal else ""
+                self._set_state(RunState.INTERRUPTED, f"{by} at t = {self.clock.time:.6g} s")
+            else:
+                self._set_state(RunState.FAILED, f": {type(exc).__name__}: {exc}")
             self.statistics.wall_seconds = wallclock.perf_counter() - start
-            for writer, _ in self.writers:
-                writer.close(self)
+            self._close_writers()  # the run's own error is the one raised
+            raise
+        self.statistics.wall_seconds = wallclock.perf_counter() - start
+        failed = self._close_writers()
+        if failed is not None:
+            raise failed
         return self.statistics
+
+    def _close_writers(self) -> BaseException | None:
+        """Close every writer, even when one fails (a full disk): the others still close and
+        release their files. Returns the first failure."""
+        first = None
+        for writer, _ in self.writers:
+            try:
+                writer.close(self)
+            except Exception as exc:
+                first = first or exc
+        return first

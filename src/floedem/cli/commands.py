@@ -174,6 +174,28 @@ def _load(target: str, preset: str | None, overrides: list[str]) -> Config:
     return load_config(source, overrides)
 
 
+FULL_DISK_BYTES = 1 << 20
+"""Free space (bytes) below which a failed write is put down to a full disk."""
+
+
+def _write_failure(exc: BaseException, out: Path) -> str:
+    """A failed write in words: which file, why (a full disk when little space is left)."""
+    import shutil
+
+    folder = Path(out).resolve().parent
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        free = None
+    why = str(getattr(exc, "strerror", None) or exc)
+    if free is not None and free < FULL_DISK_BYTES:
+        why += f"; the disk holding {folder} is full ({free:,} bytes free)"
+    return (
+        f"writing the output failed ({why}); the run stopped. The snapshots written before "
+        f"are in {out}, and the last checkpoint can resume the run once there is room"
+    )
+
+
 def _execute(
     config: Config,
     quiet: bool,
@@ -222,6 +244,9 @@ def _execute(
             "attribute says why)",
             highlight=False,
         )
+        sys.exit(EXIT_RUN_FAILED)
+    except (OSError, RuntimeError) as exc:  # writing failed: a full disk, a vanished folder
+        console.print(f"[red]error:[/red] {escape(_write_failure(exc, out))}", highlight=False)
         sys.exit(EXIT_RUN_FAILED)
     ns = stats.ns_per_particle_step
     cut = stats.extra.get("stiffened_batches", 0)
