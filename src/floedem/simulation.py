@@ -495,20 +495,29 @@ class Simulation:
             for s, handler in previous.items():
                 signal.signal(s, handler)
 
+    def _start(self) -> None:
+        """Check the start and open the writers; if either fails, the writers are closed (and
+        what they hold, such as file locks, released) before the error is raised."""
+        try:
+            self.model.check_forcing_time(self.clock.time)
+            if self.stop_time is not None:
+                self.model.check_forcing_time(self.stop_time)
+            if self.clock.iteration == 0:  # a resumed run is not rechecked
+                check_initial_overlaps(self.model)
+            if self._limits is None:
+                self._limits = running_limits(self.model)
+            self._check_state()  # a state changed by hand since the last batch
+            for writer, _ in self.writers:
+                writer.open(self)
+        except BaseException:
+            self._close_writers()
+            raise
+
     def _run(self, progress: Callable[[Simulation], None] | None) -> RunStatistics:
-        self.model.check_forcing_time(self.clock.time)
-        if self.stop_time is not None:
-            self.model.check_forcing_time(self.stop_time)
-        if self.clock.iteration == 0:  # a resumed run is not rechecked
-            check_initial_overlaps(self.model)
-        if self._limits is None:
-            self._limits = running_limits(self.model)
-        self._check_state()  # a state changed by hand since the last batch
+        self._start()
         start = wallclock.perf_counter() - self.statistics.wall_seconds
         self._run_started = wallclock.perf_counter()
         self.iteration_at_start = self.clock.iteration
-        for writer, _ in self.writers:
-            writer.open(self)
         self._set_state(RunState.RUNNING)
         stop = None
         try:

@@ -313,3 +313,22 @@ def test_info_tells_a_killed_run_from_a_running_one(tmp_path) -> None:
     # and the killed run's files take a new run once it is resumed
     resumed = invoke("resume", str(tmp_path / "killed.checkpoint.npz"), "--days", "0.2", "--quiet")
     assert resumed.exit_code == 0, resumed.output
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write in any folder")
+def test_a_checkpoint_in_an_unwritable_folder_is_found_before_the_run(tmp_path) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        r = invoke(
+            "run",
+            tiny(tmp_path, days=0.05),
+            "--quiet",
+            "--set",
+            f'output.checkpoint_path="{locked}/ck.npz"',
+        )
+    finally:
+        locked.chmod(0o700)
+    assert r.exit_code == 2 and "no permission to write in the folder" in r.output
+    assert not (tmp_path / "tiny.nc").exists()
