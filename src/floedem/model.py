@@ -287,6 +287,33 @@ class Model:
                 break
         return int(nsteps) - remaining
 
+    def compile_kernels(self) -> None:
+        """Compile (or load from the cache) the step's kernels for this model's array types,
+        advancing nothing: a call of the step with zero steps. Lets a run time its steps
+        without the compilation (``RunStatistics.compile_seconds``)."""
+        c = self.contacts
+        self.stiffest_contact()
+        run_steps(
+            0,
+            1.0,
+            self.state_arrays(),
+            tuple(self.forcing.arrays()),
+            self.constants,
+            c.lists,
+            c.scratch,
+            c.reference,
+            c.method_code,
+            c.skin,
+            self.segments,
+            self.vertices,
+            self.open_boundary_rows,
+            self._work,
+            0.0,
+            math.inf,
+            self._rates,
+            self._thresholds,
+        )
+
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Contact force (n, 2) (N), torque (n,) (N m) and plastic radius demand (n,) (m) now.
 

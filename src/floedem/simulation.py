@@ -237,6 +237,9 @@ class RunStatistics:
     wall_seconds: float = 0.0
     rebuilds: int = 0
     particle_steps: int = 0
+    compile_seconds: float = 0.0
+    """Time spent compiling (or loading) the kernels before the first step, not counted in
+    ``wall_seconds``."""
     extra: dict = field(default_factory=dict)
 
     def record(self, nsteps: int, dt: float, active: int) -> None:
@@ -476,10 +479,21 @@ class Simulation:
 
     def run(
         self,
-        progress: Callable[[Simulation], None] | None = None,
+        progress: Callable[[Simulation], None] | bool | None = None,
         handle_interrupt: bool = True,
     ) -> RunStatistics:
-        """Run to the stop condition; returns the run's statistics."""
+        """Run to the stop condition; returns the run's statistics.
+
+        ``progress``: a callable called after each batch, or True for a progress bar
+        (:class:`floedem.progress.ProgressBar`, in a terminal or a notebook).
+        """
+        if progress is True:
+            from floedem.progress import ProgressBar
+
+            with ProgressBar(self.stop_time, self.clock.time) as bar:
+                return self.run(bar, handle_interrupt)
+        if progress is False:
+            progress = None
         if self.stop_time is None and self.stop_iteration is None:
             raise InputError("run: set stop_time or stop_iteration before running")
         if self.state is RunState.RUNNING:
@@ -507,6 +521,9 @@ class Simulation:
             if self._limits is None:
                 self._limits = running_limits(self.model)
             self._check_state()  # a state changed by hand since the last batch
+            compiling = wallclock.perf_counter()
+            self.model.compile_kernels()
+            self.statistics.compile_seconds += wallclock.perf_counter() - compiling
             for writer, _ in self.writers:
                 writer.open(self)
         except BaseException:

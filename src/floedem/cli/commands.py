@@ -16,7 +16,6 @@ from pathlib import Path
 import click
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 import floedem
 from floedem.cli.figures import animate as animate_command
@@ -24,10 +23,13 @@ from floedem.cli.figures import info as info_command
 from floedem.cli.figures import plot as plot_command
 from floedem.config import Config, ConfigError, load_config, toml_string
 from floedem.errors import FloedemError, FloedemWarning, SimulationError
+from floedem.progress import ProgressBar
 from floedem.scenarios import SCENARIOS
-from floedem.simulation import STOP_SIGNALS, RunState, Simulation
+from floedem.simulation import STOP_SIGNALS, RunState
 from floedem.units import DAY
 
+COMPILE_NOTE_SECONDS = 5.0
+"""Kernel loading longer than this (a compilation) is named in the closing line."""
 MAX_STEPS = 1e9  # floedem.runner.MAX_STEPS, without importing the runner at start-up
 MAX_OUTPUT_BYTES = 10e9  # floedem.runner.MAX_OUTPUT_BYTES
 
@@ -40,52 +42,6 @@ EXIT_WALL_TIME = 4
 """The run stopped at its wall-time limit (time.wall_hours) and can be resumed."""
 EXIT_INTERRUPTED = 130
 """Ctrl-C; SIGTERM and SIGHUP give 128 + their number (143, 129), as shells do."""
-
-
-class _ProgressBar:
-    """Rich progress bar: simulated time, steps per second, particles and ETA."""
-
-    def __init__(self, stop_time: float, start_time: float, enabled: bool) -> None:
-        self.stop_time = stop_time
-        self.start_time = start_time
-        self._progress = Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            TextColumn("{task.fields[simulated]}"),
-            TextColumn("{task.fields[speed]} steps/s"),
-            TextColumn("{task.fields[particles]} particles"),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=console,
-            disable=not enabled,
-        )
-        self._task = None
-
-    def __enter__(self) -> _ProgressBar:
-        self._progress.__enter__()
-        self._task = self._progress.add_task(
-            "run",
-            total=self.stop_time - self.start_time,
-            simulated="",
-            speed="-",
-            particles="-",
-        )
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._progress.__exit__(*exc)
-
-    def __call__(self, sim: Simulation) -> None:
-        stats = sim.statistics
-        speed = stats.steps / stats.wall_seconds if stats.wall_seconds > 0 else 0.0
-        self._progress.update(
-            self._task,
-            completed=sim.clock.time - self.start_time,
-            simulated=f"{sim.clock.time / DAY:.3f} / {self.stop_time / DAY:.3f} d",
-            speed=f"{speed:,.0f}",
-            particles=f"{int(sim.model.state.active.sum()):,}",
-        )
 
 
 def _fail(problems: str | list[str]) -> None:
@@ -206,7 +162,14 @@ def _execute(
     """Run a configuration (or resume it) with a progress bar and a closing summary; a run
     that looks like a runaway (steps, output size) is refused unless ``force``."""
     from floedem.runner import build_simulation, release_files, run_size
+    from floedem.warmup import COMPILE_SECONDS, kernels_cached
 
+    if kernels_cached() is False:
+        console.print(
+            f"compiling kernels (first run after an install or update, about {COMPILE_SECONDS} "
+            "s; later runs start at once; `floedem warmup` does this ahead)",
+            highlight=False,
+        )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FloedemWarning)
         sim, case = build_simulation(
@@ -226,7 +189,7 @@ def _execute(
     out = config.output.path
     interactive = console.is_terminal and not quiet
     try:
-        with _ProgressBar(case.stop_time, sim.clock.time, interactive) as bar:
+        with ProgressBar(case.stop_time, sim.clock.time, interactive, console) as bar:
             stats = sim.run(progress=bar)
     except KeyboardInterrupt:
         signum = sim.stop_signal or signal.SIGINT
@@ -255,6 +218,11 @@ def _execute(
         f"{stats.wall_seconds:.1f} s ({ns:.1f} ns per particle-step, dt "
         f"{stats.dt_min:.4g}-{stats.dt_max:.4g} s"
         + (f"; {cut:,} batches cut short as a contact stiffened" if cut else "")
+        + (
+            f"; kernels compiled in {stats.compile_seconds:.0f} s before"
+            if stats.compile_seconds > COMPILE_NOTE_SECONDS
+            else ""
+        )
         + f"); output: {out}",
         highlight=False,
     )
@@ -430,6 +398,19 @@ def resume(
                 f"({config.time.days:g} d); give --days above {reached:.6g} to go on"
             )
         _execute(config, quiet, data, force=force)
+
+
+@main.command()
+def warmup() -> None:
+    """Compile the kernels now (after an install or update), so that the first run starts at
+    once; runs a tiny case in a temporary folder."""
+    from floedem.warmup import kernels_cached, warm_up
+
+    with _errors_reported():
+        before = kernels_cached()
+        seconds = warm_up()
+    done = "were in the cache already" if before else "are compiled and cached"
+    console.print(f"kernels {done} ({seconds:.1f} s)", highlight=False)
 
 
 main.add_command(plot_command)

@@ -1,0 +1,86 @@
+"""A progress bar for runs: simulated time, steps per second, particles, elapsed time and ETA.
+
+``Simulation.run(progress=True)`` draws one (in a terminal or a notebook, through rich); the
+``floedem`` command draws the same. The ETA comes from the simulated time gained over a moving
+window of the last SPEED_WINDOW seconds, so it follows a run whose steps slow down (a jam
+forming, dt shrinking) instead of the average since the start. Kernel compilation happens
+before the bar starts and is not counted.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from floedem.units import DAY
+
+if TYPE_CHECKING:
+    from floedem.simulation import Simulation
+
+SPEED_WINDOW = 20.0
+"""Seconds of wall time over which the ETA's speed is measured."""
+
+
+class ProgressBar:
+    """Call it after each batch (``Simulation.run(progress=bar)``) inside ``with bar:``.
+
+    Args:
+        stop_time: the run's stop time (s); None for a run to a step count.
+        start_time: where the bar starts (s), e.g. a resumed run's time.
+        enabled: False draws nothing (a quiet run).
+        console: where to draw (default: rich's, standard error for the command line).
+    """
+
+    def __init__(
+        self,
+        stop_time: float | None,
+        start_time: float = 0.0,
+        enabled: bool = True,
+        console: Console | None = None,
+    ) -> None:
+        self.stop_time = stop_time
+        self.start_time = start_time
+        self._progress = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.fields[simulated]}"),
+            TextColumn("{task.fields[speed]} steps/s"),
+            TextColumn("{task.fields[particles]} particles"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=console,
+            disable=not enabled,
+            speed_estimate_period=SPEED_WINDOW,
+        )
+        self._task = None
+
+    def __enter__(self) -> ProgressBar:
+        self._progress.__enter__()
+        total = None if self.stop_time is None else self.stop_time - self.start_time
+        self._task = self._progress.add_task(
+            "run", total=total, simulated="", speed="-", particles="-"
+        )
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._progress.__exit__(*exc)
+
+    def __call__(self, sim: Simulation) -> None:
+        stats = sim.statistics
+        speed = stats.steps / stats.wall_seconds if stats.wall_seconds > 0 else 0.0
+        end = "" if self.stop_time is None else f" / {self.stop_time / DAY:.3f}"
+        self._progress.update(
+            self._task,
+            completed=sim.clock.time - self.start_time,
+            simulated=f"{sim.clock.time / DAY:.3f}{end} d",
+            speed=f"{speed:,.0f}",
+            particles=f"{int(sim.model.state.active.sum()):,}",
+        )
+
+    @property
+    def time_remaining(self) -> float | None:
+        """The ETA the bar shows (s), or None before it can tell."""
+        return self._progress.tasks[0].time_remaining if self._progress.tasks else None
