@@ -9,6 +9,7 @@ before the bar starts and is not counted.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from rich.console import Console
@@ -31,6 +32,7 @@ class ProgressBar:
         start_time: where the bar starts (s), e.g. a resumed run's time.
         enabled: False draws nothing (a quiet run).
         console: where to draw (default: rich's, standard error for the command line).
+        get_time: the clock (s) the speed and ETA are measured with (default: monotonic).
     """
 
     def __init__(
@@ -39,6 +41,7 @@ class ProgressBar:
         start_time: float = 0.0,
         enabled: bool = True,
         console: Console | None = None,
+        get_time: Callable[[], float] | None = None,
     ) -> None:
         self.stop_time = stop_time
         self.start_time = start_time
@@ -54,6 +57,7 @@ class ProgressBar:
             console=console,
             disable=not enabled,
             speed_estimate_period=SPEED_WINDOW,
+            get_time=get_time,
         )
         self._task = None
 
