@@ -269,3 +269,47 @@ def test_parse_time(text, seconds) -> None:
 def test_parse_time_errors(text) -> None:
     with pytest.raises(InputError, match="time"):
         parse_time(text)
+
+
+# --- figures fit to publish --------------------------------------------------------------------
+def test_concentration_bands_stop_at_100_percent(ds) -> None:
+    """Gridded concentrations a little above 100% (smoothing at a packed edge) must not get a
+    band above 100% (or below 0)."""
+    from floedem.plotting import FIELD_STYLES, _band_edges
+
+    style = FIELD_STYLES["concentration"]
+    edges = _band_edges(-2.0, 101.3, 11, False, style)
+    assert edges[0] == 0.0 and edges[-1] == 100.0 and np.all(np.diff(edges) > 0)
+    unclipped = _band_edges(-2.0, 101.3, 11, False)
+    assert unclipped[-1] > 100.0 and unclipped[0] < 0.0  # what the locator alone gives
+    fig = snapshot_figure(ds, "30min", field="concentration", contours=True)
+    bar = fig.axes[1]
+    low, high = sorted(bar.get_ylim() if bar.get_ylim()[1] > 1 else bar.get_xlim())
+    assert low >= 0.0 and high <= 100.0
+
+
+def test_walls_and_open_boundaries_have_a_legend(ds) -> None:
+    fig = snapshot_figure(ds, "30min")
+    legend = fig.axes[0].get_legend()
+    assert legend is not None
+    assert [t.get_text() for t in legend.get_texts()] == ["wall", "open boundary"]
+
+
+def test_arrows_are_thinned_to_the_view_and_outlined() -> None:
+    """A 200 km x 4 km strip of 1 km particles: at most about MAX_ARROWS_ALONG arrows along
+    it, and outlined arrows (visible on dark colours)."""
+    import matplotlib.pyplot as plt
+
+    from floedem.plotting import ARROW_EDGE, MAX_ARROWS_ALONG, arrow_stride
+
+    x, y = np.meshgrid(np.arange(0.0, 200e3, 1e3), np.arange(0.0, 4e3, 1e3))
+    x, y = x.ravel(), y.ravel()
+    stride = arrow_stride(x, y, 4, (0.0, 200e3, -50e3, 50e3))
+    spacing = np.sqrt(200e3 * 3e3 * stride / x.size)  # between drawn arrows
+    assert spacing >= 200e3 / MAX_ARROWS_ALONG * (1 - 1e-9)
+    assert arrow_stride(x, y, 4, (0.0, 10e3, 0.0, 4e3)) == 4  # zoomed in: as asked
+    fig, ax = plt.subplots()
+    arrows = plot_velocity(ax, x, y, np.ones_like(x), np.zeros_like(x), every=stride)
+    assert len(arrows.get_offsets()) <= x.size // stride + 1
+    assert tuple(arrows.get_edgecolor()[0][:3]) == matplotlib.colors.to_rgb(ARROW_EDGE)
+    plt.close(fig)

@@ -60,8 +60,9 @@ does not show its round-off as long arrows."""
 class FieldStyle:
     """How a field is labelled and coloured: ``name (units)``, SI value * factor, colour map.
 
-    ``upper`` (SI) is a bound the field cannot pass (1 for a concentration); colour limits
-    widened around a single value stop there.
+    ``lower`` and ``upper`` (SI) are bounds the field cannot pass (0 and 1 for a
+    concentration): colour limits widened around a single value stop there, and contour bands
+    are cut there (no 104% band).
     """
 
     name: str
@@ -69,16 +70,17 @@ class FieldStyle:
     factor: float
     cmap: str
     upper: float | None = None
+    lower: float | None = None
 
 
 FIELD_STYLES: dict[str, FieldStyle] = {
-    "thickness": FieldStyle("thickness", "m", 1.0, "viridis"),
-    "concentration": FieldStyle("concentration", "%", 100.0, "cividis", upper=1.0),
-    "area_fraction": FieldStyle("ice area fraction", "%", 100.0, "cividis"),
-    "ice_volume_per_area": FieldStyle("ice volume per unit area", "m", 1.0, "viridis"),
-    "diameter": FieldStyle("diameter", "km", KM, "magma"),
-    "mass": FieldStyle("mass", "kg", 1.0, "magma"),
-    "speed": FieldStyle("speed", "m/s", 1.0, "plasma"),
+    "thickness": FieldStyle("thickness", "m", 1.0, "viridis", lower=0.0),
+    "concentration": FieldStyle("concentration", "%", 100.0, "cividis", upper=1.0, lower=0.0),
+    "area_fraction": FieldStyle("ice area fraction", "%", 100.0, "cividis", upper=1.0, lower=0.0),
+    "ice_volume_per_area": FieldStyle("ice volume per unit area", "m", 1.0, "viridis", lower=0.0),
+    "diameter": FieldStyle("diameter", "km", KM, "magma", lower=0.0),
+    "mass": FieldStyle("mass", "kg", 1.0, "magma", lower=0.0),
+    "speed": FieldStyle("speed", "m/s", 1.0, "plasma", lower=0.0),
     "u": FieldStyle("velocity, x component", "m/s", 1.0, "RdBu_r"),
     "v": FieldStyle("velocity, y component", "m/s", 1.0, "RdBu_r"),
 }
@@ -159,9 +161,8 @@ def field_style(field: str, attrs: dict[str, Any] | None = None) -> FieldStyle:
             "viridis",
         )
     if style.factor == 1.0 and "units" in attrs:
-        return FieldStyle(
-            style.name, _pretty_units(str(attrs["units"])), 1.0, style.cmap, style.upper
-        )
+        units = _pretty_units(str(attrs["units"]))
+        return FieldStyle(style.name, units, 1.0, style.cmap, style.upper, style.lower)
     return style
 
 
@@ -196,12 +197,21 @@ def _limits(
     return lo, hi
 
 
-def _band_edges(lo: float, hi: float, bands: int, exact: bool) -> np.ndarray:
-    """Contour band edges over [lo, hi]: round values; ``exact`` keeps lo and hi as the ends."""
+def _band_edges(
+    lo: float, hi: float, bands: int, exact: bool, style: FieldStyle | None = None
+) -> np.ndarray:
+    """Contour band edges over [lo, hi]: round values; ``exact`` keeps lo and hi as the ends.
+    The edges never pass the field's own bounds (``style.lower``/``upper``, in display units)."""
     edges = MaxNLocator(nbins=bands).tick_values(lo, hi)
     if exact:
         inner = edges[(edges > lo) & (edges < hi)]
         edges = np.concatenate([[lo], inner, [hi]])
+    if style is not None:
+        low = -np.inf if style.lower is None else style.lower * style.factor
+        high = np.inf if style.upper is None else style.upper * style.factor
+        edges = np.unique(np.clip(edges, low, high))
+        if edges.size < 2:
+            edges = np.array([max(lo, low), min(max(hi, lo + 1e-12), high)])
     return edges
 
 
@@ -413,12 +423,14 @@ def plot_walls(
     *,
     color: str = "black",
     linewidth: float = 1.5,
+    label: str | None = "wall",
 ) -> LineCollection | None:
-    """Draw wall segments, rows (x0, y0, x1, y1) in m (the output's ``wall_segments``), in km."""
+    """Draw wall segments, rows (x0, y0, x1, y1) in m (the output's ``wall_segments``), in km;
+    ``label`` names them in a legend."""
     seg = _segments(segments, "segments")
     if not len(seg):
         return None
-    lines = LineCollection(seg * KM, colors=color, linewidths=linewidth, zorder=4)
+    lines = LineCollection(seg * KM, colors=color, linewidths=linewidth, zorder=4, label=label)
     ax.add_collection(lines, autolim=True)
     ax.autoscale_view()
     _km_axes(ax)
@@ -426,14 +438,20 @@ def plot_walls(
 
 
 def plot_open_boundaries(
-    ax: Axes, boundaries: np.ndarray, *, color: str = "0.4", linewidth: float = 1.0
+    ax: Axes,
+    boundaries: np.ndarray,
+    *,
+    color: str = "0.4",
+    linewidth: float = 1.0,
+    label: str | None = "open boundary",
 ) -> LineCollection | None:
-    """Draw open boundaries (the output's ``open_boundaries`` rows; first 4 columns used) dashed."""
+    """Draw open boundaries (the output's ``open_boundaries`` rows; first 4 columns used) dashed;
+    ``label`` names them in a legend."""
     seg = _segments(boundaries, "boundaries")
     if not len(seg):
         return None
     lines = LineCollection(
-        seg * KM, colors=color, linewidths=linewidth, linestyles="dashed", zorder=4
+        seg * KM, colors=color, linewidths=linewidth, linestyles="dashed", zorder=4, label=label
     )
     ax.add_collection(lines, autolim=True)
     ax.autoscale_view()
@@ -455,6 +473,27 @@ def _quiver_scale(x: np.ndarray, y: np.ndarray, speed: float, count: int) -> flo
         spacing = spacing if spacing > 0 else 1.0
     speed = max(speed, MIN_ARROW_SPEED) if math.isfinite(speed) else 0.1
     return speed / (0.8 * spacing)
+
+
+ARROW_EDGE = "white"
+"""Outline of the (black) arrows, so that they show on dark colours as on light ones."""
+MAX_ARROWS_ALONG = 50
+"""Arrows are thinned so that at most about this many fit along the longer side of a view."""
+
+
+def arrow_stride(x: np.ndarray, y: np.ndarray, every: int, extent: Sequence[float]) -> int:
+    """The stride (at least ``every``) that keeps the arrows of particles at (x, y) (m) at least
+    1/MAX_ARROWS_ALONG of the view ``extent`` (x0, x1, y0, y1 in m) apart: arrows stay
+    readable, with a key to match, when a whole long channel is shown."""
+    fx, fy = np.isfinite(x), np.isfinite(y)
+    n = int((fx & fy).sum())
+    if n < 2:
+        return int(every)
+    area = float(np.ptp(x[fx])) * float(np.ptp(y[fy]))
+    longest = max(extent[1] - extent[0], extent[3] - extent[2])
+    spacing = math.sqrt(area / n) if area > 0 else longest / n
+    wanted = longest / MAX_ARROWS_ALONG
+    return max(int(every), math.ceil((wanted / spacing) ** 2)) if spacing > 0 else int(every)
 
 
 def plot_velocity(
@@ -500,6 +539,7 @@ def plot_velocity(
     arrows = ax.quiver(
         x * KM, y * KM, u, v,
         angles="xy", scale_units="xy", scale=scale, color=color, width=0.002, zorder=5,
+        edgecolor=ARROW_EDGE, linewidth=0.4,
     )  # fmt: skip
     ax.quiverkey(
         arrows, 0.88, 1.02, ref, f"{ref:g} m/s", labelpos="E", coordinates="axes",
@@ -589,7 +629,7 @@ def plot_contours(
             raise InputError(f"levels: {levels!r}; must be >= 1 bands or a list of edges")
         lo, hi = _limits(values, vmin, vmax, style.upper)
         exact = vmin is not None or vmax is not None
-        edges = _band_edges(lo * style.factor, hi * style.factor, int(levels), exact)
+        edges = _band_edges(lo * style.factor, hi * style.factor, int(levels), exact, style)
     else:
         edges = np.asarray(levels, dtype=np.float64) * style.factor
         if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
@@ -751,8 +791,10 @@ def _draw_frame(
         if x1 > x0 and y1 > y0:  # a path, not a Rectangle, to keep the clip to the axes too
             box = MplPath([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], closed=True)
             mappable.set_clip_path(box, ax.transData)
-    plot_walls(ax, walls)
-    plot_open_boundaries(ax, _rows(ds, "open_boundaries"))
+    lines = [plot_walls(ax, walls), plot_open_boundaries(ax, _rows(ds, "open_boundaries"))]
+    lines = [line for line in lines if line is not None]
+    if lines:
+        ax.legend(handles=lines, loc="lower right", fontsize="x-small", framealpha=0.8)
     if fr.velocity:
         plot_velocity(
             ax,
@@ -813,7 +855,7 @@ def _setup(
     edges = None
     if contours:
         exact = vmin is not None or vmax is not None
-        edges = _band_edges(lo * style.factor, hi * style.factor, 11, exact)
+        edges = _band_edges(lo * style.factor, hi * style.factor, 11, exact, style)
     scale = reference = None
     if velocity:
         speeds = [
@@ -823,6 +865,7 @@ def _setup(
         fastest = float(max(speeds)) if speeds else 0.0
         first = ds.isel(time=frames[0])
         x, y = first["x"].values, first["y"].values
+        every = arrow_stride(x, y, every, box)
         count = max(int(np.isfinite(x).sum()) // every, 1)
         scale = _quiver_scale(x, y, fastest, count)
         reference = _nice_speed(fastest)
