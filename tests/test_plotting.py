@@ -6,6 +6,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import itertools
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -313,3 +315,20 @@ def test_arrows_are_thinned_to_the_view_and_outlined() -> None:
     assert len(arrows.get_offsets()) <= x.size // stride + 1
     assert tuple(arrows.get_edgecolor()[0][:3]) == matplotlib.colors.to_rgb(ARROW_EDGE)
     plt.close(fig)
+
+
+def test_a_long_channel_is_split_into_stacked_panels(ds) -> None:
+    """A view 20 times longer than wide gets panels of about PANEL_ASPECT, covering it all."""
+    from floedem.plotting import PANEL_ASPECT, _panel_extents
+
+    views = _panel_extents((0.0, 200e3, 0.0, 10e3), None)
+    assert len(views) == int(np.ceil(20 / PANEL_ASPECT))
+    assert views[0][0] == 0.0 and views[-1][1] == 200e3
+    assert all(a[1] == b[0] for a, b in itertools.pairwise(views))
+    assert _panel_extents((0.0, 10e3, 0.0, 5e3), None) == [(0.0, 10e3, 0.0, 5e3)]
+    fig = snapshot_figure(ds, "30min", panels=3, velocity=True)
+    maps = [ax for ax in fig.axes if ax.get_xlabel() == "x (km)"]
+    assert len(maps) == 3
+    spans = [ax.get_xlim() for ax in maps]
+    assert spans[0][1] == pytest.approx(spans[1][0]) and spans[1][1] == pytest.approx(spans[2][0])
+    assert len(fig.axes) == 4  # and one colour bar

@@ -20,6 +20,8 @@ and the axes are labelled in degrees.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 import re
 import warnings
@@ -902,6 +904,7 @@ def snapshot_figure(
     vmin: float | None = None,
     vmax: float | None = None,
     kernel_radius: float | None = None,
+    panels: int | None = None,
 ) -> Figure:
     """A map of the ice at the output time nearest ``time``, as in the paper's figures.
 
@@ -922,6 +925,9 @@ def snapshot_figure(
         cmap: colour map; default the field's.
         vmin, vmax: colour limits in SI units (0.8 for 80%); default the data's.
         kernel_radius: kernel radius (m) of the contour grid; default the largest diameter.
+        panels: split the view along x into this many stacked panels; default one, or for a
+            view more than SPLIT_ASPECT times longer than wide (the paper's channel), enough
+            panels that each is about PANEL_ASPECT times longer than wide.
 
     Returns:
         The figure (walls drawn from ``wall_segments``, open boundaries dashed).
@@ -933,10 +939,50 @@ def snapshot_figure(
         grid_spacing=grid_spacing, extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
         kernel_radius=kernel_radius,
     )  # fmt: skip
-    fig = Figure(figsize=_figsize(frame.extent), layout="compressed")
-    ax = fig.add_subplot()
-    _draw_frame(ax, ds, k, frame, colorbar=True, gridded=gridded)
+    views = _panel_extents(frame.extent, panels)
+    if len(views) == 1:
+        fig = Figure(figsize=_figsize(frame.extent), layout="compressed")
+        _draw_frame(fig.add_subplot(), ds, k, frame, colorbar=True, gridded=gridded)
+        return fig
+    width, height = _figsize(views[0])
+    fig = Figure(figsize=(width, height * len(views)), layout="compressed")
+    axes = fig.subplots(len(views), 1)
+    for i, (ax, view) in enumerate(zip(axes, views, strict=True)):
+        last = i == len(views) - 1
+        part = dataclasses.replace(frame, extent=view)
+        mappable = _draw_frame(ax, ds, k, part, colorbar=False, gridded=gridded)
+        if i:
+            ax.set_title(f"x = {view[0] * KM:.0f} to {view[1] * KM:.0f} km", fontsize="small")
+        if last and mappable is not None:
+            _colorbar_for(fig, list(axes), mappable, _label(frame.style))
     return fig
+
+
+SPLIT_ASPECT = 8.0
+"""A view longer than this many times its width is split into stacked panels by default."""
+PANEL_ASPECT = 4.0
+"""The length-to-width ratio each panel of a split view aims at."""
+
+
+def _panel_extents(
+    extent: tuple[float, float, float, float], panels: int | None
+) -> list[tuple[float, float, float, float]]:
+    """The views (x0, x1, y0, y1) of consecutive stretches of ``extent`` along x."""
+    x0, x1, y0, y1 = extent
+    if panels is None:
+        aspect = (x1 - x0) / max(y1 - y0, 1e-9)
+        panels = math.ceil(aspect / PANEL_ASPECT) if aspect > SPLIT_ASPECT else 1
+    if isinstance(panels, bool) or not isinstance(panels, int | np.integer) or panels < 1:
+        raise InputError(f"panels: {panels!r}; must be an integer >= 1")
+    edges = np.linspace(x0, x1, int(panels) + 1)
+    return [(float(a), float(b), y0, y1) for a, b in itertools.pairwise(edges)]
+
+
+def _colorbar_for(fig: Figure, axes: list[Axes], mappable: Any, label: str) -> Colorbar:
+    """One colour bar below a column of panels."""
+    bar = fig.colorbar(mappable, ax=axes, location="bottom", fraction=0.05, shrink=0.6, aspect=45)
+    bar.set_label(label)
+    return bar
 
 
 def _series(ds: xr.Dataset, name: str) -> np.ndarray | None:
