@@ -332,3 +332,4 @@ def test_a_long_channel_is_split_into_stacked_panels(ds) -> None:
     spans = [ax.get_xlim() for ax in maps]
     assert spans[0][1] == pytest.approx(spans[1][0]) and spans[1][1] == pytest.approx(spans[2][0])
     assert len(fig.axes) == 4  # and one colour bar
+    assert [ax.get_legend() is not None for ax in maps] == [True, False, False]

@@ -541,7 +541,7 @@ def plot_velocity(
     arrows = ax.quiver(
         x * KM, y * KM, u, v,
         angles="xy", scale_units="xy", scale=scale, color=color, width=0.002, zorder=5,
-        edgecolor=ARROW_EDGE, linewidth=0.4,
+        edgecolor=ARROW_EDGE, linewidth=0.25,
     )  # fmt: skip
     ax.quiverkey(
         arrows, 0.88, 1.02, ref, f"{ref:g} m/s", labelpos="E", coordinates="axes",
@@ -953,6 +953,8 @@ def snapshot_figure(
         mappable = _draw_frame(ax, ds, k, part, colorbar=False, gridded=gridded)
         if i:
             ax.set_title(f"x = {view[0] * KM:.0f} to {view[1] * KM:.0f} km", fontsize="small")
+            if ax.get_legend() is not None:  # one legend, on the first panel
+                ax.get_legend().remove()
         if last and mappable is not None:
             _colorbar_for(fig, list(axes), mappable, _label(frame.style))
     return fig
