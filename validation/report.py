@@ -27,6 +27,7 @@ from floedem.parameters import (
     ModelParameters,
     plastic_stress_factor,
 )
+from floedem.timeaxis import elapsed_seconds
 from floedem.units import DAY
 
 HERE = Path(__file__).parent
@@ -91,7 +92,7 @@ def save(fig, name: str) -> str:
 
 # ------------------------------------------------------------------------------- channel --
 def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
-    t = ds.time.values / DAY
+    t = elapsed_seconds(ds) / DAY
     bell_end = float(ds.attrs["boom_x_m"]) - float(ds.attrs["narrow_length_m"])
     boom = float(ds.attrs["boom_x_m"])
     lead = (ds.x + 0.5 * ds.diameter).max("particle").values
@@ -153,7 +154,7 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
     half = float(np.abs(seg[near][:, [1, 3]]).max()) + 1e3
     zoom = (start, boom + 5e3, -half, half)
     for day in PAPER_TIMES:
-        if day * DAY > ds.time.values[-1] + 1:
+        if day * DAY > elapsed_seconds(ds)[-1] + 1:
             continue
         for field in ("thickness", "concentration"):
             fig = plotting.snapshot_figure(ds, day * DAY, field=field, velocity=True, every=4)
@@ -163,11 +164,11 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
             )
             figs.append(save(fig, f"{name}-{field}-{day:g}d-narrow.png"))
     fig = plotting.snapshot_figure(
-        ds, ds.time.values[-1], field="thickness", contours=True, grid_spacing=2.0e3
+        ds, elapsed_seconds(ds)[-1], field="thickness", contours=True, grid_spacing=2.0e3
     )
     figs.append(save(fig, f"{name}-thickness-contours.png"))
     fig = plotting.snapshot_figure(
-        ds, ds.time.values[-1], field="concentration", contours=True, grid_spacing=2.0e3
+        ds, elapsed_seconds(ds)[-1], field="concentration", contours=True, grid_spacing=2.0e3
     )
     figs.append(save(fig, f"{name}-concentration-contours.png"))
     figs.append(save(plotting.time_series_figure(ds), f"{name}-series.png"))
@@ -339,7 +340,7 @@ def paper_dt_section() -> list[str]:
     lines = []
     for path in sorted(OUTPUT.glob("channel-*-paper-dt.nc")):
         with xr.open_dataset(path) as ds:
-            t = float(ds.time.values[-1]) / DAY
+            t = float(elapsed_seconds(ds)[-1]) / DAY
             h = float(ds.thickness.isel(time=-1).max())
             status = ds.attrs.get("run_status", "stopped (see the run's log)")
         lines.append(f"- `{path.stem}`: reached {t:.2f} d, largest thickness {h:.2f} m; {status}")
@@ -375,8 +376,8 @@ def vortex_section(ds: xr.Dataset) -> tuple[list[str], dict]:
     rows = ["| time | median edge error | largest edge error |", "|---|---|---|"]
     edge_errors = {}
     for hours in (6, 12, 24):
-        k = int(np.argmin(np.abs(ds.time.values - hours * 3600.0)))
-        t_k = float(ds.time.values[k])
+        k = int(np.argmin(np.abs(elapsed_seconds(ds) - hours * 3600.0)))
+        t_k = float(elapsed_seconds(ds)[k])
         errs = []
         for i in edge:
             p0 = np.array([first.x.values[i], y0[i]])
@@ -414,7 +415,7 @@ def vortex_section(ds: xr.Dataset) -> tuple[list[str], dict]:
         "everywhere else": (xs >= 50e3) & (np.hypot(xs - 250e3, ys - 200e3) >= 100e3),
     }
     lines += [
-        f"Where the ice piles up, day {float(ds.time.values[-1]) / DAY:.0f}:",
+        f"Where the ice piles up, day {float(elapsed_seconds(ds)[-1]) / DAY:.0f}:",
         "",
         "| region | particles | mean N | ridged (h > h0) | mean h | largest h |",
         "|---|---|---|---|---|---|",
@@ -429,7 +430,7 @@ def vortex_section(ds: xr.Dataset) -> tuple[list[str], dict]:
     lines += ["", f"Mass drift (max relative): {mass_drift(ds):.1e}.", ""]
     figs = []
     for day in (1, 3, 5):
-        if day * DAY > ds.time.values[-1] + 1:
+        if day * DAY > elapsed_seconds(ds)[-1] + 1:
             continue
         fig = plotting.snapshot_figure(ds, day * DAY, field="concentration", velocity=True, every=4)
         figs.append(save(fig, f"vortex-concentration-{day}d.png"))

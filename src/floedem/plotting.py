@@ -44,6 +44,7 @@ from matplotlib.ticker import MaxNLocator
 
 from floedem.analysis.gridding import RegularGrid, grid_snapshot
 from floedem.errors import FloedemWarning, InputError
+from floedem.timeaxis import elapsed_seconds, time_label
 from floedem.units import DAY
 
 """Seconds per day."""
@@ -620,7 +621,7 @@ def _dataset(ds: xr.Dataset | str | Path) -> xr.Dataset:
 
 def _nearest_index(ds: xr.Dataset, time: str | float) -> int:
     t = parse_time(time)
-    times = np.asarray(ds["time"].values, dtype=np.float64)
+    times = elapsed_seconds(ds)
     return int(np.argmin(np.abs(times - t)))
 
 
@@ -770,7 +771,7 @@ def _draw_frame(
     projection = map_projection_of(ds)
     if projection is not None:
         plot_graticule(ax, projection, fr.extent)
-    ax.set_title(f"t = {float(snap['time']) / DAY:.2f} d")
+    ax.set_title(time_label(snap, float(elapsed_seconds(snap))))
     if colorbar and mappable is not None:  # after the limits: they set its orientation
         _colorbar(ax, mappable, _label(fr.style))
     return mappable
@@ -909,7 +910,7 @@ def time_series_figure(ds: xr.Dataset | str | Path) -> Figure:
     output's ``kinetic_energy`` (or (1/2) m |V|^2 summed, when absent).
     """
     ds = _dataset(ds)
-    days = np.asarray(ds["time"].values, dtype=np.float64) / DAY
+    days = elapsed_seconds(ds) / DAY
     mass = np.asarray(ds["mass"].values, dtype=np.float64)
     inside = np.where(np.isfinite(mass), mass, 0.0).sum(axis=1)
     left = _series(ds, "mass_left")

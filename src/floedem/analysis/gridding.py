@@ -63,6 +63,7 @@ from floedem._jit import kernel
 from floedem.errors import InputError
 from floedem.output.schema import GRID_VARIABLES
 from floedem.parameters import ICE_DENSITY
+from floedem.timeaxis import ORIGIN_ATTRIBUTES
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -645,7 +646,7 @@ def grid_snapshot(
         "kernel_radius": reach,
         "disk_sample_points": SAMPLE_POINTS,
     }
-    for key in ("source", "floedem_version", "parameters", "scenario"):
+    for key in ("source", "floedem_version", "parameters", "scenario", *ORIGIN_ATTRIBUTES):
         if key in attrs:
             out.attrs[key] = attrs[key]
     return out

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from floedem.timeaxis import date_of, elapsed_seconds
 from floedem.units import DAY, HOUR
 
 TIME_UNITS = (("d", DAY), ("h", HOUR), ("min", 60.0), ("s", 1.0))
@@ -47,8 +48,8 @@ def _attr_number(attrs: dict[str, Any], name: str) -> float | None:
 
 
 def output_times(ds: xr.Dataset) -> np.ndarray:
-    """The output times (s)."""
-    return np.asarray(ds["time"].values, dtype=np.float64)
+    """The output times (s since model time 0), whether xarray decoded them to dates or not."""
+    return elapsed_seconds(ds)
 
 
 def particles_inside(ds: xr.Dataset) -> np.ndarray:
@@ -81,6 +82,10 @@ def _run_rows(ds: xr.Dataset, path: Path | str | None) -> Rows:
             rows.append((key.replace("_", " "), str(attrs[key])))
     rows.append(("floedem version", str(attrs.get("floedem_version", "unknown"))))
     rows.append(("run status", run_status(attrs, path)))
+    if "time_origin" in attrs:
+        nominal = attrs.get("time_origin_nominal") == "yes"
+        origin = str(attrs["time_origin"]).replace("T", " ")
+        rows.append(("model time 0", f"{origin} (nominal: the run has no date)" if nominal else origin))
     if "command" in attrs:
         rows.append(("command", str(attrs["command"])))
     n = int(ds.sizes["particle"])
@@ -98,6 +103,9 @@ def _run_rows(ds: xr.Dataset, path: Path | str | None) -> Rows:
 def _time_rows(ds: xr.Dataset) -> Rows:
     times = output_times(ds)
     text = f"{times.size:,}, t = {times[0] / DAY:.4g} to {times[-1] / DAY:.4g} d"
+    first, last = date_of(ds, float(times[0])), date_of(ds, float(times[-1]))
+    if first is not None:
+        text = f"{times.size:,}, {first} to {last} (t = {times[0] / DAY:.4g} to {times[-1] / DAY:.4g} d)"
     if times.size > 1:
         text += f" ({format_time(times[0])} to {format_time(times[-1])})"
     if times.size > 2:
@@ -165,7 +173,9 @@ def _mass_rows(ds: xr.Dataset) -> Rows:
 
 def _last_rows(ds: xr.Dataset) -> Rows:
     times = output_times(ds)
-    rows = [("at the last output", f"t = {times[-1] / DAY:.4g} d ({format_time(times[-1])})")]
+    text = f"t = {times[-1] / DAY:.4g} d ({format_time(times[-1])})"
+    date = date_of(ds, float(times[-1]))
+    rows = [("at the last output", text if date is None else f"{date}, {text}")]
     h = _finite(ds["thickness"].values[-1])
     c = _finite(ds["concentration"].values[-1])
     if h.size:

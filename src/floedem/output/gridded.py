@@ -9,20 +9,26 @@ the cell centres and the CF grid-mapping variable ``crs``, which every field nam
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import netCDF4
 import numpy as np
 
-import floedem
 from floedem.analysis.gridding import RegularGrid, grid_snapshot
 from floedem.output.netcdf import (
+    DTYPES,
     GRID_MAPPING,
+    check_dtype,
+    check_variables,
     commit_dataset,
     create_dataset,
     write_grid_mapping,
+    write_provenance,
 )
+from floedem.output.schema import GRID_VARIABLES
+from floedem.timeaxis import run_origin, write_time_variable
 
 if TYPE_CHECKING:
     from floedem.simulation import Simulation
@@ -46,6 +52,15 @@ class GriddedWriter:
     An existing file is refused unless ``overwrite`` or resuming (``resume_time``: the records
     up to then are kept, in a file rebuilt under a temporary name and renamed over the old).
     ``run_id`` is stored as an attribute, as in the particle output.
+
+    Args:
+        variables: the gridded fields to write (names of ``GRID_VARIABLES``; default all the
+            gridding makes).
+        dtype: precision of the fields, "float64" (default) or "float32".
+        metadata: the run's metadata (its ``start`` dates the time axis); default that of the
+            simulation's particle writer (role "output"), if it has one.
+        config_toml: the run's configuration, stored as the ``config`` attribute; default the
+            particle writer's.
     """
 
     role = "grid"
@@ -60,6 +75,10 @@ class GriddedWriter:
         keep=None,
         overwrite: bool = False,
         run_id: str = "",
+        variables: Sequence[str] | None = None,
+        dtype: str = "float64",
+        metadata: dict | None = None,
+        config_toml: str | None = None,
     ) -> None:
         self.path = Path(path)
         self.overwrite = overwrite
@@ -68,6 +87,10 @@ class GriddedWriter:
         self.kernel_radius = kernel_radius
         self.resume_time = resume_time
         self.keep = keep
+        self.variables = check_variables(variables, tuple(GRID_VARIABLES), "GriddedWriter")
+        self.dtype = check_dtype(dtype)
+        self.metadata = metadata
+        self.config_toml = config_toml
         self._ds: netCDF4.Dataset | None = None
         self._records: int | None = None
         self._last = math.nan
@@ -84,37 +107,20 @@ class GriddedWriter:
         if self.keep is not None:
             kept = [r for r in kept if self.keep(r[0])]
         ds, temporary = create_dataset(self.path, self.resume_time is not None, self.overwrite)
-        ds.createDimension("time", None)
-        ds.createDimension("y", self.grid.ny)
-        ds.createDimension("x", self.grid.nx)
-        t = ds.createVariable("time", "f8", ("time",))
-        t.units = "s"
-        t.long_name = "simulated time since the start of the run"
-        for name, values in (("x", self.grid.x), ("y", self.grid.y)):
-            v = ds.createVariable(name, "f8", (name,))
-            v.units = "m"
-            v.long_name = f"cell centre, {name} coordinate"
-            v.standard_name = f"projection_{name}_coordinate"
-            v[:] = values
+        particles = _particle_writer(simulation)
+        metadata = self.metadata if self.metadata is not None else particles.get("metadata", {})
+        config = self.config_toml if self.config_toml is not None else particles.get("config")
+        write_time_variable(ds, *run_origin(metadata, simulation.model.forcing))
         self.projection = simulation.model.projection
-        if self.projection is not None:
-            write_grid_mapping(ds, self.projection)
-            gx, gy = np.meshgrid(self.grid.x, self.grid.y)
-            lon, lat = self.projection.to_lonlat(gx, gy)
-            for name, values, units in (
-                ("lon", lon, "degrees_east"),
-                ("lat", lat, "degrees_north"),
-            ):
-                v = ds.createVariable(name, "f8", ("y", "x"))
-                v.units = units
-                v.standard_name = "longitude" if name == "lon" else "latitude"
-                v.long_name = f"cell centre, {v.standard_name}"
-                v[:] = values
+        _write_grid_coordinates(ds, self.grid, self.projection)
         ds.Conventions = "CF-1.10"
         ds.title = "floedem gridded fields"
-        ds.floedem_version = floedem.__version__
+        write_provenance(ds, config)
         ds.grid_spacing = self.spacing
         ds.kernel_radius = self.kernel_radius
+        for key in ("scenario", "start"):
+            if key in metadata:
+                ds.setncattr(key, str(metadata[key]))
         if self.run_id:
             ds.run_id = self.run_id
         self._ds = ds
@@ -140,10 +146,13 @@ class GriddedWriter:
         k = len(ds.dimensions["time"])
         ds["time"][k] = time
         for name, var in gridded.data_vars.items():
+            if self.variables is not None and name not in self.variables:
+                continue
             if name not in ds.variables:
                 out = ds.createVariable(
-                    name, "f8", ("time", "y", "x"), zlib=True, complevel=1, fill_value=np.nan
-                )
+                    name, DTYPES[self.dtype], ("time", "y", "x"), zlib=True, complevel=1,
+                    fill_value=np.nan,
+                )  # fmt: skip
                 for key, value in var.attrs.items():
                     out.setncattr(key, value)
                 if self.projection is not None:
@@ -168,13 +177,45 @@ class GriddedWriter:
             self._ds = None
 
 
+def _particle_writer(simulation: Simulation) -> dict:
+    """The metadata and configuration of the simulation's particle writer, if it has one."""
+    for writer, _ in getattr(simulation, "writers", []):
+        if getattr(writer, "role", None) == "output":
+            return {"metadata": getattr(writer, "metadata", {}), "config": writer.config_toml}
+    return {}
+
+
+def _write_grid_coordinates(ds: netCDF4.Dataset, grid: RegularGrid, projection) -> None:
+    """The x, y dimensions and coordinates and, with a projection, 2-D lon/lat and ``crs``."""
+    ds.createDimension("y", grid.ny)
+    ds.createDimension("x", grid.nx)
+    for name, values in (("x", grid.x), ("y", grid.y)):
+        v = ds.createVariable(name, "f8", (name,))
+        v.units = "m"
+        v.long_name = f"cell centre, {name} coordinate"
+        v.standard_name = f"projection_{name}_coordinate"
+        v.axis = name.upper()
+        v[:] = values
+    if projection is None:
+        return
+    write_grid_mapping(ds, projection)
+    gx, gy = np.meshgrid(grid.x, grid.y)
+    lon, lat = projection.to_lonlat(gx, gy)
+    for name, values, units in (("lon", lon, "degrees_east"), ("lat", lat, "degrees_north")):
+        v = ds.createVariable(name, "f8", ("y", "x"))
+        v.units = units
+        v.standard_name = "longitude" if name == "lon" else "latitude"
+        v.long_name = f"cell centre, {v.standard_name}"
+        v[:] = values
+
+
 def _records_before(path: Path, time: float | None):
     """Gridded records of an earlier run at or before ``time`` (for a resumed run)."""
     if time is None or not path.exists():
         return []
     import xarray as xr
 
-    with xr.open_dataset(path) as ds:
+    with xr.open_dataset(path, decode_times=False) as ds:  # time in model seconds
         keep = ds.where(ds.time <= time + 1e-9, drop=True).load()
     keep = keep.drop_vars(["lon", "lat", GRID_MAPPING], errors="ignore")
     return [(float(t), keep.sel(time=t).drop_vars("time")) for t in keep.time.values]

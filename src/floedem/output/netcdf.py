@@ -1,12 +1,15 @@
 """Particle snapshots in a CF-style NetCDF file, written and flushed as the run goes.
 
-Layout: dimensions ``time`` (unlimited) and ``particle``; variables x, y, u, v, diameter,
-concentration, thickness and mass over (time, particle), NaN once a particle has left the model.
-The walls (``wall_segments``) and open boundaries are stored too, for plotting. When the model
-has a map projection, ``lon`` and ``lat`` (degrees) of every particle and record are written
-too, with a CF grid-mapping variable ``crs`` that x and y name. Global
-attributes carry the floedem version, the resolved parameters (JSON), the time steps used and
-the number of steps taken. Open with ``xarray.open_dataset``; to read a file while a run is still
+Layout: a CF-1.10 trajectory file (``featureType = "trajectory"``, one trajectory per
+particle, ``particle:cf_role = "trajectory_id"``): dimensions ``time`` (unlimited) and
+``particle``; variables x, y, u, v, diameter, concentration, thickness and mass over
+(time, particle), NaN once a particle has left the model, each naming its ``coordinates``.
+``time`` is ``seconds since`` the run's start date (:mod:`floedem.timeaxis`). The walls
+(``wall_segments``) and open boundaries are stored too, for plotting. When the model has a map
+projection, ``lon`` and ``lat`` (degrees) of every particle and record are written too, with a
+CF grid-mapping variable ``crs`` that every projected variable names. Global attributes carry
+``history``, ``source``, ``config`` (the run's TOML), the floedem version, the resolved
+parameters (JSON), the time steps used and the number of steps taken. Open with ``xarray.open_dataset``; to read a file while a run is still
 writing it, set ``HDF5_USE_FILE_LOCKING=FALSE`` in the reader's environment.
 """
 
@@ -16,6 +19,7 @@ import json
 import math
 import os
 from datetime import UTC, datetime
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,6 +34,10 @@ from floedem.output.schema import (
     PARTICLE_VARIABLES,
     RUN_VARIABLES,
 )
+from floedem.timeaxis import run_origin, write_time_variable
+
+DTYPES = {"float32": "f4", "float64": "f8"}
+"""Precisions the writers store their fields in (``dtype=``): NetCDF type codes."""
 
 if TYPE_CHECKING:
     from floedem.setup.projection import MapProjection
@@ -71,6 +79,11 @@ class NetCDFWriter:
             the output schedule, so that an off-schedule record written when the run was
             interrupted is dropped and the resumed file equals an uninterrupted run's.
         overwrite: replace an existing file.
+        variables: the (time, particle) variables to write (default all of
+            ``PARTICLE_VARIABLES``, and ``lon``/``lat`` with a projection); the (time,) run
+            variables are always written.
+        dtype: precision of those variables, "float64" (default) or "float32"; time and the
+            run variables are always float64.
 
     A resumed file is rewritten under a temporary name with the records kept, then renamed
     over the old one, so that a crash at any moment leaves one complete file.
@@ -87,9 +100,15 @@ class NetCDFWriter:
         resume_time: float | None = None,
         keep=None,
         overwrite: bool = False,
+        variables: Sequence[str] | None = None,
+        dtype: str = "float64",
     ) -> None:
         self.path = Path(path)
         self.overwrite = overwrite
+        self.variables = check_variables(
+            variables, (*PARTICLE_VARIABLES, *LONLAT_VARIABLES), "NetCDFWriter"
+        )
+        self.dtype = check_dtype(dtype)
         self.metadata = dict(metadata or {})
         self.config_toml = config_toml
         self.resume_time = resume_time
@@ -109,18 +128,17 @@ class NetCDFWriter:
             kept = [r for r in kept if self.keep(float(r["time"]))]
         ds, temporary = create_dataset(self.path, self.resume_time is not None, self.overwrite)
         model = simulation.model
-        _define_particle_variables(ds, model.state.size, model.projection)
+        self.projection = model.projection
+        self.origin = run_origin(self.metadata, getattr(model, "forcing", None))
+        write_time_variable(ds, *self.origin)
+        self.names = _define_particle_variables(
+            ds, model.state.size, model.projection, self.variables, DTYPES[self.dtype]
+        )
         _write_geometry(ds, model)
         self._write_global_attributes(ds, simulation)
-        projection = model.projection
         self._ds = ds
         for k, record in enumerate(kept):
-            for name, values in record.items():
-                ds[name][k, ...] = values
-            if projection is not None:
-                ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(
-                    projection, record["x"], record["y"]
-                )
+            self._write_record(k, record)
             self._last_time = float(record["time"])
         self._update_run_attributes(simulation)
         commit_dataset(ds, temporary, self.path)
@@ -132,14 +150,22 @@ class NetCDFWriter:
             self._records = len(self._ds.dimensions["time"])
         return self._records
 
+    def _write_record(self, k: int, record: dict[str, np.ndarray]) -> None:
+        """Record ``k`` of a resumed file; lon/lat from x/y where the old file lacks them."""
+        ds = self._ds
+        for name, values in record.items():
+            if name in ds.variables:
+                ds[name][k, ...] = values
+        projection = self.projection
+        if projection is not None and "lon" in self.names and "lon" not in record:
+            ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(projection, record["x"], record["y"])
+
     def _write_global_attributes(self, ds: netCDF4.Dataset, simulation: Simulation) -> None:
         model = simulation.model
         ds.Conventions = "CF-1.10"
         ds.featureType = "trajectory"
         ds.title = self.metadata.pop("title", "floedem particle output")
-        ds.source = f"floedem {floedem.__version__}"
-        ds.floedem_version = floedem.__version__
-        ds.history = f"{datetime.now(UTC).isoformat(timespec='seconds')} created by floedem"
+        write_provenance(ds, self.config_toml)
         ds.model = json.dumps(model.describe())
         ds.parameters = json.dumps(model.parameters.model_dump())
         ds.time_step_setting = (
@@ -147,8 +173,6 @@ class NetCDFWriter:
             if simulation.dt is None
             else (f"{simulation.dt} s (user)")
         )
-        if self.config_toml is not None:
-            ds.config = self.config_toml
         for key, value in self.metadata.items():
             ds.setncattr(key, value if isinstance(value, str | int | float) else json.dumps(value))
 
@@ -170,9 +194,10 @@ class NetCDFWriter:
         ds["time"][k] = simulation.clock.time
         fields = simulation.model.state.output_fields()
         for name, values in fields.items():
-            ds[name][k, :] = values
+            if name in self.names:
+                ds[name][k, :] = values
         projection = simulation.model.projection
-        if projection is not None:
+        if projection is not None and "lon" in self.names:
             ds["lon"][k, :], ds["lat"][k, :] = particle_lonlat(projection, fields["x"], fields["y"])
         ds["step"][k] = simulation.clock.iteration
         ds["time_step"][k] = simulation.statistics.dt_last
@@ -197,17 +222,49 @@ class NetCDFWriter:
             self._ds = None
 
 
-RECORD_VARIABLES = (*PARTICLE_VARIABLES, "time", *RUN_VARIABLES)
+RECORD_VARIABLES = (*PARTICLE_VARIABLES, *LONLAT_VARIABLES, "time", *RUN_VARIABLES)
 
 
-def _define_particle_variables(ds: netCDF4.Dataset, n: int, projection) -> None:
-    """The time and particle dimensions and the (time, particle) and (time,) variables."""
-    ds.createDimension("time", None)
+def check_variables(variables: Sequence[str] | None, known: Sequence[str], who: str):
+    """The variables a writer was asked for (None: all); ValueError naming unknown ones."""
+    if variables is None:
+        return None
+    unknown = [name for name in variables if name not in known]
+    if unknown:
+        raise ValueError(
+            f"{who} variables: {', '.join(map(repr, unknown))} unknown; choose from "
+            f"{', '.join(known)}"
+        )
+    return tuple(variables)
+
+
+def check_dtype(dtype: str) -> str:
+    """``dtype`` if it is one of :data:`DTYPES`; ValueError otherwise."""
+    if dtype not in DTYPES:
+        raise ValueError(f"dtype: {dtype!r}; choose from {', '.join(DTYPES)}")
+    return dtype
+
+
+def write_provenance(ds: netCDF4.Dataset, config_toml: str | None) -> None:
+    """The ``source``, ``history``, ``floedem_version`` and ``config`` global attributes."""
+    ds.source = f"floedem {floedem.__version__} discrete-element sea-ice model"
+    ds.floedem_version = floedem.__version__
+    ds.history = f"{datetime.now(UTC).isoformat(timespec='seconds')} created by floedem"
+    ds.config = config_toml if config_toml is not None else "not given"
+
+
+def coordinates_of(name: str, projection) -> str:
+    """The CF ``coordinates`` attribute of particle variable ``name``."""
+    coords = ["time", "lat", "lon"] if projection is not None else ["time", "y", "x"]
+    return " ".join(c for c in coords if c != name)
+
+
+def _define_particle_variables(
+    ds: netCDF4.Dataset, n: int, projection, wanted=None, dtype: str = "f8"
+) -> tuple[str, ...]:
+    """The particle dimension and the (time, particle) and (time,) variables; returns the
+    names of the (time, particle) variables defined."""
     ds.createDimension("particle", n)
-    t = ds.createVariable("time", "f8", ("time",))
-    t.units = "s"
-    t.long_name = "simulated time since the start of the run"
-    t.axis = "T"
     pid = ds.createVariable("particle", "i8", ("particle",))
     pid.long_name = "particle index"
     pid.cf_role = "trajectory_id"
@@ -216,26 +273,25 @@ def _define_particle_variables(ds: netCDF4.Dataset, n: int, projection) -> None:
     if projection is not None:
         variables.update(LONLAT_VARIABLES)
         write_grid_mapping(ds, projection)
+    if wanted is not None:
+        variables = {k: v for k, v in variables.items() if k in wanted}
     for name, (long_name, units, standard) in variables.items():
         var = ds.createVariable(
-            name,
-            "f8",
-            ("time", "particle"),
-            zlib=True,
-            complevel=1,
-            fill_value=np.nan,
+            name, dtype, ("time", "particle"), zlib=True, complevel=1, fill_value=np.nan,
             chunksizes=(1, n),
-        )
+        )  # fmt: skip
         var.long_name = long_name
         var.units = units
         if standard:
             var.standard_name = standard
-        if projection is not None and name in ("x", "y"):
+        var.coordinates = coordinates_of(name, projection)
+        if projection is not None and name not in LONLAT_VARIABLES:
             var.grid_mapping = GRID_MAPPING
     for name, (long_name, units) in RUN_VARIABLES.items():
         var = ds.createVariable(name, "i8" if name == "step" else "f8", ("time",))
         var.long_name = long_name
         var.units = units
+    return tuple(variables)
 
 
 def _write_geometry(ds: netCDF4.Dataset, model) -> None:
@@ -262,9 +318,8 @@ def _records_before(path: Path, time: float | None) -> list[dict[str, np.ndarray
     with netCDF4.Dataset(path) as ds:
         times = ds["time"][:]
         count = int(np.searchsorted(times, time * (1 + 1e-12) + 1e-9, side="right"))
-        return [
-            {name: np.asarray(ds[name][k, ...]) for name in RECORD_VARIABLES} for k in range(count)
-        ]
+        names = [name for name in RECORD_VARIABLES if name in ds.variables]
+        return [{name: np.asarray(ds[name][k, ...]) for name in names} for k in range(count)]
 
 
 def create_dataset(
