@@ -110,7 +110,7 @@ def elapsed_seconds(ds: Any, time: Any = None) -> np.ndarray:
 
 
 def date_of(ds: Any, seconds: float) -> str | None:
-    """"YYYY-MM-DD hh:mm" of model time ``seconds`` in a dated run; None for nominal ones."""
+    """ "YYYY-MM-DD hh:mm" of model time ``seconds`` in a dated run; None for nominal ones."""
     origin, nominal = dataset_origin(ds)
     if origin is None or nominal:
         return None

@@ -85,7 +85,8 @@ def _run_rows(ds: xr.Dataset, path: Path | str | None) -> Rows:
     if "time_origin" in attrs:
         nominal = attrs.get("time_origin_nominal") == "yes"
         origin = str(attrs["time_origin"]).replace("T", " ")
-        rows.append(("model time 0", f"{origin} (nominal: the run has no date)" if nominal else origin))
+        text = f"{origin} (nominal: the run has no date)" if nominal else origin
+        rows.append(("model time 0", text))
     if "command" in attrs:
         rows.append(("command", str(attrs["command"])))
     n = int(ds.sizes["particle"])
@@ -105,7 +106,7 @@ def _time_rows(ds: xr.Dataset) -> Rows:
     text = f"{times.size:,}, t = {times[0] / DAY:.4g} to {times[-1] / DAY:.4g} d"
     first, last = date_of(ds, float(times[0])), date_of(ds, float(times[-1]))
     if first is not None:
-        text = f"{times.size:,}, {first} to {last} (t = {times[0] / DAY:.4g} to {times[-1] / DAY:.4g} d)"
+        text = f"{times.size:,}, {first} to {last} ({text.split(', ', 1)[1]})"
     if times.size > 1:
         text += f" ({format_time(times[0])} to {format_time(times[-1])})"
     if times.size > 2:

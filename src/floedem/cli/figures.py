@@ -544,8 +544,12 @@ def _variable_rows(ds: xr.Dataset) -> list[tuple[str, str, str, str]]:
         var = ds[name]
         dims = "(" + ", ".join(str(d) for d in var.dims) + ")"
         rows.append(
-            (str(name), dims, str(var.attrs.get("units", var.encoding.get("units", "-"))),
-             str(var.attrs.get("long_name", "")))
+            (
+                str(name),
+                dims,
+                str(var.attrs.get("units", var.encoding.get("units", "-"))),
+                str(var.attrs.get("long_name", "")),
+            )
         )
     return rows
 

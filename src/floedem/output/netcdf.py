@@ -9,8 +9,9 @@ particle, ``particle:cf_role = "trajectory_id"``): dimensions ``time`` (unlimite
 projection, ``lon`` and ``lat`` (degrees) of every particle and record are written too, with a
 CF grid-mapping variable ``crs`` that every projected variable names. Global attributes carry
 ``history``, ``source``, ``config`` (the run's TOML), the floedem version, the resolved
-parameters (JSON), the time steps used and the number of steps taken. Open with ``xarray.open_dataset``; to read a file while a run is still
-writing it, set ``HDF5_USE_FILE_LOCKING=FALSE`` in the reader's environment.
+parameters (JSON), the time steps used and the number of steps taken. Open with
+``xarray.open_dataset``; to read a file while a run is still writing it, set
+``HDF5_USE_FILE_LOCKING=FALSE`` in the reader's environment.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from __future__ import annotations
 import json
 import math
 import os
-from datetime import UTC, datetime
 from collections.abc import Sequence
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
