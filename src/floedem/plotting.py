@@ -44,6 +44,7 @@ from matplotlib.ticker import MaxNLocator
 
 from floedem.analysis.gridding import RegularGrid, grid_snapshot
 from floedem.errors import FloedemWarning, InputError
+from floedem.output.schema import GRID_ALIASES
 from floedem.timeaxis import elapsed_seconds, time_label
 from floedem.units import DAY
 
@@ -75,8 +76,15 @@ class FieldStyle:
 FIELD_STYLES: dict[str, FieldStyle] = {
     "thickness": FieldStyle("thickness", "m", 1.0, "viridis"),
     "concentration": FieldStyle("concentration", "%", 100.0, "cividis", upper=1.0),
-    "area_fraction": FieldStyle("ice area fraction", "%", 100.0, "cividis"),
-    "ice_volume_per_area": FieldStyle("ice volume per unit area", "m", 1.0, "viridis"),
+    "siconc": FieldStyle("ice area fraction", "%", 100.0, "cividis"),
+    "sivol": FieldStyle("ice volume per unit area", "m", 1.0, "viridis"),
+    "sithick": FieldStyle("ice thickness where there is ice", "m", 1.0, "viridis"),
+    "siu": FieldStyle("velocity, eastward", "m/s", 1.0, "RdBu_r"),
+    "siv": FieldStyle("velocity, northward", "m/s", 1.0, "RdBu_r"),
+    "sidivvel": FieldStyle("divergence", "1/day", DAY, "RdBu_r"),
+    "sishevel": FieldStyle("maximum shear", "1/day", DAY, "magma"),
+    "sistressave": FieldStyle("average normal stress", "kN/m", 1e-3, "RdBu_r"),
+    "sistressmax": FieldStyle("maximum shear stress", "kN/m", 1e-3, "magma"),
     "diameter": FieldStyle("diameter", "km", KM, "magma"),
     "mass": FieldStyle("mass", "kg", 1.0, "magma"),
     "speed": FieldStyle("speed", "m/s", 1.0, "plasma"),
@@ -151,7 +159,7 @@ def field_style(field: str, attrs: dict[str, Any] | None = None) -> FieldStyle:
     fields are labelled with their ``long_name`` and ``units`` attributes.
     """
     attrs = attrs or {}
-    style = FIELD_STYLES.get(field)
+    style = FIELD_STYLES.get(GRID_ALIASES.get(field, field))
     if style is None:
         return FieldStyle(
             str(attrs.get("long_name", field)),
@@ -523,6 +531,8 @@ def _one_time(da: xr.DataArray, name: str) -> np.ndarray:
 
 
 def _grid_field(grid_dataset: xr.Dataset, field: str) -> xr.DataArray:
+    if field not in grid_dataset and field in GRID_ALIASES:  # the old names still plot
+        field = GRID_ALIASES[field]
     if field == "speed" and "speed" not in grid_dataset and "u" in grid_dataset:
         return np.hypot(grid_dataset["u"], grid_dataset["v"])
     if field in grid_dataset:
@@ -556,8 +566,9 @@ def plot_contours(
     Args:
         ax: the axes (km).
         grid_dataset: gridded fields on (y, x), or (time, y, x) with one time.
-        field: a variable of ``grid_dataset`` (concentration, area_fraction, thickness,
-            ice_volume_per_area, u, v) or "speed".
+        field: a variable of ``grid_dataset`` (siconc, sithick, sivol, concentration,
+            thickness, u, v, siu, siv, sidivvel, sishevel; area_fraction and
+            ice_volume_per_area name siconc and sivol) or "speed".
         levels: number of colour bands, or the band edges in SI units.
         cmap: colour map; default the field's.
         vmin, vmax: colour range in SI units (0.8 for 80%); default the data's.
@@ -722,7 +733,9 @@ def _draw_frame(
     mappable = None
     if fr.contours:
         if gridded is None:
-            gridded = grid_snapshot(snap, fr.grid, kernel_radius=fr.kernel_radius)
+            gridded = grid_snapshot(
+                snap, fr.grid, kernel_radius=fr.kernel_radius, projection=map_projection_of(snap)
+            )
         mappable = plot_contours(
             ax,
             gridded,
@@ -803,7 +816,9 @@ def _setup(
     if contours:
         spacing = grid_spacing if grid_spacing is not None else 0.5 * _max_diameter(ds)
         grid = RegularGrid.covering(*box, spacing)
-        gridded = grid_snapshot(ds.isel(time=list(frames)), grid, kernel_radius=reach)
+        gridded = grid_snapshot(
+            ds.isel(time=list(frames)), grid, kernel_radius=reach, projection=map_projection_of(ds)
+        )
         values = _grid_field(gridded, field).values
         empty = _empty_cells(gridded)
         if empty is not None:
@@ -869,7 +884,8 @@ def snapshot_figure(
             the nearest output time is drawn and named in the title ("t = 4.50 d").
         field: the colour field: a particle variable (thickness, concentration, diameter,
             mass, u, v) or "speed"; with ``contours``, a gridded field (concentration,
-            area_fraction, thickness, ice_volume_per_area, u, v, speed).
+            siconc, sithick, sivol, u, v, siu, siv, sidivvel, sishevel, speed; the old
+            area_fraction and ice_volume_per_area name siconc and sivol).
         velocity: add velocity arrows, one per ``every`` particles, with a key in m/s.
         every: arrow spacing in particles.
         contours: draw filled contours of the gridded field (see :mod:`floedem.analysis.gridding`)

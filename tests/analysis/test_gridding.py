@@ -345,22 +345,26 @@ def test_grid_snapshot_of_a_time_series() -> None:
     ds = output_dataset()
     g = RegularGrid.covering(-2e3, 14e3, -2e3, 12e3, 1000.0)
     out = grid_snapshot(ds, g)
-    for name in ("concentration", "area_fraction", "thickness", "ice_volume_per_area", "u", "v"):
+    names = ("concentration", "siconc", "thickness", "sithick", "sivol", "u", "v", "sidivvel")
+    for name in (*names, "sishevel"):
         assert out[name].dims == ("time", "y", "x"), name
         assert out[name].shape == (3, g.ny, g.nx)
         assert "units" in out[name].attrs and "long_name" in out[name].attrs
     np.testing.assert_array_equal(out.x.values, g.x)
     assert out.x.attrs["units"] == "m" and out.y.attrs["units"] == "m"
     np.testing.assert_array_equal(out.time.values, ds.time.values)
-    assert out.area_fraction.attrs["standard_name"] == "sea_ice_area_fraction"
-    assert out.thickness.attrs["standard_name"] == "sea_ice_thickness"
+    assert out.siconc.attrs["standard_name"] == "sea_ice_area_fraction"
+    assert out.sithick.attrs["standard_name"] == "sea_ice_thickness"
+    assert out.sithick.attrs["cell_methods"] == "area: mean where sea_ice"
+    assert "standard_name" not in out.concentration.attrs  # a floe coverage, not an area fraction
+    assert "siu" not in out  # no projection, no east/north
     assert out.u.attrs["standard_name"] == "sea_ice_x_velocity"
     assert out.v.attrs["standard_name"] == "sea_ice_y_velocity"
-    assert out.ice_volume_per_area.attrs["units"] == "m"
-    assert "standard_name" not in out.ice_volume_per_area.attrs
+    assert out.sivol.attrs["units"] == "m"
+    assert out.sivol.attrs["cell_methods"] == "area: mean"
     assert out.attrs["kernel_radius"] == D
     # the volume on the grid is the volume of the particles still in the model
-    vol = (out.ice_volume_per_area * g.cell_area).sum(("y", "x")).values
+    vol = (out.sivol * g.cell_area).sum(("y", "x")).values
     per_particle = 0.2 * 0.8 * math.pi / 4 * D**2
     np.testing.assert_allclose(vol, per_particle * np.array([100, 100, 99]), rtol=1e-12)
     covered = np.isfinite(out.u.values)
@@ -386,7 +390,10 @@ def test_grid_snapshot_of_a_particle_state_and_a_mapping() -> None:
     g = RegularGrid.covering(0.0, 5e3, 0.0, 5e3, 1000.0)
     out = grid_snapshot(state, g)
     per_particle = 0.2 * 0.8 * math.pi / 4 * D**2
-    total = float((out.ice_volume_per_area * g.cell_area).sum())
+    total = float((out.sivol * g.cell_area).sum())
+    ice = out.siconc.values > 0  # sithick is the volume over the ice area: h = 0.2 everywhere
+    np.testing.assert_allclose(out.sithick.values[ice], 0.2, rtol=1e-12)
+    assert np.isnan(out.sithick.values[~ice]).all()
     assert total == pytest.approx(24 * per_particle, rel=1e-12)
     # the cell centred on the missing particle has its neighbours exactly one kernel radius
     # away, where the kernel is zero: no ice in reach, no velocity

@@ -19,11 +19,12 @@ A particle belongs to the grid when its centre lies in the grid's extent (cell e
 on the low side only, so adjacent grids share no particle); particles whose centre is outside
 are left out whole. The fields are
 
-- ``ice_volume_per_area`` (m): ice volume per unit cell area, the grid-mean ice thickness
-  (what a grid model calls the ice "volume per area" or "effective thickness");
-- ``area_fraction`` (1): ice area per unit cell area, the true ice area fraction. A square
-  lattice of touching disks of concentration N covers only N pi/4 of the plane, because the
-  gaps between disks are open water.
+- ``sivol`` (m; SIMIP sivol, CICE hi): ice volume per unit cell area, the grid-mean ice
+  thickness (what a grid model calls the ice "volume per area" or "effective thickness");
+- ``siconc`` (1; SIMIP siconc, CICE aice): ice area per unit cell area, the true ice area
+  fraction. A square lattice of touching disks of concentration N covers only N pi/4 of the
+  plane, because the gaps between disks are open water;
+- ``sithick`` (m; SIMIP sithick): sivol / siconc, the thickness of the ice where there is ice.
 
 **Kernel fields** (:func:`concentration_and_thickness`, :func:`velocity_field`), the fields as
 Li et al. (2014) contour them. Particle values are interpolated to the cell centres with a
@@ -41,6 +42,13 @@ W(q) = (1 - q)^4 (1 + 4 q) for q < 1 (0 beyond) and w_i a per-particle weight:
   NaN where no particle is within reach.
 - ``u``, ``v`` (m s-1): mass-weighted means (w = m) of the particle velocities, the velocity of
   the ice's centre of mass near the cell; NaN where no particle is within reach.
+
+**Derived fields.** ``sidivvel`` and ``sishevel`` (s-1; :func:`velocity_divergence_shear`)
+are the divergence and the maximum shear of the gridded (u, v); ``siu``, ``siv``
+(:func:`east_north_velocity`) its east and north components when the model has a map
+projection. ``sistressave`` and ``sistressmax`` (N m-1; :func:`contact_stress_fields`) are the
+invariants of the Love-Weber contact stress of each cell, made by the gridded writer from the
+model's contact forces. ``docs/output.md`` maps every field to its SIMIP and CICE names.
 
 The default kernel radius is the largest particle diameter, which reaches at least one particle
 from every point inside a square or hexagonal lattice of touching disks.
@@ -494,6 +502,90 @@ def velocity_field(
     return _ratio(s[1], s[0], math.nan), _ratio(s[2], s[0], math.nan)
 
 
+def velocity_divergence_shear(
+    u: np.ndarray, v: np.ndarray, grid: RegularGrid
+) -> tuple[np.ndarray, np.ndarray]:
+    """Divergence and maximum shear (s-1) of a gridded velocity (m s-1), shape (ny, nx).
+
+    div = du/dx + dv/dy and shear = sqrt((du/dx - dv/dy)^2 + (du/dy + dv/dx)^2) (SIMIP
+    sidivvel, sishevel), with centred differences inside the grid and one-sided ones at its
+    edges (``numpy.gradient``); NaN where the cell's or a neighbour's velocity is NaN, and
+    everywhere when the grid has a single cell along x or y.
+    """
+    grid = _check_grid(grid)
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    if u.shape != grid.shape or v.shape != grid.shape:
+        raise InputError(f"u, v: shapes {u.shape}, {v.shape}; expected {grid.shape} (ny, nx)")
+    if grid.nx < 2 or grid.ny < 2:
+        nan = np.full(grid.shape, math.nan)
+        return nan, nan.copy()
+    du_dy, du_dx = np.gradient(u, grid.dy, grid.dx)
+    dv_dy, dv_dx = np.gradient(v, grid.dy, grid.dx)
+    divergence = du_dx + dv_dy
+    shear = np.hypot(du_dx - dv_dy, du_dy + dv_dx)
+    no_ice = ~(np.isfinite(u) & np.isfinite(v))
+    divergence[no_ice] = math.nan
+    shear[no_ice] = math.nan
+    return divergence, shear
+
+
+def east_north_velocity(
+    u: np.ndarray, v: np.ndarray, grid: RegularGrid, projection: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eastward and northward components (m s-1) of a gridded plane velocity (u, v), from the
+    local east and north axes of ``projection`` (a ``MapProjection``) at the cell centres."""
+    gx, gy = np.meshgrid(grid.x, grid.y)
+    lon, lat = projection.to_lonlat(gx, gy)
+    ex, ey, nx, ny = projection.east_north_axes(lon, lat)
+    det = ex * ny - nx * ey  # (u, v) = east * e + north * n, solved for east and north
+    return (u * ny - v * nx) / det, (v * ex - u * ey) / det
+
+
+def cell_stress(
+    position_i: np.ndarray, position_j: np.ndarray, force: np.ndarray, grid: RegularGrid
+) -> np.ndarray:
+    """Love-Weber stress (N m-1) of each cell, shape (ny, nx, 2, 2), tension positive.
+
+    s_ab = (1/A) sum_c f_a l_b over the contacts c whose midpoint (x_i + x_j)/2 lies in the
+    cell, with f the force on i from j (N), l = x_j - x_i the branch vector and A the cell
+    area; symmetrised. Contacts with a midpoint outside the grid are left out.
+    """
+    grid = _check_grid(grid)
+    pi = np.asarray(position_i, dtype=np.float64).reshape(-1, 2)
+    pj = np.asarray(position_j, dtype=np.float64).reshape(-1, 2)
+    f = np.asarray(force, dtype=np.float64).reshape(-1, 2)
+    mid = 0.5 * (pi + pj)
+    x_lo, _, y_lo, _ = grid.extent
+    fi = np.floor((mid[:, 0] - x_lo) / grid.dx)
+    fj = np.floor((mid[:, 1] - y_lo) / grid.dy)
+    ok = (fi >= 0) & (fi < grid.nx) & (fj >= 0) & (fj < grid.ny) & np.isfinite(f).all(axis=1)
+    moment = np.einsum("ka,kb->kab", f[ok], (pj - pi)[ok]) / grid.cell_area
+    out = np.zeros((*grid.shape, 2, 2))
+    np.add.at(out, (fj[ok].astype(int), fi[ok].astype(int)), moment)
+    return 0.5 * (out + np.swapaxes(out, -1, -2))
+
+
+def stress_invariants(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Average normal stress (s11 + s22)/2 and maximum shear stress
+    sqrt(((s11 - s22)/2)^2 + s12^2) of stress tensors (..., 2, 2) (SIMIP sistressave,
+    sistressmax; N m-1)."""
+    s11, s22, s12 = stress[..., 0, 0], stress[..., 1, 1], stress[..., 0, 1]
+    return 0.5 * (s11 + s22), np.hypot(0.5 * (s11 - s22), s12)
+
+
+def contact_stress_fields(model: Any, grid: RegularGrid) -> dict[str, np.ndarray]:
+    """sistressave and sistressmax (N m-1) of a model's particle contacts on ``grid``; the
+    contact forces are those of the time step (:func:`floedem.analysis.diagnostics.pair_forces`);
+    wall contacts are not included."""
+    from floedem.analysis.diagnostics import pair_forces
+
+    i, j, f = pair_forces(model)
+    position = model.state.position
+    average, shear = stress_invariants(cell_stress(position[i], position[j], f, grid))
+    return {"sistressave": average, "sistressmax": shear}
+
+
 # ---------------------------------------------------------------------------------------------
 # datasets
 
@@ -552,23 +644,30 @@ def _as_snapshot(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], An
     )
 
 
-def _grid_one(arrays: dict[str, np.ndarray], grid: RegularGrid, reach: float, rho: float):
+def _grid_one(
+    arrays: dict[str, np.ndarray], grid: RegularGrid, reach: float, rho: float, projection
+):
     x, y, d = arrays["x"], arrays["y"], arrays["diameter"]
     n, h = arrays["concentration"], arrays["thickness"]
     conc, thick = concentration_and_thickness(x, y, d, n, h, grid, kernel_radius=reach)
+    area = ice_area_fraction(x, y, d, n, grid)
+    volume = ice_volume_per_area(x, y, d, n, h, grid)
     fields = {
+        "siconc": area,
+        "sithick": _ratio(volume, area, math.nan),
+        "sivol": volume,
         "concentration": conc,
-        "area_fraction": ice_area_fraction(x, y, d, n, grid),
         "thickness": thick,
-        "ice_volume_per_area": ice_volume_per_area(x, y, d, n, h, grid),
     }
     if "u" in arrays and "v" in arrays:
         mass = arrays.get("mass")
         if mass is None:
             mass = rho * h * n * (math.pi / 4.0) * d**2
-        fields["u"], fields["v"] = velocity_field(
-            x, y, arrays["u"], arrays["v"], mass, grid, kernel_radius=reach
-        )
+        u, v = velocity_field(x, y, arrays["u"], arrays["v"], mass, grid, kernel_radius=reach)
+        fields["u"], fields["v"] = u, v
+        if projection is not None:
+            fields["siu"], fields["siv"] = east_north_velocity(u, v, grid, projection)
+        fields["sidivvel"], fields["sishevel"] = velocity_divergence_shear(u, v, grid)
     return fields
 
 
@@ -576,6 +675,7 @@ def grid_snapshot(
     ds_or_snapshot: xr.Dataset | Mapping[str, Any] | Any,
     grid: RegularGrid,
     kernel_radius: float | None = None,
+    projection: Any = None,
 ) -> xr.Dataset:
     """Particle output on a regular grid, as an xarray Dataset with CF attributes.
 
@@ -586,12 +686,14 @@ def grid_snapshot(
         grid: the grid.
         kernel_radius: radius (m) of the interpolation kernel; default the largest particle
             diameter in the input (over all times, so every time uses the same kernel).
+        projection: the model's ``MapProjection``; with it, the eastward and northward
+            velocities siu, siv are made too.
 
     Returns:
-        A Dataset with concentration, area_fraction, thickness, ice_volume_per_area and, when
-        the input has velocities, u and v, on dims (y, x), or (time, y, x) when the input has
-        a time dimension; coordinates x and y (m, cell centres). See the module docstring for
-        what each field means.
+        A Dataset with siconc, sithick, sivol, concentration, thickness and, when the input
+        has velocities, u, v, sidivvel, sishevel (and siu, siv with a projection), on dims
+        (y, x), or (time, y, x) when the input has a time dimension; coordinates x and y
+        (m, cell centres). See the module docstring for what each field means.
     """
     import xarray as xr
 
@@ -602,7 +704,7 @@ def grid_snapshot(
     has_time = arrays["x"].ndim == 2
     if has_time:
         frames = [
-            _grid_one({k: v[t] for k, v in arrays.items()}, grid, reach, rho)
+            _grid_one({k: v[t] for k, v in arrays.items()}, grid, reach, rho, projection)
             for t in range(arrays["x"].shape[0])
         ]
         names = list(frames[0]) if frames else list(GRID_VARIABLES)
@@ -620,7 +722,7 @@ def grid_snapshot(
                 raise InputError(
                     f"{name}: shape {a.shape}; expected (time, particle) or (particle,)"
                 )
-        fields = _grid_one(arrays, grid, reach, rho)
+        fields = _grid_one(arrays, grid, reach, rho, projection)
         data = {name: (("y", "x"), value, GRID_VARIABLES[name]) for name, value in fields.items()}
     coords: dict[str, Any] = {
         "x": ("x", grid.x, {"units": "m", "long_name": "cell centre, x coordinate",

@@ -253,8 +253,9 @@ def _map_options(dpi: int):
                 default="thickness",
                 show_default=True,
                 help="Colour field: thickness, concentration, diameter, mass, u, v or speed; "
-                "with --contours: concentration, area_fraction, thickness, "
-                "ice_volume_per_area, u, v or speed.",
+                "with --contours: siconc, sithick, sivol, concentration, thickness, u, v, "
+                "siu, siv (with a map), sidivvel, sishevel or speed (area_fraction and "
+                "ice_volume_per_area: old names of siconc and sivol).",
             ),
             click.option(
                 "--velocity/--no-velocity",

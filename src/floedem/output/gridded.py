@@ -1,7 +1,9 @@
-"""Gridded output: concentration, thickness, ice volume per area and velocity on a regular grid.
+"""Gridded output: SIMIP-named ice fields (siconc, sithick, sivol, siu, siv, sidivvel, sishevel,
+sistressave, sistressmax) and the paper's kernel fields on a regular grid.
 
-Written as the run goes, one time record per snapshot, in a CF-style NetCDF file with
-dimensions (time, y, x); see :mod:`floedem.analysis.gridding` for what each field means. Units: SI.
+Written as the run goes, one time record per snapshot, in a CF-1.10 NetCDF file with
+dimensions (time, y, x); see :mod:`floedem.analysis.gridding` for what each field means and
+``docs/output.md`` for their SIMIP and CICE names. Units: SI.
 When the model has a map projection, the file also holds the 2-D ``lon``/``lat`` (degrees) of
 the cell centres and the CF grid-mapping variable ``crs``, which every field names.
 """
@@ -16,7 +18,7 @@ from typing import TYPE_CHECKING
 import netCDF4
 import numpy as np
 
-from floedem.analysis.gridding import RegularGrid, grid_snapshot
+from floedem.analysis.gridding import RegularGrid, contact_stress_fields, grid_snapshot
 from floedem.output.netcdf import (
     DTYPES,
     GRID_MAPPING,
@@ -27,7 +29,7 @@ from floedem.output.netcdf import (
     write_grid_mapping,
     write_provenance,
 )
-from floedem.output.schema import GRID_VARIABLES
+from floedem.output.schema import GRID_VARIABLES, STRESS_FIELDS
 from floedem.timeaxis import run_origin, write_time_variable
 
 if TYPE_CHECKING:
@@ -137,7 +139,12 @@ class GriddedWriter:
 
     def _fields(self, simulation: Simulation):
         # particles that have left are NaN in output_fields, and the gridding skips them
-        gridded = grid_snapshot(simulation.model.state, self.grid, self.kernel_radius)
+        model = simulation.model
+        gridded = grid_snapshot(model.state, self.grid, self.kernel_radius, model.projection)
+        wanted = STRESS_FIELDS if self.variables is None else set(self.variables)
+        if any(name in wanted for name in STRESS_FIELDS):
+            for name, values in contact_stress_fields(model, self.grid).items():
+                gridded[name] = (("y", "x"), values, GRID_VARIABLES[name])
         return simulation.clock.time, gridded
 
     def _append(self, record) -> None:

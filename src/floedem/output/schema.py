@@ -14,7 +14,11 @@ PARTICLE_VARIABLES: dict[str, tuple[str, str, str | None]] = {
     "u": ("ice velocity, x component", "m s-1", "sea_ice_x_velocity"),
     "v": ("ice velocity, y component", "m s-1", "sea_ice_y_velocity"),
     "diameter": ("particle diameter", "m", None),
-    "concentration": ("ice concentration of the particle", "1", "sea_ice_area_fraction"),
+    "concentration": (
+        "floe coverage of the particle: fraction N of its disk covered by floes",
+        "1",
+        None,
+    ),
     "thickness": ("mean floe thickness of the particle", "m", "sea_ice_thickness"),
     "mass": ("particle mass", "kg", None),
 }
@@ -40,54 +44,119 @@ RUN_VARIABLES: dict[str, tuple[str, str]] = {
 PARTICLE_NAMES = tuple(PARTICLE_VARIABLES)
 """The (time, particle) variables every floedem particle file has."""
 
+_KERNEL = "Wendland C2 kernel W over particles within the kernel radius"
+
 GRID_VARIABLES: dict[str, dict[str, str]] = {
-    "concentration": {
-        "long_name": "ice concentration (kernel mean of the particle concentrations)",
-        "units": "1",
-        "comment": (
-            "sum W N A / sum W A over particles within the kernel radius, A = pi D^2/4, "
-            "Wendland C2 kernel W; the particle concentration as Li et al. (2014) contour it; "
-            "0 where no particle is within reach"
-        ),
-    },
-    "area_fraction": {
-        "long_name": "sea ice area fraction",
+    "siconc": {
+        "long_name": "sea-ice area fraction",
         "standard_name": "sea_ice_area_fraction",
         "units": "1",
+        "cell_methods": "area: mean",
         "comment": (
-            "ice area N pi D^2/4 of the particles spread over the cells by area of overlap, "
-            "divided by the cell area"
+            "SIMIP siconc, CICE aice (as a fraction, not %): ice area N pi D^2/4 of the "
+            "particles spread over the cells by area of overlap, divided by the cell area"
+        ),
+    },
+    "sithick": {
+        "long_name": "sea-ice thickness (mean over the ice-covered part of the cell)",
+        "standard_name": "sea_ice_thickness",
+        "units": "m",
+        "cell_methods": "area: mean where sea_ice",
+        "comment": "SIMIP sithick: sivol / siconc; NaN where there is no ice",
+    },
+    "sivol": {
+        "long_name": "sea-ice volume per area",
+        "standard_name": "sea_ice_thickness",
+        "units": "m",
+        "cell_methods": "area: mean",
+        "comment": (
+            "SIMIP sivol, CICE hi: ice volume h N pi D^2/4 of the particles spread over the "
+            "cells by area of overlap, divided by the cell area; conserves the ice volume"
+        ),
+    },
+    "concentration": {
+        "long_name": "kernel mean of the particle floe coverage N (the paper's concentration)",
+        "units": "1",
+        "comment": (
+            f"sum W N A / sum W A, A = pi D^2/4, {_KERNEL}; the particle concentration as "
+            "Li et al. (2014) contour it, not an area fraction; 0 where no particle is in reach"
         ),
     },
     "thickness": {
-        "long_name": "sea ice thickness (mean over the ice-covered area)",
-        "standard_name": "sea_ice_thickness",
+        "long_name": "kernel mean thickness of the ice (weighted by ice area)",
         "units": "m",
-        "comment": (
-            "sum W h N A / sum W N A over particles within the kernel radius, Wendland C2 "
-            "kernel W; NaN where no particle is within reach"
-        ),
-    },
-    "ice_volume_per_area": {
-        "long_name": "sea ice volume per unit area",
-        "units": "m",
-        "comment": (
-            "ice volume h N pi D^2/4 of the particles spread over the cells by area of overlap, "
-            "divided by the cell area; conserves the ice volume"
-        ),
+        "comment": f"sum W h N A / sum W N A, {_KERNEL}; NaN where no particle is in reach",
     },
     "u": {
-        "long_name": "ice velocity, x component (mass-weighted kernel mean)",
+        "long_name": "sea-ice velocity, x component of the model plane (mass-weighted kernel mean)",
         "standard_name": "sea_ice_x_velocity",
         "units": "m s-1",
     },
     "v": {
-        "long_name": "ice velocity, y component (mass-weighted kernel mean)",
+        "long_name": "sea-ice velocity, y component of the model plane (mass-weighted kernel mean)",
         "standard_name": "sea_ice_y_velocity",
         "units": "m s-1",
     },
+    "siu": {
+        "long_name": "sea-ice velocity, eastward component",
+        "standard_name": "eastward_sea_ice_velocity",
+        "units": "m s-1",
+        "comment": "SIMIP siu (here east, not the model grid's x), CICE uvelE: u, v rotated",
+    },
+    "siv": {
+        "long_name": "sea-ice velocity, northward component",
+        "standard_name": "northward_sea_ice_velocity",
+        "units": "m s-1",
+        "comment": "SIMIP siv (here north, not the model grid's y), CICE vvelN: u, v rotated",
+    },
+    "sidivvel": {
+        "long_name": "divergence of the sea-ice velocity field",
+        "standard_name": "divergence_of_sea_ice_velocity",
+        "units": "s-1",
+        "comment": "SIMIP sidivvel, CICE divu: du/dx + dv/dy of the gridded u, v (centred)",
+    },
+    "sishevel": {
+        "long_name": "maximum shear of the sea-ice velocity field",
+        "standard_name": "maximum_shear_of_sea_ice_velocity",
+        "units": "s-1",
+        "comment": (
+            "SIMIP sishevel, CICE shear: sqrt((du/dx - dv/dy)^2 + (du/dy + dv/dx)^2) of the "
+            "gridded u, v (centred differences)"
+        ),
+    },
+    "sistressave": {
+        "long_name": "average normal stress in sea ice",
+        "standard_name": "average_normal_stress_in_sea_ice",
+        "units": "N m-1",
+        "comment": (
+            "SIMIP sistressave, CICE sig1+sig2 over 2 (unnormalised): (s11 + s22)/2 of the "
+            "Love-Weber contact stress s = (1/A) sum f (x) l of the contacts whose midpoint is "
+            "in the cell, A the cell area; negative in compression"
+        ),
+    },
+    "sistressmax": {
+        "long_name": "maximum shear stress in sea ice",
+        "standard_name": "maximum_shear_stress_in_sea_ice",
+        "units": "N m-1",
+        "comment": (
+            "SIMIP sistressmax, CICE (sig1-sig2)/2 (unnormalised): "
+            "sqrt(((s11 - s22)/2)^2 + s12^2) of the same cell stress"
+        ),
+    },
 }
-"""Gridded fields (``floedem.analysis.gridding``, ``GriddedWriter``): CF attributes."""
+"""Gridded fields (``floedem.analysis.gridding``, ``GriddedWriter``): SIMIP/CICE names and CF
+attributes. siu, siv only with a map projection; sistressave, sistressmax only in the gridded
+output of a run (they need the contact forces, which an output file does not hold)."""
 
-GRID_FIELDS = (*sorted(GRID_VARIABLES), "speed")
-"""Fields a gridded figure can draw: the gridded variables and the speed from (u, v)."""
+GRID_ALIASES = {"area_fraction": "siconc", "ice_volume_per_area": "sivol"}
+"""Names gridded fields had before the SIMIP names (floedem 0.x), still accepted by plots."""
+
+STRESS_FIELDS = ("sistressave", "sistressmax")
+"""Gridded fields that need the model's contact forces."""
+
+GRID_FIELDS = (
+    *sorted(n for n in GRID_VARIABLES if n not in STRESS_FIELDS),
+    *GRID_ALIASES,
+    "speed",
+)
+"""Fields a gridded figure can draw: the gridded variables, their old names and the speed."""
