@@ -46,7 +46,7 @@ def test_divergence_and_shear_of_linear_fields(velocity, divergence, shear) -> N
 
 
 def test_divergence_of_a_quadratic_field_inside_and_nan() -> None:
-    x, y = _xy()
+    x, _ = _xy()
     u = 1e-9 * x**2  # du/dx = 2e-9 x, exact for centred differences of a parabola
     v = np.zeros_like(u)
     v[2, 3] = np.nan

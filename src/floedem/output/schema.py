@@ -117,7 +117,7 @@ GRID_VARIABLES: dict[str, dict[str, str]] = {
     },
     "sishevel": {
         "long_name": "maximum shear of the sea-ice velocity field",
-        "standard_name": "maximum_shear_of_sea_ice_velocity",
+        "standard_name": "maximum_over_coordinate_rotation_of_sea_ice_horizontal_shear_strain_rate",
         "units": "s-1",
         "comment": (
             "SIMIP sishevel, CICE shear: sqrt((du/dx - dv/dy)^2 + (du/dy + dv/dx)^2) of the "
@@ -126,7 +126,7 @@ GRID_VARIABLES: dict[str, dict[str, str]] = {
     },
     "sistressave": {
         "long_name": "average normal stress in sea ice",
-        "standard_name": "average_normal_stress_in_sea_ice",
+        "standard_name": "sea_ice_average_normal_horizontal_stress",
         "units": "N m-1",
         "comment": (
             "SIMIP sistressave, CICE sig1+sig2 over 2 (unnormalised): (s11 + s22)/2 of the "
@@ -136,7 +136,7 @@ GRID_VARIABLES: dict[str, dict[str, str]] = {
     },
     "sistressmax": {
         "long_name": "maximum shear stress in sea ice",
-        "standard_name": "maximum_shear_stress_in_sea_ice",
+        "standard_name": "maximum_over_coordinate_rotation_of_sea_ice_horizontal_shear_stress",
         "units": "N m-1",
         "comment": (
             "SIMIP sistressmax, CICE (sig1-sig2)/2 (unnormalised): "
