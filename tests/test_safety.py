@@ -23,6 +23,7 @@ from floedem.safety import (
 )
 from floedem.setup.initial_ice import lattice_positions
 from floedem.simulation import Simulation, TimeInterval
+from floedem.timeaxis import elapsed_seconds
 
 from .conftest import parameters
 
@@ -150,7 +151,7 @@ def test_stopped_run_keeps_its_snapshots_and_says_why(tmp_path) -> None:
     with pytest.raises(SimulationError):
         sim.run()
     with xr.open_dataset(tmp_path / "out.nc") as ds:
-        assert list(ds.time.values) == [0.0, 100.0, 200.0, 300.0]  # not the broken state
+        assert list(elapsed_seconds(ds)) == [0.0, 100.0, 200.0, 300.0]  # not the broken state
         assert np.isfinite(ds.x.values).all() and float(np.abs(ds.u).max()) == 0.0
         status = ds.attrs["run_status"]
     assert status.startswith("stopped early: SimulationError: run stopped at t = 400 s")

@@ -21,6 +21,7 @@ from floedem import (
 from floedem.output.netcdf import NetCDFWriter
 from floedem.setup.initial_ice import lattice_positions
 from floedem.simulation import IterationInterval, Simulation, TimeInterval
+from floedem.timeaxis import elapsed_seconds
 
 
 def drifting_model(**kwargs) -> Model:
@@ -39,7 +40,7 @@ def test_output_lands_on_scheduled_times(tmp_path) -> None:
     assert sim.clock.time == 1000.0
     with xr.open_dataset(tmp_path / "out.nc") as ds:
         # 0, 300, 600, 900 on schedule, plus the final state at 1000
-        assert list(ds.time.values) == [0.0, 300.0, 600.0, 900.0, 1000.0]
+        assert list(elapsed_seconds(ds)) == [0.0, 300.0, 600.0, 900.0, 1000.0]
         assert ds.attrs["number_of_steps"] == stats.steps == sim.clock.iteration
         assert int(ds.step[-1]) == stats.steps
     assert calls[0] == 0 and all(c % 50 == 0 for c in calls)
@@ -56,7 +57,7 @@ def test_netcdf_contents_and_attributes(tmp_path) -> None:
         for name in ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass"):
             assert ds[name].dims == ("time", "particle")
             assert "units" in ds[name].attrs
-        assert ds.concentration.attrs["standard_name"] == "sea_ice_area_fraction"
+        assert "standard_name" not in ds.concentration.attrs  # floe coverage, not area fraction
         assert ds.thickness.attrs["standard_name"] == "sea_ice_thickness"
         assert ds.attrs["floedem_version"] == floedem.__version__
         assert ds.attrs["scenario"] == "test"
@@ -139,7 +140,7 @@ def test_file_records_why_a_run_stopped(tmp_path) -> None:
         sim.run()
     with xr.open_dataset(tmp_path / "a.nc") as ds:
         assert ds.attrs["run_status"] == "stopped early: RuntimeError: disk on fire"
-        assert float(ds.time[-1]) == 300.0
+        assert float(elapsed_seconds(ds)[-1]) == 300.0
     ok = Simulation(drifting_model(), stop_time=200.0)
     ok.add_writer(NetCDFWriter(tmp_path / "b.nc"), TimeInterval(100.0))
     ok.run()
@@ -175,7 +176,8 @@ def test_a_writer_that_fails_to_close_does_not_keep_the_others_open(tmp_path) ->
     with pytest.raises(OSError, match="No space left"):
         sim.run()
     with xr.open_dataset(tmp_path / "a.nc") as ds:
-        assert float(ds.time[-1]) == 300.0 and ds.attrs["run_status"].startswith("stopped early")
+        assert float(elapsed_seconds(ds)[-1]) == 300.0
+        assert ds.attrs["run_status"].startswith("stopped early")
     assert not lock_file(tmp_path / "a.nc").exists()
 
 
@@ -198,7 +200,7 @@ def test_wall_time_limit_stops_cleanly_with_a_checkpoint(tmp_path) -> None:
     assert int(data["clock_iteration"]) == sim.clock.iteration
     with xr.open_dataset(tmp_path / "out.nc") as ds:
         assert ds.attrs["run_status"].startswith("stopped at the wall-time limit")
-        assert float(ds.time[-1]) == pytest.approx(sim.clock.time)
+        assert float(elapsed_seconds(ds)[-1]) == pytest.approx(sim.clock.time)
 
 
 def test_a_stop_condition_of_ones_own() -> None:

@@ -17,6 +17,7 @@ import pytest
 import xarray as xr
 
 from floedem.output.checkpoint import read_checkpoint
+from floedem.timeaxis import elapsed_seconds
 
 from .test_workflow import invoke, tiny
 
@@ -130,7 +131,7 @@ def test_resume_with_the_output_gone_needs_a_new_file(tmp_path) -> None:
     r = invoke("resume", checkpoint, "--days", "0.05", "--quiet", "--out", str(new))
     assert r.exit_code == 0, r.output
     with xr.open_dataset(new) as ds:  # the records from the checkpoint (1 h) on
-        times = ds.time.values.astype(float)
+        times = elapsed_seconds(ds)
     assert times.min() > 3600.0 - 1e-6 and times.max() == pytest.approx(0.05 * DAY)
 
 
@@ -174,7 +175,7 @@ def test_sigterm_and_sighup_stop_like_ctrl_c(tmp_path, name: str, status: int) -
     assert "Traceback" not in text and f"by {name}" in text and "floedem resume" in text
     with xr.open_dataset(tmp_path / "term.nc") as ds:
         assert ds.attrs["run_status"].startswith(f"interrupted by {name}")
-        stopped = float(ds.time[-1])
+        stopped = float(elapsed_seconds(ds)[-1])
     data = read_checkpoint(checkpoint)  # written at the stop, where the file ends
     assert checkpoint.stat().st_mtime_ns > first
     assert float(data["clock"][0]) == pytest.approx(stopped)

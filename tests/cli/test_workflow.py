@@ -16,6 +16,7 @@ from click.testing import CliRunner
 
 from floedem.cli import main
 from floedem.config import ConfigError, default_config, load_config
+from floedem.timeaxis import elapsed_seconds
 
 TINY = """
 [run]
@@ -239,7 +240,7 @@ def test_ctrl_c_keeps_output_and_resumes_exactly(tmp_path) -> None:
     with xr.open_dataset(out) as ds:
         assert ds.sizes["time"] >= 3
         assert ds.attrs["run_status"].startswith("interrupted")
-        stopped = float(ds.time[-1])
+        stopped = float(elapsed_seconds(ds)[-1])
     assert stopped < 6.0 * 86400
     # resume, but only to 0.05 d past the interruption, to keep the test short
     end = (stopped + 0.05 * 86400) / 86400
@@ -250,7 +251,7 @@ def test_ctrl_c_keeps_output_and_resumes_exactly(tmp_path) -> None:
     # the whole resumed file equals the uninterrupted run's: same records, same bits (the
     # off-schedule snapshot written at the interruption is dropped on resuming)
     with xr.open_dataset(tmp_path / "ref.nc") as a, xr.open_dataset(out) as b:
-        assert float(a.time[-1]) == float(b.time[-1]) == end * 86400
+        assert float(elapsed_seconds(a)[-1]) == float(elapsed_seconds(b)[-1]) == end * 86400
         assert np.array_equal(a.time.values, b.time.values)
         for name in FIELDS:
             assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name

@@ -17,6 +17,7 @@ from floedem.config import ConfigError, load_config
 from floedem.scenarios.bohai import BohaiDomain, example_file
 from floedem.setup.geography import Coastline
 from floedem.setup.projection import MapProjection
+from floedem.timeaxis import elapsed_seconds
 
 SHORT_DAYS = 0.02
 
@@ -41,7 +42,7 @@ def test_example_runs_and_carries_map_coordinates(short_run):
     ok = np.isfinite(ds.x.values[-1])
     np.testing.assert_allclose(ds.lon.values[-1][ok], lon[ok], atol=1e-9)
     np.testing.assert_allclose(ds.lat.values[-1][ok], lat[ok], atol=1e-9)
-    assert float(ds.time[-1]) == pytest.approx(SHORT_DAYS * 86400.0)
+    assert float(elapsed_seconds(ds)[-1]) == pytest.approx(SHORT_DAYS * 86400.0)
     assert ds.sizes["particle"] > 500
 
 
