@@ -186,6 +186,8 @@ def _build(
             keep=on_schedule,
             overwrite=out.overwrite,
             run_id=run_id,
+            metadata=meta,
+            config_toml=toml,
         )
         sim.add_writer(grid_writer, every)
     if out.checkpoint_interval_hours is not None:
@@ -259,7 +261,8 @@ class RunSize:
 
 
 def run_size(sim: Simulation, config: Config) -> RunSize:
-    """Estimate the steps, snapshots and output size of what is left of the run."""
+    """Estimate the steps, snapshots and output size of what is left of the run (every
+    gridded variable counted, as an upper bound)."""
     remaining = max(0.0, sim.stop_time - sim.clock.time)
     dt = sim.current_time_step()
     snapshots = remaining / (config.output.interval_hours * HOUR) + 1.0
