@@ -106,7 +106,7 @@ def elapsed_seconds(ds: Any, time: Any = None) -> np.ndarray:
     origin, _ = dataset_origin(ds)
     if origin is None:
         origin = values.ravel()[0]
-    return (values - origin) / np.timedelta64(1, "ns") * 1e-9
+    return (values - origin) / np.timedelta64(1, "s")  # exact for whole nanoseconds
 
 
 def date_of(ds: Any, seconds: float) -> str | None:

@@ -22,6 +22,7 @@ from floedem.analysis.gridding import RegularGrid, contact_stress_fields, grid_s
 from floedem.output.netcdf import (
     DTYPES,
     GRID_MAPPING,
+    RecordCount,
     check_dtype,
     check_variables,
     commit_dataset,
@@ -48,7 +49,7 @@ def grid_for(simulation: Simulation, spacing: float) -> RegularGrid:
     return RegularGrid.covering(x0, x1, y0, y1, spacing)
 
 
-class GriddedWriter:
+class GriddedWriter(RecordCount):
     """Append gridded fields to ``path`` at every scheduled time; flushed after each record.
 
     An existing file is refused unless ``overwrite`` or resuming (``resume_time``: the records
@@ -129,13 +130,6 @@ class GriddedWriter:
         for record in kept:
             self._append(record)
         commit_dataset(ds, temporary, self.path)
-
-    @property
-    def records(self) -> int | None:
-        """Records in the file (None before it is opened); still known once it is closed."""
-        if self._ds is not None:
-            self._records = len(self._ds.dimensions["time"])
-        return self._records
 
     def _fields(self, simulation: Simulation):
         # particles that have left are NaN in output_fields, and the gridding skips them

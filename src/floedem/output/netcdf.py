@@ -63,7 +63,21 @@ def particle_lonlat(projection: MapProjection, x: np.ndarray, y: np.ndarray):
     return lon, lat
 
 
-class NetCDFWriter:
+class RecordCount:
+    """A writer's count of the records in its file, for checkpoints (``records``)."""
+
+    _ds: netCDF4.Dataset | None = None
+    _records: int | None = None
+
+    @property
+    def records(self) -> int | None:
+        """Records in the file (None before it is opened); still known once it is closed."""
+        if self._ds is not None:
+            self._records = len(self._ds.dimensions["time"])
+        return self._records
+
+
+class NetCDFWriter(RecordCount):
     """Append particle snapshots to ``path``; every snapshot is flushed to disk when written.
 
     On closing, the final state is written too, unless the state check stopped the run
@@ -143,13 +157,6 @@ class NetCDFWriter:
             self._last_time = float(record["time"])
         self._update_run_attributes(simulation)
         commit_dataset(ds, temporary, self.path)
-
-    @property
-    def records(self) -> int | None:
-        """Records in the file (None before it is opened); still known once it is closed."""
-        if self._ds is not None:
-            self._records = len(self._ds.dimensions["time"])
-        return self._records
 
     def _write_record(self, k: int, record: dict[str, np.ndarray]) -> None:
         """Record ``k`` of a resumed file; lon/lat from x/y where the old file lacks them."""
