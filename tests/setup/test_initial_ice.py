@@ -59,7 +59,7 @@ def field_file(tmp_path, descending_lat: bool = True):
         {
             "ice_fraction_odd_name": (("time", "latitude", "longitude"), conc[None], {
                 "standard_name": "sea_ice_area_fraction", "units": "%"}),
-            "hi": (("time", "latitude", "longitude"), thick[None], {"units": "m"}),
+            "sithick": (("time", "latitude", "longitude"), thick[None], {"units": "m"}),
         },
         coords={"time": [0.0], "latitude": lat, "longitude": lon},
     )  # fmt: skip

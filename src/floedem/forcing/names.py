@@ -43,7 +43,12 @@ VARIABLE_NAMES: dict[str, dict[str, tuple[tuple[str, ...], tuple[str, ...]]]] = 
             ("sea_ice_area_fraction",),
         ),
         "thickness": (
-            ("sithick", "hi", "sea_ice_thickness", "sit", "hice", "thickness"),
+            # thickness where there is ice; volume per cell area; either (the user says)
+            (
+                *("sithick", "sithic", "iicethic"),
+                *("hi", "sivol", "sivolu", "heff"),
+                *("sea_ice_thickness", "sit", "hice", "thickness"),
+            ),
             ("sea_ice_thickness",),
         ),
     },
@@ -58,6 +63,22 @@ VARIABLE_NAMES: dict[str, dict[str, tuple[tuple[str, ...], tuple[str, ...]]]] = 
         ),
     },
 }
+
+THICKNESS_KINDS = ("thickness", "volume_per_area")
+"""What an ice-thickness variable holds: the floes' own thickness (ice volume per ice area, as
+SIMIP ``sithick``) or ice volume per cell area (the grid-cell mean, CICE ``hi``, SIMIP
+``sivol``, PIOMAS ``heff``), which is the thickness times the concentration."""
+
+THICKNESS_KIND_OF_NAME = {
+    "sithick": "thickness",
+    "sithic": "thickness",
+    "iicethic": "thickness",
+    "hi": "volume_per_area",
+    "sivol": "volume_per_area",
+    "sivolu": "volume_per_area",
+    "heff": "volume_per_area",
+}
+"""Variable names whose kind is known (case-insensitive); other names are ambiguous."""
 
 COORDINATE_NAMES = {
     "time": ("time", "valid_time", "time_counter", "t"),
@@ -97,4 +118,34 @@ def find_variable(
     raise InputError(
         f"{source}: no {what} variable (looked for names {', '.join(names)} or standard_name "
         f"{', '.join(standard_names)}); its variables are: {available}{hint}"
+    )
+
+
+def thickness_kind(name: str, attrs: dict, declared: str | None, where: str) -> str:
+    """What the thickness variable ``name`` holds, one of :data:`THICKNESS_KINDS`.
+
+    ``declared`` (the user's word) wins; else the name (:data:`THICKNESS_KIND_OF_NAME`), else
+    the CF ``cell_methods`` ("area: mean where sea_ice" is a thickness, "area: mean where sea"
+    a volume per cell area). Anything else is ambiguous: an InputError asking the user to say.
+    """
+    if declared is not None:
+        if declared not in THICKNESS_KINDS:
+            raise InputError(
+                f"{where}: thickness kind {declared!r}; allowed {', '.join(THICKNESS_KINDS)}"
+            )
+        return declared
+    known = THICKNESS_KIND_OF_NAME.get(str(name).lower())
+    if known is not None:
+        return known
+    methods = " ".join(str(attrs.get("cell_methods", "")).lower().split())
+    if "where sea_ice" in methods:
+        return "thickness"
+    if "where sea" in methods:
+        return "volume_per_area"
+    raise InputError(
+        f"{where}: a thickness by its name, but the name does not say whether it is the "
+        "floes' thickness or ice volume per cell area (the grid-cell mean, thickness times "
+        "concentration), and its cell_methods do not either; say which with "
+        "thickness_kind='thickness' or 'volume_per_area' (in a configuration "
+        "domain.ice_thickness_kind)"
     )

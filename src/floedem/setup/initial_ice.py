@@ -30,23 +30,25 @@ Example::
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon, box
+from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from floedem.boundaries import Walls
 from floedem.errors import InputError
-from floedem.forcing.file_units import UnitConversion, si_units, written_units
+from floedem.forcing.file_units import si_units, written_units
 from floedem.forcing.gridded import fill_missing
-from floedem.forcing.names import COORDINATE_NAMES, VARIABLE_NAMES, find_variable
+from floedem.forcing.names import VARIABLE_NAMES, find_variable, thickness_kind
 from floedem.neighbours import wall_features_near
 from floedem.parameters import ICE_DENSITY
 from floedem.setup.geography import Coastline
+from floedem.setup.ice_grid import IceGrid, field_grid, select_record
 from floedem.setup.projection import MapProjection
 from floedem.state import ParticleState
 
@@ -69,6 +71,9 @@ FRACTION_SLACK = 1e-6
 
 ICE_UNIT_KEYS = ("concentration", "thickness", "x", "y")
 """Keys of the ``units`` of :func:`ice_from_field`."""
+
+THICKNESS_LAWS = ("uniform", "concentration")
+"""Laws of a thickness given as a number (see :class:`ThicknessSource`)."""
 
 
 # ------------------------------------------------------------------------------ placing --
@@ -222,78 +227,6 @@ def _open(path: str | Path | xr.Dataset) -> xr.Dataset:
         raise InputError(f"ice field file {str(path)!r}: not readable as NetCDF ({exc})") from None
 
 
-def _axis(ds: xr.Dataset, var: xr.DataArray, names: tuple[str, ...], standard: str) -> str | None:
-    for dim in var.dims:
-        coord = ds[dim] if dim in ds.variables else None
-        if str(dim).lower() in names:
-            return str(dim)
-        if coord is not None and coord.attrs.get("standard_name") == standard:
-            return str(dim)
-    return None
-
-
-def _field_2d(ds: xr.Dataset, name: str, time_index: int, source: str):
-    """(values (ny, nx), x axis name, y axis name, geographic?) of a variable."""
-    var = ds[name]
-    lon = _axis(ds, var, COORDINATE_NAMES["lon"], "longitude")
-    lat = _axis(ds, var, COORDINATE_NAMES["lat"], "latitude")
-    x = _axis(ds, var, COORDINATE_NAMES["x"], "projection_x_coordinate")
-    y = _axis(ds, var, COORDINATE_NAMES["y"], "projection_y_coordinate")
-    if lon and lat:
-        xa, ya, geographic = lon, lat, True
-    elif x and y:
-        xa, ya, geographic = x, y, False
-    else:
-        raise InputError(
-            f"ice field {source}: variable {name!r} has dimensions {list(var.dims)}; it needs "
-            "1-D lon/lat (or x/y in m) axes among them"
-        )
-    for dim in var.dims:
-        if dim in (xa, ya):
-            continue
-        if var.sizes[dim] == 1:
-            var = var.isel({dim: 0})
-        elif "time" in str(dim).lower():
-            if not -var.sizes[dim] <= time_index < var.sizes[dim]:
-                raise InputError(
-                    f"ice field {source}: time_index {time_index} outside the {var.sizes[dim]} "
-                    "times of the file"
-                )
-            var = var.isel({dim: time_index})
-        else:
-            raise InputError(
-                f"ice field {source}: variable {name!r} has an extra dimension {dim!r} of "
-                f"length {var.sizes[dim]}; allowed: lon/lat (or x/y) and time"
-            )
-    var = var.transpose(ya, xa)
-    return var, xa, ya, geographic
-
-
-def _sorted_axes(var: xr.DataArray, xa: str, ya: str):
-    """Axes (increasing) and values of a field, in float."""
-    var = var.sortby(xa).sortby(ya)
-    xs = np.asarray(var[xa].values, dtype=np.float64)
-    ys = np.asarray(var[ya].values, dtype=np.float64)
-    return xs, ys, np.asarray(var.values, dtype=np.float64)
-
-
-def bilinear(xs: np.ndarray, ys: np.ndarray, values: np.ndarray, x, y) -> np.ndarray:
-    """Bilinear interpolation of ``values`` (ny, nx) on increasing axes at points (x, y).
-
-    Points outside the axes' range are NaN; NaN values (a land mask) make their cells NaN.
-    """
-    from scipy.interpolate import RegularGridInterpolator
-
-    if len(xs) < 2 or len(ys) < 2:
-        raise InputError("ice field: needs at least 2 points along each axis")
-    interpolate = RegularGridInterpolator(
-        (ys, xs), values, method="linear", bounds_error=False, fill_value=np.nan
-    )
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    return interpolate(np.stack([y, x], axis=-1))
-
-
 def _declare(key: str, example: str) -> str:
     """How to declare the units of ``key`` of an ice file, for messages."""
     return (
@@ -367,78 +300,68 @@ def concentration_fraction(
     return np.clip(fraction, 0.0, 1.0)
 
 
-def _field_outline(xs: np.ndarray, ys: np.ndarray, geographic: bool, projection) -> Polygon:
-    """The field's coverage as a polygon in the plane (m)."""
-    if not geographic:
-        return box(xs[0], ys[0], xs[-1], ys[-1])
-    edge_x = np.concatenate([xs, np.full(len(ys), xs[-1]), xs[::-1], np.full(len(ys), xs[0])])
-    edge_y = np.concatenate([np.full(len(xs), ys[0]), ys, np.full(len(xs), ys[-1]), ys[::-1]])
-    px, py = projection.to_plane(edge_x, edge_y)
-    return Polygon(np.column_stack([px, py]))
-
-
-def _plane_axis(
-    ds: xr.Dataset, name: str, role: str, source: str, units: Mapping[str, str]
-) -> UnitConversion:
-    """The conversion to m of a projected x or y axis, from its units (m, km, ...)."""
-    attrs = ds[name].attrs if name in ds.variables else {}
-    return si_units(
-        written_units(attrs),
-        units.get(role),
-        "length",
-        f"ice field {source}, projected coordinate {name!r}",
-        _declare(role, "m"),
-    )
+def _drop_extra_dims(var: xr.DataArray, keep: int, source: str) -> xr.DataArray:
+    """``var`` without its length-1 dimensions beyond the ``keep`` grid ones; an InputError
+    for any other extra dimension."""
+    for dim in list(var.dims):
+        if var.ndim <= keep:
+            break
+        if var.sizes[dim] == 1:
+            var = var.isel({dim: 0})
+    if var.ndim > keep:
+        raise InputError(
+            f"ice field {source}: variable {var.name!r} has dimensions {list(var.dims)}; "
+            "allowed: the grid's two (lon/lat, x/y) and time"
+        )
+    return var
 
 
 def _read_field(
     ds: xr.Dataset,
     name: str,
     quantity: str,
-    time_index: int,
     source: str,
-    land_fill: int,
-    units: Mapping[str, str],
-):
-    """One 2-D field in SI on increasing axes (degrees, or m), NaN nodes filled:
-    (xs, ys, values, (xa, ya, lonlat)). ``quantity`` "thickness" is converted to m,
-    "concentration" to a fraction (:func:`concentration_fraction`), by their units (or the
-    declared ``units``)."""
+    read: Mapping,
+) -> tuple[Callable, IceGrid]:
+    """One 2-D field of ``ds`` at the chosen record, in SI, NaN nodes filled
+    (``read["land_fill"]`` cells): (sampler at plane points, its :class:`IceGrid`).
+    ``quantity`` "thickness" is converted to m, "concentration" to a fraction
+    (:func:`concentration_fraction`), by their units (or the declared ``read["units"]``)."""
     if name not in ds:
         raise InputError(f"ice field {source}: no variable {name!r}; it has {sorted(ds.data_vars)}")
-    var, xa, ya, geographic = _field_2d(ds, name, time_index, source)
+    units = read["units"]
+    var, record = select_record(ds[name], read["time"], read["time_index"], source)
+    var = _drop_extra_dims(var, 2, source)
+    var, grid = field_grid(ds, var, source, read["projection"], units)
+    grid.record = record
     where = f"ice field {source}, variable {name!r}"
     raw = np.asarray(var.values, dtype=np.float64)
     if quantity == "concentration":
-        values = concentration_fraction(raw, var, (xa, ya), where, units.get("concentration"))
+        values = concentration_fraction(raw, var, var.dims[::-1], where, units.get("concentration"))
     else:
         conversion = si_units(
-            written_units(var.attrs),
-            units.get("thickness"),
-            "length",
-            where,
+            written_units(var.attrs), units.get("thickness"), "length", where,
             _declare("thickness", "m"),
-        )
+        )  # fmt: skip
         values = conversion(raw)
-    xs, ys, values = _sorted_axes(var.copy(data=values), xa, ya)
-    if not geographic:
-        xs = _plane_axis(ds, xa, "x", source, units)(xs)
-        ys = _plane_axis(ds, ya, "y", source, units)(ys)
-    return xs, ys, fill_missing(values, land_fill), (xa, ya, geographic)
+    return grid.sampler(fill_missing(values, read["land_fill"])), grid
 
 
-def _ice_region(area, xs, ys, axes, projection, diameter: float, source: str):
-    """The plane polygon to fill with ice: ``area``, which the field must cover, or else the
-    field's whole extent."""
-    xa, ya, geographic = axes
-    outline = _field_outline(xs, ys, geographic, projection)
-    region = outline if area is None else _as_polygon(area)
-    if area is not None and not outline.buffer(diameter * 1e-6).contains(region):
-        raise InputError(
-            f"ice field {source}: the field ({xa} {xs[0]:.6g} to {xs[-1]:.6g}, {ya} {ys[0]:.6g} "
-            f"to {ys[-1]:.6g}) does not cover the whole ice area"
-        )
-    return region
+def _check_covered(grid: IceGrid, pts: np.ndarray, projection, source: str, what: str) -> None:
+    """Refuse particle places outside the field's grid, naming the grid and the first place."""
+    inside = grid.covers(pts[:, 0], pts[:, 1])
+    if inside.all():
+        return
+    first = pts[~inside][0]
+    place = f"x = {first[0]:.6g} m, y = {first[1]:.6g} m"
+    if projection is not None:
+        lon, lat = projection.to_lonlat(first[:1], first[1:])
+        place += f" ({float(lon[0]):.4f} E, {float(lat[0]):.4f} N)"
+    raise InputError(
+        f"ice field {source}: the {what} field ({grid.describe()}) does not cover the whole "
+        f"ice area: {int((~inside).sum())} of {len(pts)} particle places lie outside it, the "
+        f"first at {place}; give a smaller ice area (domain.region) or a field that covers it"
+    )
 
 
 def _ice_units(units: Mapping[str, str] | None, source: str) -> dict[str, str]:
@@ -453,7 +376,100 @@ def _ice_units(units: Mapping[str, str] | None, source: str) -> dict[str, str]:
     return units
 
 
-def ice_from_field(
+@dataclass(frozen=True)
+class ThicknessSource:
+    """Where the ice thickness comes from, when it is not the ice file's own variable.
+
+    ``value`` (m) with ``law`` "uniform" (h = value) or "concentration" (h = value * N, so
+    thinner ice at the ice edge, h = value in full ice); or the variable ``name`` of another
+    NetCDF ``file`` (None: the ice file); ``kind`` is what that variable holds (see
+    :data:`floedem.forcing.names.THICKNESS_KINDS`; None: from its name).
+    """
+
+    value: float | None = None
+    law: str = "uniform"
+    file: str | Path | None = None
+    name: str | None = None
+    kind: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.law not in THICKNESS_LAWS:
+            raise InputError(f"thickness law: {self.law!r}; allowed {', '.join(THICKNESS_LAWS)}")
+        if self.value is not None:
+            _check_positive("thickness", self.value)
+            if self.file is not None:
+                raise InputError("thickness: give a value or a thickness file, not both")
+
+
+@dataclass
+class IceFieldReading:
+    """Particles placed from an ice field, and what was read, for a run's metadata."""
+
+    state: ParticleState
+    record: str
+    concentration: str
+    thickness: str
+    grid: str
+
+    def metadata(self) -> dict[str, str]:
+        """Global attributes saying which record, variables and grid were used."""
+        return {
+            "ice_record": self.record,
+            "ice_concentration": self.concentration,
+            "ice_thickness": self.thickness,
+            "ice_grid": self.grid,
+        }
+
+
+def _thickness_at(
+    ds: xr.Dataset,
+    source: str,
+    spec: ThicknessSource,
+    read: Mapping,
+    pts: np.ndarray,
+    n: np.ndarray,
+) -> tuple[np.ndarray, str]:
+    """Thickness h (m) at the particles ``pts`` (concentration ``n``), and how it was found.
+
+    A volume per cell area v (CICE ``hi``, SIMIP ``sivol``) gives h = v / N where N > 0; a
+    ratio ``"hi/aice"`` (numerator a volume per area, denominator a concentration) is h."""
+    if spec.value is not None:
+        if spec.law == "concentration":
+            return spec.value * n, f"{spec.value:g} m times the concentration (given)"
+        return np.full(len(pts), spec.value), f"{spec.value:g} m uniform (given)"
+    if spec.file is not None:
+        ds, source = _open(spec.file), repr(str(spec.file))
+    if spec.name is not None and "/" in spec.name:
+        top, bottom = (part.strip() for part in spec.name.split("/", 1))
+        v = _field_at(ds, top, "thickness", source, read, pts)
+        c = _field_at(ds, bottom, "concentration", source, read, pts)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(c > 0, v / c, np.nan), f"{top}/{bottom} in {source} (thickness)"
+    name = spec.name or find_variable(
+        ds, *VARIABLE_NAMES["ice"]["thickness"], "thickness", f"ice field {source}"
+    )
+    kind = thickness_kind(name, ds[name].attrs, spec.kind, f"ice field {source}, variable {name!r}")
+    h = _field_at(ds, name, "thickness", source, read, pts)
+    if kind == "volume_per_area":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h = np.where(n > 0, h / n, np.nan)
+    return h, f"{name} in {source} ({kind.replace('_', ' ')})"
+
+
+def _field_at(ds, name: str, quantity: str, source: str, read: Mapping, pts) -> np.ndarray:
+    """A field's values at the particle places ``pts``, which its grid must cover."""
+    sample, grid = _read_field(ds, name, quantity, source, read)
+    _check_covered(grid, pts, read["projection"], f"{source} variable {name!r}", quantity)
+    return sample(pts[:, 0], pts[:, 1])
+
+
+def ice_from_field(path: str | Path | xr.Dataset, diameter: float, **options) -> ParticleState:
+    """Particles with N and h sampled from a concentration (and thickness) field: the
+    particles of :func:`read_ice_field` (which see, for ``options``)."""
+    return read_ice_field(path, diameter, **options).state
+
+
+def read_ice_field(
     path: str | Path | xr.Dataset,
     diameter: float,
     *,
@@ -463,29 +479,37 @@ def ice_from_field(
     walls: Walls | None = None,
     concentration_name: str | None = None,
     thickness_name: str | None = None,
-    thickness: float | None = None,
+    thickness: float | ThicknessSource | None = None,
+    thickness_kind: str | None = None,
     threshold: float = ICE_EDGE_CONCENTRATION,
-    time_index: int = 0,
+    time: str | np.datetime64 | None = None,
+    time_index: int | None = None,
     lattice: str = "square",
     ice_density: float = ICE_DENSITY,
     land_fill: int = 0,
     units: Mapping[str, str] | None = None,
-) -> ParticleState:
-    """Particles with N and h sampled bilinearly from a concentration/thickness field.
+) -> IceFieldReading:
+    """Particles with N and h sampled (linearly) from a concentration/thickness field.
 
     Args:
-        path: NetCDF file (or an open xarray Dataset) with the fields on 1-D lon/lat axes
-            (degrees; needs ``projection``) or x/y axes (plane m).
+        path: NetCDF file (or an open xarray Dataset) with the fields on a lon/lat, projected
+            (``grid_mapping``), curvilinear (2-D lat/lon) or plane grid (see
+            :mod:`floedem.setup.ice_grid`).
         diameter: particle diameter D (m); the lattice spacing.
-        area: ice area (plane m); default the field's whole extent.
-        projection: ties the plane to lon/lat; required for a lon/lat field.
+        area: ice area (plane m); default the field's whole extent. The field must cover it.
+        projection: ties the plane to lon/lat; required unless the grid is the plane's own.
         coastline, walls: particles are kept off land and at least D/2 from the walls.
         concentration_name, thickness_name: variable names; default found by common names
-            (siconc, sic, ice_conc, ... / sithick, hi, sea_ice_thickness, ...) or by the CF
-            standard names sea_ice_area_fraction / sea_ice_thickness.
-        thickness: a uniform thickness (m) instead of a thickness variable.
+            (siconc, sic, ice_conc, aice, ... / sithick, hi, sivol, ...) or by the CF standard
+            names sea_ice_area_fraction / sea_ice_thickness. ``thickness_name`` may be a ratio
+            "hi/aice" (a volume per cell area over a concentration: a thickness).
+        thickness: a thickness (m) instead of a thickness variable (uniform), or a
+            :class:`ThicknessSource` (a law in N, or another file).
+        thickness_kind: "thickness" or "volume_per_area" (ice volume per cell area, divided
+            by N at each particle); default from the name (sithick: thickness; hi, sivol:
+            volume per area) or the cell_methods; an ambiguous name is an InputError.
         threshold: no particle where the concentration (-) is below this (or NaN).
-        time_index: which time of the file, if it has a time axis.
+        time: use the record nearest this date (ISO 8601); else ``time_index``; else the first.
         land_fill: extend the fields this many grid cells into NaN nodes (a land mask), so
             that ice reaches the coast (see :func:`floedem.forcing.gridded.fill_missing`).
         units: units (UDUNITS text) for variables or projected axes whose file has no
@@ -498,37 +522,28 @@ def ice_from_field(
     import xarray as xr  # a field is read here: xarray is needed from now on
 
     source = "dataset" if isinstance(path, xr.Dataset) else repr(str(path))
-    units = _ice_units(units, source)
+    read = {"time": time, "time_index": time_index, "land_fill": land_fill,
+            "units": _ice_units(units, source), "projection": projection}  # fmt: skip
     ds = _open(path)
     diameter = _check_positive("diameter", diameter)
     if not (0 <= threshold < 1):
         raise InputError(f"threshold: {threshold!r}; allowed range [0, 1) (a fraction)")
-    read = {"time_index": time_index, "source": source, "land_fill": land_fill, "units": units}
+    if not isinstance(thickness, ThicknessSource):
+        thickness = ThicknessSource(value=thickness, name=thickness_name, kind=thickness_kind)
     c_name = concentration_name or find_variable(
         ds, *VARIABLE_NAMES["ice"]["concentration"], "concentration", f"ice field {source}"
     )
-    xs, ys, c_values, (xa, ya, geographic) = _read_field(ds, c_name, "concentration", **read)
-    if geographic and projection is None:
-        raise InputError(f"ice field {source}: on lon/lat axes ({xa!r}, {ya!r}); give a projection")
-    if thickness is None:
-        h_name = thickness_name or find_variable(
-            ds, *VARIABLE_NAMES["ice"]["thickness"], "thickness", f"ice field {source}"
-        )
-        hxs, hys, h_values, _ = _read_field(ds, h_name, "thickness", **read)
-    else:
-        _check_positive("thickness", thickness)
-    region = _ice_region(area, xs, ys, (xa, ya, geographic), projection, diameter, source)
+    sample, grid = _read_field(ds, c_name, "concentration", source, read)
+    region = grid.outline() if area is None else _as_polygon(area)
     pts = lattice_at_sea(region, diameter, coastline=coastline, walls=walls, lattice=lattice)
-    fx, fy = projection.to_lonlat(pts[:, 0], pts[:, 1]) if geographic else pts.T
-    n = bilinear(xs, ys, c_values, fx, fy)
-    if thickness is None:
-        h = bilinear(hxs, hys, h_values, fx, fy)
-    else:
-        h = np.full(len(pts), float(thickness))
+    _check_covered(grid, pts, projection, source, "concentration")
+    n = sample(pts[:, 0], pts[:, 1])
+    h, how = _thickness_at(ds, source, thickness, read, pts, n)
     keep = np.isfinite(n) & (n >= threshold) & (n > 0) & np.isfinite(h) & (h > 0)
     if not keep.any():
         raise InputError(
             f"ice field {source}: no ice in the ice area (concentration below threshold "
             f"{threshold} or thickness not > 0 at every particle)"
         )
-    return ParticleState.from_floes(pts[keep], diameter, n[keep], h[keep], ice_density)
+    state = ParticleState.from_floes(pts[keep], diameter, n[keep], h[keep], ice_density)
+    return IceFieldReading(state, grid.record, f"{c_name} in {source}", how, grid.describe())
