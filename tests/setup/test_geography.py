@@ -146,9 +146,9 @@ def test_sea_polygon_and_box_boundaries() -> None:
 def test_errors_name_the_file_and_what_is_allowed(tmp_path) -> None:
     with pytest.raises(InputError, match="does not exist"):
         Coastline.from_file(tmp_path / "missing.geojson")
-    (tmp_path / "c.kml").write_text("x")
+    (tmp_path / "c.xyz").write_text("x")
     with pytest.raises(InputError, match="allowed '\\.geojson'"):
-        Coastline.from_file(tmp_path / "c.kml")
+        Coastline.from_file(tmp_path / "c.xyz")
     (tmp_path / "bad.geojson").write_text("{not json")
     with pytest.raises(InputError, match="not readable as GeoJSON"):
         Coastline.from_file(tmp_path / "bad.geojson")

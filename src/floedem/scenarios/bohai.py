@@ -31,8 +31,9 @@ from floedem.setup.geography import Coastline, default_tolerance
 from floedem.setup.initial_ice import (
     ICE_EDGE_CONCENTRATION,
     ICE_UNIT_KEYS,
-    ice_from_field,
+    ThicknessSource,
     ice_in_polygon,
+    read_ice_field,
 )
 from floedem.setup.projection import MapProjection
 from floedem.state import ParticleState
@@ -77,7 +78,38 @@ class BohaiDomain(Settings):
     concentration_name: str | None = Field(
         None, description="Concentration variable; unset: detected."
     )
-    thickness_name: str | None = Field(None, description="Thickness variable; unset: detected.")
+    thickness_name: str | None = Field(
+        None,
+        description="Thickness variable (or a ratio such as 'hi/aice', a thickness); unset: "
+        "detected.",
+    )
+    ice_thickness_kind: Literal["thickness", "volume_per_area"] | None = Field(
+        None,
+        description="What the thickness variable holds: the floes' 'thickness' (SIMIP sithick) "
+        "or ice 'volume_per_area' of the cell (CICE hi, SIMIP sivol; divided by the "
+        "concentration); unset: from the name or cell_methods (ambiguous names are refused).",
+    )
+    thickness: float | None = Field(
+        None,
+        gt=0,
+        description="Thickness (m) for an ice_file of concentration only (satellite charts); "
+        "unset: the file's (or thickness_file's) thickness variable.",
+    )
+    thickness_law: Literal["uniform", "concentration"] = Field(
+        "uniform",
+        description="With thickness: 'uniform' (h = thickness) or 'concentration' "
+        "(h = thickness * N, thinner towards the ice edge).",
+    )
+    thickness_file: str | None = Field(
+        None,
+        description="A NetCDF file with the thickness (thickness_name, ice_thickness_kind "
+        "apply) when ice_file has concentration only; unset: ice_file.",
+    )
+    ice_time: str | None = Field(
+        None,
+        description="Use the ice_file record nearest this date (ISO 8601); unset: nearest "
+        "forcing.start.",
+    )
     ice_units: dict[str, str] | None = Field(
         None,
         description="Units of ice_file variables that have no units attribute, e.g. "
@@ -123,6 +155,8 @@ class BohaiDomain(Settings):
                 "give the initial ice either as ice_file or as ice_polygon (set the other to "
                 "'none')"
             )
+        if self.thickness is not None and self.thickness_file is not None:
+            raise ValueError("give thickness or thickness_file, not both")
         if self.ice_polygon is not None and len(self.ice_polygon) < 3:
             raise ValueError(f"ice_polygon: {len(self.ice_polygon)} corners; needs at least 3")
         unknown = sorted(set(self.ice_units or {}) - set(ICE_UNIT_KEYS))
@@ -202,13 +236,15 @@ def _initial_ice(
     coast: Coastline,
     walls,
     sea,
-) -> ParticleState:
-    """The initial ice: a polygon of the domain's ice (lon, lat) or the ice of a gridded file,
-    within the sea."""
+    start: str,
+) -> tuple[ParticleState, dict[str, str]]:
+    """The initial ice: a polygon of the domain's ice (lon, lat) or the ice of a gridded file
+    (its record nearest ``domain.ice_time``, else ``start``), within the sea; and what was
+    read, for the metadata."""
     if domain.ice_polygon is not None:
         lon, lat = np.asarray(domain.ice_polygon, dtype=float).T
         x, y = projection.to_plane(lon, lat)
-        return ice_in_polygon(
+        state = ice_in_polygon(
             Polygon(np.column_stack([x, y])).intersection(sea),
             domain.diameter,
             domain.ice_concentration,
@@ -218,7 +254,15 @@ def _initial_ice(
             lattice=domain.lattice,
             ice_density=parameters.ice.ice_density,
         )
-    return ice_from_field(
+        return state, {"ice_source": "domain.ice_polygon"}
+    thickness = ThicknessSource(
+        value=domain.thickness,
+        law=domain.thickness_law,
+        file=domain.thickness_file,
+        name=domain.thickness_name,
+        kind=domain.ice_thickness_kind,
+    )
+    reading = read_ice_field(
         domain.ice_file,
         domain.diameter,
         area=sea,
@@ -226,13 +270,15 @@ def _initial_ice(
         coastline=coast,
         walls=walls,
         concentration_name=domain.concentration_name,
-        thickness_name=domain.thickness_name,
+        thickness=thickness,
         threshold=domain.concentration_threshold,
+        time=domain.ice_time or start,
         lattice=domain.lattice,
         ice_density=parameters.ice.ice_density,
         land_fill=domain.land_fill,
         units=domain.ice_units,
     )
+    return reading.state, reading.metadata()
 
 
 def bohai(
@@ -265,8 +311,8 @@ def bohai(
     walls = coast.walls()
     region = lonlat_box(projection, domain.region or lonlat_bounds(coast, projection))
     sea = coast.sea_polygon(region)
-    state = _initial_ice(domain, parameters, projection, coast, walls, sea)
     start = forcing.start
+    state, ice_metadata = _initial_ice(domain, parameters, projection, coast, walls, sea, start)
     wind = forcing.wind_file.field(projection, origin=start)
     current = tilt = None
     if forcing.current_file is not None:
@@ -291,7 +337,7 @@ def bohai(
         stop_time=days * DAY,
         output_interval=output_interval,
         dt=dt,
-        metadata={"scenario": "bohai-example", "start": start},
+        metadata={"scenario": "bohai-example", "start": start, **ice_metadata},
     )
 
 

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,6 +67,9 @@ MIN_SEGMENT_FRACTION = 1e-9
 
 BOX_SIDES = ("south", "east", "north", "west")
 """Names of a domain box's sides, in the order of its counter-clockwise outline."""
+
+CLIP_EDGE_POINTS = 64
+"""Points per side of a lon/lat clip box's open boundary (its sides are curves in the plane)."""
 
 _OUTWARD = {"south": (0.0, -1.0), "east": (1.0, 0.0), "north": (0.0, 1.0), "west": (-1.0, 0.0)}
 
@@ -133,22 +136,203 @@ def _read_geojson(path: Path) -> list[tuple[int, BaseGeometry, dict]]:
     return out
 
 
-def _read_shapefile(path: Path) -> list[tuple[int, BaseGeometry, dict]]:
-    """(shape number, geometry, attributes) of every shape of an ESRI shapefile."""
-    import shapefile
+VECTOR_FORMATS = {
+    ".shp": "a shapefile",
+    ".gpkg": "a GeoPackage",
+    ".fgb": "a FlatGeobuf file",
+    ".gml": "GML",
+    ".kml": "KML",
+    ".sqlite": "an SQLite/SpatiaLite file",
+    ".gdb": "a FileGDB",
+    ".zip": "a zipped vector file",
+}
+"""Vector formats read with pyogrio (GDAL/OGR), by file suffix; GeoJSON is read directly."""
+
+GEOJSON_SUFFIXES = (".geojson", ".json")
+
+LONLAT = "EPSG:4326"
+
+
+def _to_lonlat(geometries: np.ndarray, crs: str | None, path: Path) -> np.ndarray:
+    """Geometries of a layer in ``crs`` (None: taken as lon/lat) as lon/lat (degrees)."""
+    if crs is None:
+        return geometries
+    import pyproj
 
     try:
-        with shapefile.Reader(str(path)) as reader:
-            records = [
-                (k, shape(item.shape.__geo_interface__), item.record.as_dict())
-                for k, item in enumerate(reader.iterShapeRecords())
-                if item.shape.shapeType != shapefile.NULL
-            ]
-    except (shapefile.ShapefileException, OSError, ValueError) as exc:
+        source = pyproj.CRS.from_user_input(crs)
+    except pyproj.exceptions.CRSError as exc:
         raise InputError(
-            f"coastline file {str(path)!r}: not readable as a shapefile ({exc})"
+            f"coastline file {str(path)!r}: its CRS is not understood ({exc})"
         ) from None
-    return records
+    if source.equals(pyproj.CRS.from_user_input(LONLAT), ignore_axis_order=True):
+        return geometries
+    to_lonlat = pyproj.Transformer.from_crs(source, LONLAT, always_xy=True)
+
+    def transform(xy: np.ndarray) -> np.ndarray:
+        return np.column_stack(to_lonlat.transform(xy[:, 0], xy[:, 1]))
+
+    return shapely.transform(geometries, transform)
+
+
+def _read_ogr(
+    path: Path, layer: str | None, clip: Box | None, lonlat: bool
+) -> list[tuple[int, BaseGeometry, dict]]:
+    """(feature number, geometry, attributes) of the features of one layer of a vector file
+    read with pyogrio; with ``clip`` (a lon/lat box), only features that reach into it (in lon/lat
+    when ``lonlat``)."""
+    import pyogrio
+    from pyogrio import errors
+
+    kind = VECTOR_FORMATS.get(path.suffix.lower(), "a vector file (GDAL/OGR)")
+    try:
+        layers = [str(name) for name in pyogrio.list_layers(path)[:, 0]]
+        if layer is not None and layer not in layers:
+            raise InputError(
+                f"coastline file {str(path)!r}: no layer {layer!r}; its layers are: "
+                f"{', '.join(layers)} (name one as 'file:layer' or {{file = ..., layer = ...}})"
+            )
+        crs = pyogrio.read_info(path, layer=layer).get("crs")
+        geographic = crs is None or _is_lonlat(crs)
+        bbox = tuple(clip) if clip is not None and lonlat and geographic else None
+        meta, _, wkb, values = pyogrio.raw.read(path, layer=layer, bbox=bbox)
+    except (errors.DataSourceError, errors.DataLayerError, errors.FieldError,
+            errors.GeometryError, errors.FeatureError, OSError) as exc:  # fmt: skip
+        raise InputError(f"coastline file {str(path)!r}: not readable as {kind} ({exc})") from None
+    geometries = shapely.from_wkb(wkb)
+    if lonlat:
+        geometries = _to_lonlat(geometries, meta.get("crs"), path)
+    names = [str(name) for name in meta["fields"]]
+    out = []
+    for k, geom in enumerate(geometries):
+        if geom is None or geom.is_empty:
+            continue
+        out.append((k, geom, {name: column[k] for name, column in zip(names, values, strict=True)}))
+    return out
+
+
+def _is_lonlat(crs: str) -> bool:
+    """True if ``crs`` is WGS 84 longitude/latitude."""
+    import pyproj
+
+    try:
+        return pyproj.CRS.from_user_input(crs).equals(LONLAT, ignore_axis_order=True)
+    except pyproj.exceptions.CRSError:
+        return False
+
+
+@dataclass(frozen=True)
+class CoastSource:
+    """One coastline file or layer: ``path``, ``layer`` (None: the file's only or first layer)
+    and whether all its features are open-sea boundaries (``open``)."""
+
+    path: Path
+    layer: str | None = None
+    open: bool = False
+
+    @classmethod
+    def parse(cls, spec: str | Path | Mapping | CoastSource) -> CoastSource:
+        """A source from ``"file"``, ``"file.gpkg:layer"`` or a table ``{file = ..., layer =
+        ..., open = true}``."""
+        if isinstance(spec, CoastSource):
+            return spec
+        if isinstance(spec, Mapping):
+            unknown = sorted(set(spec) - {"file", "layer", "open"})
+            if unknown or "file" not in spec:
+                raise InputError(
+                    f"coastline {dict(spec)!r}: a table needs 'file' and may have 'layer' and "
+                    f"'open'" + (f"; unknown key(s) {', '.join(unknown)}" if unknown else "")
+                )
+            return cls(Path(spec["file"]), spec.get("layer"), bool(spec.get("open", False)))
+        text = str(spec)
+        head, sep, tail = text.rpartition(":")
+        if (
+            sep
+            and tail
+            and not Path(text).exists()
+            and Path(head).suffix.lower() in (*VECTOR_FORMATS, *GEOJSON_SUFFIXES)
+        ):
+            return cls(Path(head), tail)
+        return cls(Path(text))
+
+    def read(self, clip: Box | None, lonlat: bool) -> list[tuple[int, BaseGeometry, dict]]:
+        """Its features: (feature number, geometry, attributes)."""
+        path = self.path
+        if not path.exists():
+            raise InputError(f"coastline file {str(path)!r} does not exist")
+        suffix = path.suffix.lower()
+        if suffix in GEOJSON_SUFFIXES and self.layer is None:
+            return _read_geojson(path)
+        if suffix in VECTOR_FORMATS or suffix in GEOJSON_SUFFIXES or path.is_dir():
+            return _read_ogr(path, self.layer, clip, lonlat)
+        raise InputError(
+            f"coastline file {str(path)!r}: unknown format {path.suffix!r}; allowed "
+            f"'.geojson', '.json' (GeoJSON), {', '.join(repr(k) for k in VECTOR_FORMATS)} or a "
+            "folder of shapefiles (read with pyogrio)"
+        )
+
+
+def _clip_box(clip) -> Box | None:
+    """A clip box checked: (lon_min, lat_min, lon_max, lat_max)."""
+    if clip is None:
+        return None
+    try:
+        x0, y0, x1, y1 = (float(v) for v in clip)
+    except (TypeError, ValueError):
+        raise InputError(
+            f"clip: {clip!r}; expected [lon_min, lat_min, lon_max, lat_max] (deg)"
+        ) from None
+    if not (x1 > x0 and y1 > y0):
+        raise InputError(
+            f"clip: {tuple(clip)!r}; needs lon_min < lon_max and lat_min < lat_max (deg)"
+        )
+    return (x0, y0, x1, y1)
+
+
+def _sorted_features(source, features, projection, repair: bool, clip: Box | None):
+    """(land polygons, lines, open lines) of one source's features, valid, in the file's
+    coordinates (lon/lat with a projection) and clipped to ``clip``."""
+    land: list[BaseGeometry] = []
+    lines: list[BaseGeometry] = []
+    open_lines: list[BaseGeometry] = []
+    for number, geom, properties in features:
+        if projection is not None:
+            _check_lonlat(geom, source.path)
+        if clip is not None:
+            geom = shapely.clip_by_rect(geom, *clip)
+            if geom.is_empty:
+                continue
+        line_parts = _parts(geom, (LineString,))
+        if source.open or _is_open(properties):
+            open_lines += line_parts
+            continue
+        where = _feature_name(source.path, number, properties)
+        for polygon in valid_polygons(geom, repair, where):
+            land.append(polygon)
+        lines += line_parts
+    return land, lines, open_lines
+
+
+def _open_sides(clip: Box, land: list[BaseGeometry]) -> list[LineString]:
+    """The sides of the clip box at sea, as open lines with the box's inside on their left."""
+    x0, y0, x1, y1 = clip
+    t = np.linspace(0.0, 1.0, CLIP_EDGE_POINTS, endpoint=False)
+    ring = np.vstack(
+        [np.column_stack([x0 + t * (x1 - x0), np.full_like(t, y0)]),
+         np.column_stack([np.full_like(t, x1), y0 + t * (y1 - y0)]),
+         np.column_stack([x1 - t * (x1 - x0), np.full_like(t, y1)]),
+         np.column_stack([np.full_like(t, x0), y1 - t * (y1 - y0)]), [[x0, y0]]]
+    )  # fmt: skip
+    sides = LineString(ring)
+    if land:
+        sides = sides.difference(shapely.unary_union(land))
+    inside = box(*clip)
+    out = []
+    for piece in _parts(shapely.line_merge(sides) if not sides.is_empty else sides, (LineString,)):
+        (ax, ay), (bx, by) = piece.coords[0], piece.coords[1]
+        left = (0.5 * (ax + bx) - 1e-6 * (by - ay), 0.5 * (ay + by) + 1e-6 * (bx - ax))
+        out.append(piece if inside.contains(shapely.Point(left)) else piece.reverse())
+    return out
 
 
 def _is_open(properties: dict) -> bool:
@@ -222,6 +406,15 @@ def _segments(points: np.ndarray, min_length: float) -> np.ndarray:
 
 
 @dataclass
+class CoastWalls(Walls):
+    """Walls made from a coastline, with the ``land`` they bound (plane m), so that what is
+    placed between them can be kept off land (:func:`floedem.setup.initial_ice.lattice_at_sea`).
+    """
+
+    land: BaseGeometry = field(default_factory=MultiPolygon)
+
+
+@dataclass
 class Coastline:
     """Land polygons, coastline lines and open-sea lines in the model plane (m).
 
@@ -250,60 +443,62 @@ class Coastline:
     @classmethod
     def from_file(
         cls,
-        path: str | Path,
+        path: str | Path | Sequence | Mapping | CoastSource,
         projection: MapProjection | None = None,
         *,
         tolerance: float | None = None,
         repair: bool = False,
+        clip: Box | None = None,
+        clip_sides: str = "open",
     ) -> Coastline:
-        """Read land polygons and lines from a GeoJSON file or a shapefile.
+        """Read land polygons and lines from one or several vector files or layers.
 
         Args:
-            path: ``.geojson``/``.json`` or ``.shp`` file.
-            projection: the file is in lon/lat (degrees) and is projected with it; None if the
-                file is in plane metres already.
+            path: a file (``.geojson``/``.json``, ``.shp``, ``.gpkg``, ... or a folder of
+                shapefiles), ``"file.gpkg:layer"``, a table ``{"file": ..., "layer": ...,
+                "open": True}`` (every feature an open-sea line), or a list of these.
+            projection: the files are in lon/lat (degrees; a layer with another CRS is turned
+                into lon/lat first) and are projected with it; None if in plane metres already.
             tolerance: simplify with this tolerance (m) (see :meth:`simplified`); None keeps
                 every point.
             repair: make invalid (e.g. self-intersecting) land polygons valid with
                 ``shapely.make_valid``; False (the default) refuses them, naming the feature
                 and the problem (see :func:`valid_polygons`).
+            clip: keep only what lies in this box (lon_min, lat_min, lon_max, lat_max) (deg;
+                plane m without a projection), e.g. a sea cut out of a global GSHHG or Natural
+                Earth layer; land cut by the box ends in walls along it.
+            clip_sides: "open" (the sides of ``clip`` at sea are open boundaries, the sea
+                inside) or "none".
 
         Polygon features are land, LineString features coastlines (walls), and features whose
         property ``boundary`` is ``"open"`` open-sea boundaries. Points are ignored.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise InputError(f"coastline file {str(path)!r} does not exist")
-        if path.suffix.lower() == ".shp":
-            features = _read_shapefile(path)
-        elif path.suffix.lower() in (".geojson", ".json"):
-            features = _read_geojson(path)
-        else:
-            raise InputError(
-                f"coastline file {str(path)!r}: unknown format {path.suffix!r}; allowed "
-                "'.geojson', '.json' (GeoJSON) or '.shp' (shapefile)"
-            )
+        many = isinstance(path, Sequence) and not isinstance(path, str)
+        sources = [CoastSource.parse(p) for p in (path if many else [path])]
+        if not sources:
+            raise InputError("coastline: no file given")
+        clip = _clip_box(clip)
+        if clip_sides not in ("open", "none"):
+            raise InputError(f"clip_sides: {clip_sides!r}; allowed 'open' or 'none'")
         land: list[BaseGeometry] = []
-        lines: list[LineString] = []
-        open_lines: list[LineString] = []
-        for number, geom, properties in features:
-            if projection is not None:
-                _check_lonlat(geom, path)
-            line_parts = _parts(_to_plane(geom, projection), (LineString,))
-            if _is_open(properties):
-                open_lines += line_parts
-                continue
-            where = _feature_name(path, number, properties)
-            for polygon in valid_polygons(geom, repair, where):
-                land += _parts(_to_plane(polygon, projection), (Polygon,))
-            lines += line_parts
-        if not land and not lines and not open_lines:
-            raise InputError(
-                f"coastline file {str(path)!r}: no Polygon, MultiPolygon or LineString feature"
-            )
-        coast = cls(
-            MultiPolygon(land) if land else MultiPolygon(), lines, open_lines, repair=repair
-        )
+        lines: list[BaseGeometry] = []
+        open_lines: list[BaseGeometry] = []
+        for source in sources:
+            features = source.read(clip, projection is not None)
+            parts = _sorted_features(source, features, projection, repair, clip)
+            if not any(parts):
+                raise InputError(
+                    f"coastline file {str(source.path)!r}: no Polygon, MultiPolygon or "
+                    "LineString feature" + (" in the clip box" if clip is not None else "")
+                )
+            for collected, new in zip((land, lines, open_lines), parts, strict=True):
+                collected += new
+        if clip is not None and clip_sides == "open":
+            open_lines += _open_sides(clip, land)
+        plane = [[_to_plane(g, projection) for g in group] for group in (land, lines, open_lines)]
+        land_parts = [p for g in plane[0] for p in _parts(g, (Polygon,))]
+        line_parts = [[p for g in group for p in _parts(g, (LineString,))] for group in plane[1:]]
+        coast = cls(MultiPolygon(land_parts), *line_parts, repair=repair)
         return coast if tolerance is None else coast.simplified(tolerance)
 
     # ------------------------------------------------------------------------ operations --
@@ -388,7 +583,7 @@ class Coastline:
                 rows.append(_segments(_ring_points(ring), min_length))
         for line in lines:
             rows.append(_segments(_ring_points(line), min_length))
-        return Walls(np.vstack(rows))
+        return CoastWalls(np.vstack(rows), land=self.land)
 
     def open_boundaries(self) -> list[OpenBoundary]:
         """One open boundary per segment of the open lines, outward to the right of each line."""
@@ -426,7 +621,7 @@ class Coastline:
                 else:
                     extra.append(_segments(pts, self._min_length()))
         if extra:
-            walls = Walls(np.vstack([walls.segments, *extra]))
+            walls = CoastWalls(np.vstack([walls.segments, *extra]), land=self.land)
         return walls, opens
 
     def wall_lines(self, domain: Box | Polygon | None = None) -> MultiLineString:

@@ -318,12 +318,13 @@ def _projected_grid(ds, var, found, axes, source, projection, units) -> IceGrid:
     import pyproj
 
     crs, mapping = found
+    label = f"{mapping} ({crs.to_cf().get('grid_mapping_name', crs.name)})"
     x, y = axes
     xs = _projected_axis(ds, x, "x", source, units)
     ys = _projected_axis(ds, y, "y", source, units)
     _check_against_lonlat(ds, var, crs, xs, ys, axes, source, mapping)
     if projection is None:
-        return IceGrid("projected", axes, xs, ys, _same, _same, crs.name)
+        return IceGrid("projected", axes, xs, ys, _same, _same, label)
     forward = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
     inverse = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
 
@@ -334,7 +335,7 @@ def _projected_grid(ds, var, found, axes, source, projection, units) -> IceGrid:
     def from_grid(gx, gy):
         return projection.to_plane(*inverse.transform(np.asarray(gx, float), gy))
 
-    return IceGrid("projected", axes, xs, ys, to_grid, from_grid, crs.name)
+    return IceGrid("projected", axes, xs, ys, to_grid, from_grid, label)
 
 
 def _curvilinear_grid(ds, var, names, axes, source, projection) -> IceGrid:

@@ -138,6 +138,22 @@ def _no_wall_within(position: np.ndarray, diameter: float, walls: Walls | None) 
     return counts == 0
 
 
+def _in_enclosed_pockets(pts: np.ndarray, keep: np.ndarray, walls: Walls) -> np.ndarray:
+    """True for points in a region closed off by walls (an island drawn as a ring of walls):
+    of the regions the walls enclose, and the one outside them all, every one but the one
+    holding most of the ``keep`` points (the sea)."""
+    lines = shapely.unary_union(
+        shapely.linestrings(walls.segments.reshape(-1, 2, 2))
+    )  # noded, so that rings that touch or cross still close
+    faces = list(shapely.get_parts(shapely.polygonize(shapely.get_parts(lines))))
+    if not faces:
+        return np.zeros(len(pts), dtype=bool)
+    inside = np.array([shapely.contains_xy(face, pts[:, 0], pts[:, 1]) & keep for face in faces])
+    regions = np.vstack([inside, keep & ~inside.any(axis=0)])  # the faces, and outside them all
+    sea = int(np.argmax(regions.sum(axis=1)))
+    return np.delete(regions, sea, axis=0).any(axis=0)
+
+
 def _check_positive(name: str, value: float) -> float:
     if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
         raise InputError(f"{name}: {value!r}; must be a finite number > 0")
@@ -152,7 +168,12 @@ def lattice_at_sea(
     walls: Walls | None = None,
     lattice: str = "square",
 ) -> np.ndarray:
-    """Lattice centres (m) inside ``area``, off the coastline's land, >= D/2 from ``walls``."""
+    """Lattice centres (m) inside ``area``, off land, >= D/2 from ``walls``.
+
+    Land is the ``coastline``'s, or that of ``walls`` made by a coastline
+    (:class:`floedem.setup.geography.CoastWalls`); with bare walls, regions closed off by
+    walls (islands drawn as rings) other than the one holding most of the ice get none.
+    """
     diameter = _check_positive("diameter", diameter)
     if area.is_empty or area.area <= 0:
         raise InputError("ice area: empty (it has no area)")
@@ -164,8 +185,12 @@ def lattice_at_sea(
         )
     pts = lattice_positions(x0, x1, y0, y1, diameter, lattice)
     keep = shapely.contains_xy(area, pts[:, 0], pts[:, 1])
-    if coastline is not None:
-        keep &= ~coastline.on_land(pts[:, 0], pts[:, 1])
+    land = coastline.land if coastline is not None else getattr(walls, "land", None)
+    if land is not None:
+        shapely.prepare(land)
+        keep &= ~shapely.intersects_xy(land, pts[:, 0], pts[:, 1])
+    elif walls is not None and walls.count:
+        keep &= ~_in_enclosed_pockets(pts, keep, walls)
     pts = pts[keep]
     pts = pts[_no_wall_within(pts, diameter, walls)]
     if not len(pts):
