@@ -220,3 +220,68 @@ def test_an_invalid_coastline_is_refused_unless_repair_is_asked_for(tmp_path):
     assert not shapely.contains_xy(repaired, lon, lat).any()
     near = (np.abs(lon - 121.45) < 0.3) & (np.abs(lat - 40.6) < 0.25)
     assert near.sum() > 20  # ice all around the island
+
+
+def _shipped_ice() -> xr.Dataset:
+    with xr.open_dataset(example_file("ice.nc")) as ds:
+        return ds.load()
+
+
+def test_a_cice_history_file_gives_floes_of_hi_over_aice(tmp_path):
+    """CICE's hi is ice volume per cell area: hi = 0.5 m x aice is ice 0.5 m thick (read as a
+    thickness, as before, the floes would be 0.5 aice thick)."""
+    ice = _shipped_ice()
+    cice = xr.Dataset(
+        {
+            "aice": (ice.siconc.dims, ice.siconc.values, {"units": "1"}),
+            "hi": (ice.siconc.dims, 0.5 * ice.siconc.values, {"units": "m"}),
+        },
+        coords=ice.coords,
+    )
+    cice.to_netcdf(tmp_path / "iceh.nc")
+    data = {"run": {"scenario": "bohai-example"}, "domain": {"ice_file": str(tmp_path / "iceh.nc")}}
+    case = load_config(data).build()
+    state = case.model.state
+    np.testing.assert_allclose(state.thickness, 0.5, rtol=1e-6)
+    assert state.concentration.min() < 0.9  # so that h x N differs from h
+    assert (
+        "hi in" in case.metadata["ice_thickness"]
+        and "volume per area" in case.metadata["ice_thickness"]
+    )
+
+
+def test_a_concentration_chart_with_a_thickness_and_the_record_nearest_the_start(tmp_path):
+    ice = _shipped_ice()
+    times = np.array(["2026-01-09T00", "2026-01-10T06", "2026-01-11T00"], dtype="datetime64[ns]")
+    factors = np.array([0.5, 0.9, 0.7])
+    chart = xr.Dataset(
+        {
+            "ice_conc": (
+                ("time", *ice.siconc.dims),
+                100.0 * factors[:, None, None] * ice.siconc.values[None],
+                {"units": "%"},
+            )
+        },
+        coords={"time": times, **ice.coords},
+    )
+    chart.to_netcdf(tmp_path / "osisaf.nc")
+    data = {
+        "run": {"scenario": "bohai-example"},
+        "domain": {"ice_file": str(tmp_path / "osisaf.nc")},
+    }
+    with pytest.raises(ConfigError, match="no thickness variable"):
+        load_config(data).build()
+    data["domain"]["thickness"] = 0.25
+    data["domain"]["concentration_threshold"] = 0.0
+    case = load_config(data).build()
+    shipped = load_config(
+        {"run": {"scenario": "bohai-example"}, "domain": {"concentration_threshold": 0.0}}
+    ).build()
+    np.testing.assert_allclose(case.model.state.thickness, 0.25)
+    np.testing.assert_array_equal(case.model.state.position, shipped.model.state.position)
+    np.testing.assert_allclose(
+        case.model.state.concentration, 0.9 * shipped.model.state.concentration, rtol=1e-6
+    )
+    assert case.metadata["ice_record"] == "2026-01-10T06:00:00, record 2 of 3"
+    data["domain"]["ice_time"] = "2026-01-10T20:00"
+    assert load_config(data).build().metadata["ice_record"].startswith("2026-01-11T00:00:00")

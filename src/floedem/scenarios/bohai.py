@@ -54,10 +54,21 @@ def example_file(name: str) -> str:
 class BohaiDomain(Settings):
     """Coastline, initial ice and map projection."""
 
-    coastline: str = Field(
+    coastline: str | list[str | dict[str, str | bool]] = Field(
         default_factory=lambda: example_file("coast.geojson"),
-        description="Coastline file (GeoJSON or shapefile, lon/lat): land polygons, and lines "
-        "with property boundary = 'open' for the open sea.",
+        description="Coastline file(s) (GeoJSON, shapefile, GeoPackage, ... read with pyogrio; "
+        "lon/lat or a CRS the file states): land polygons, and lines with property boundary = "
+        "'open' for the open sea. A list for several; 'file.gpkg:layer' or "
+        "{file = ..., layer = ..., open = true} for a layer.",
+    )
+    clip: tuple[float, float, float, float] | None = Field(
+        None,
+        description="Cut the coastline to this lon/lat box (lon_min, lat_min, lon_max, "
+        "lat_max) (deg), e.g. a sea out of a global GSHHG or Natural Earth layer.",
+    )
+    clip_sides: Literal["open", "none"] = Field(
+        "open",
+        description="With clip: 'open' (the box's sides at sea are open boundaries) or 'none'.",
     )
     ice_file: str | None = Field(
         default_factory=lambda: example_file("ice.nc"),
@@ -110,6 +121,11 @@ class BohaiDomain(Settings):
         description="Use the ice_file record nearest this date (ISO 8601); unset: nearest "
         "forcing.start.",
     )
+    ice_time_index: int | None = Field(
+        None,
+        description="Instead of ice_time: the index of the ice_file record (0 the first), for "
+        "files whose times are not dates.",
+    )
     ice_units: dict[str, str] | None = Field(
         None,
         description="Units of ice_file variables that have no units attribute, e.g. "
@@ -157,6 +173,8 @@ class BohaiDomain(Settings):
             )
         if self.thickness is not None and self.thickness_file is not None:
             raise ValueError("give thickness or thickness_file, not both")
+        if self.ice_time is not None and self.ice_time_index is not None:
+            raise ValueError("give ice_time or ice_time_index, not both")
         if self.ice_polygon is not None and len(self.ice_polygon) < 3:
             raise ValueError(f"ice_polygon: {len(self.ice_polygon)} corners; needs at least 3")
         unknown = sorted(set(self.ice_units or {}) - set(ICE_UNIT_KEYS))
@@ -272,7 +290,8 @@ def _initial_ice(
         concentration_name=domain.concentration_name,
         thickness=thickness,
         threshold=domain.concentration_threshold,
-        time=domain.ice_time or start,
+        time=None if domain.ice_time_index is not None else (domain.ice_time or start),
+        time_index=domain.ice_time_index,
         lattice=domain.lattice,
         ice_density=parameters.ice.ice_density,
         land_fill=domain.land_fill,
@@ -306,7 +325,12 @@ def bohai(
     )
     tolerance = domain.simplify_tolerance or default_tolerance(domain.diameter)
     coast = Coastline.from_file(
-        domain.coastline, projection, tolerance=tolerance, repair=domain.repair_coastline
+        domain.coastline,
+        projection,
+        tolerance=tolerance,
+        repair=domain.repair_coastline,
+        clip=domain.clip,
+        clip_sides=domain.clip_sides,
     )
     walls = coast.walls()
     region = lonlat_box(projection, domain.region or lonlat_bounds(coast, projection))
