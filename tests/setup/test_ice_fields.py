@@ -258,3 +258,41 @@ def test_a_curvilinear_grid_without_grid_mapping(tmp_path) -> None:
     gx, gy = grid_xy(projection, state)
     # linear in the stereographic plane, triangles in the model plane: close, not exact
     np.testing.assert_allclose(state.concentration, conc_percent(gx, gy, 0) / 100.0, atol=2e-3)
+
+
+def test_a_cice_file_on_its_own_curvilinear_grid(tmp_path) -> None:
+    """CICE history: aice and hi on (nj, ni) with 2-D TLON/TLAT (degrees_east/_north, no
+    standard names), a grid rotated by 30 degrees to the plane; fields linear in the plane, so
+    the triangulated sampling is exact and N h equals hi at every particle."""
+    i, j = np.meshgrid(np.arange(25.0), np.arange(20.0))
+    angle = np.radians(30.0)
+    px = -60e3 + 5e3 * (i * np.cos(angle) - j * np.sin(angle))
+    py = -40e3 + 5e3 * (i * np.sin(angle) + j * np.cos(angle))
+    tlon, tlat = PROJECTION.to_lonlat(px, py)
+
+    def aice(x, y):
+        return 0.6 + 2e-6 * x + 1e-6 * y
+
+    def hi(x, y):
+        return 0.4 + 1e-6 * x - 2e-6 * y
+
+    xr.Dataset(
+        {
+            "aice": (("nj", "ni"), aice(px, py), {"units": "1"}),
+            "hi": (("nj", "ni"), hi(px, py), {"units": "m"}),
+        },
+        coords={
+            "TLON": (("nj", "ni"), tlon, {"units": "degrees_east"}),
+            "TLAT": (("nj", "ni"), tlat, {"units": "degrees_north"}),
+        },
+    ).to_netcdf(tmp_path / "iceh.nc")
+    area = Polygon([(-52e3, 11e3), (-12e3, 11e3), (-12e3, 51e3), (-52e3, 51e3)])  # mid-grid
+    reading = read_ice_field(tmp_path / "iceh.nc", D, area=area, projection=PROJECTION)
+    state = reading.state
+    x, y = state.position.T
+    assert state.size > 300 and reading.grid.startswith("curvilinear grid (TLON, TLAT)")
+    np.testing.assert_allclose(state.concentration, aice(x, y), rtol=1e-9)
+    np.testing.assert_allclose(per_area(state), hi(x, y), rtol=1e-9)
+    outside = Polygon([(-52e3, 11e3), (90e3, 11e3), (90e3, 51e3), (-52e3, 51e3)])
+    with pytest.raises(InputError, match=r"curvilinear grid.*does not cover the whole ice area"):
+        read_ice_field(tmp_path / "iceh.nc", D, area=outside, projection=PROJECTION)

@@ -1,4 +1,4 @@
-"""Coastlines, islands and open-sea boundaries from GeoJSON or shapefiles. Units: m, degrees.
+"""Coastlines, islands and open-sea boundaries from vector files. Units: m, degrees.
 
 A :class:`Coastline` holds, in the model plane (m):
 
@@ -7,11 +7,15 @@ A :class:`Coastline` holds, in the model plane (m):
 - ``lines``: coastlines given as lines (LineString features), walls too;
 - ``open_lines``: lines flagged as open sea, through which particles leave the model.
 
-Files are GeoJSON (``.geojson``/``.json``) or ESRI shapefiles (``.shp``, read with pyshp), in
-longitude/latitude (degrees) when a :class:`floedem.setup.projection.MapProjection` is given, or
+Files are GeoJSON (``.geojson``/``.json``, read directly) or any vector format GDAL reads,
+through pyogrio (shapefiles, GeoPackages, FlatGeobuf, ..., a folder of shapefiles), one layer
+or several (:class:`CoastSource`: ``"file.gpkg:layer"`` or ``{"file": ..., "layer": ...}``),
+several files at once (a list), in longitude/latitude (degrees; a layer in another CRS is
+turned into lon/lat) when a :class:`floedem.setup.projection.MapProjection` is given, or
 already in plane metres when it is not. A feature is an open-sea boundary when its property
-``boundary`` is ``"open"``; walking along it, the model's sea is on the left and the outside
-(where particles go) on the right.
+``boundary`` is ``"open"`` (or its source is marked ``open``); walking along it, the model's
+sea is on the left and the outside (where particles go) on the right. ``clip`` cuts a lon/lat
+box out of a global layer; the box's sides at sea become open boundaries.
 
 Land polygons must be valid (no self-intersection, holes inside their shells, ...): an invalid one
 is refused, naming the feature and, from shapely's ``explain_validity``, what is wrong and where,

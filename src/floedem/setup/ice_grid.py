@@ -146,13 +146,20 @@ def _dim_axis(ds: xr.Dataset, var: xr.DataArray, role: str, standard: str) -> st
 
 
 def _coordinate_2d(ds: xr.Dataset, var: xr.DataArray, role: str) -> str | None:
-    """A 2-D longitude or latitude variable on the grid of ``var`` (by name or standard name)."""
+    """A 2-D longitude or latitude variable on the grid of ``var`` (by name, standard name or
+    CF units, as CICE's TLON/TLAT in degrees_east/degrees_north)."""
     standard = "longitude" if role == "lon" else "latitude"
+    units = ("degrees_east", "degree_east", "degree_e", "degrees_e") if role == "lon" else (
+        "degrees_north", "degree_north", "degree_n", "degrees_n")  # fmt: skip
     for name in ds.variables:
         c = ds[name]
         if c.ndim != 2 or not set(c.dims) <= set(var.dims):
             continue
-        if str(name).lower() in COORDINATE_NAMES[role] or c.attrs.get("standard_name") == standard:
+        if (
+            str(name).lower() in COORDINATE_NAMES[role]
+            or c.attrs.get("standard_name") == standard
+            or str(c.attrs.get("units", "")).strip().lower() in units
+        ):
             return str(name)
     return None
 
@@ -292,9 +299,10 @@ def field_grid(
     found = _grid_crs(ds, var, source)
     if found is not None and x in ds.variables and y in ds.variables:
         return var, _projected_grid(ds, var, found, (x, y), source, projection, units)
-    if lon2 and lat2:
+    has_axes = x in ds.variables and y in ds.variables
+    if lon2 and lat2 and (projection is not None or not has_axes):
         return var, _curvilinear_grid(ds, var, (lon2, lat2), (x, y), source, projection)
-    if x not in ds.variables or y not in ds.variables:
+    if not has_axes:
         raise InputError(
             f"ice field {source}: variable {var.name!r} has dimensions ({y}, {x}) without "
             "coordinate values, and no 2-D lat/lon; the grid cannot be placed"

@@ -3,12 +3,17 @@
 Two ways to place the ice:
 
 - :func:`ice_in_polygon`: uniform concentration N and thickness h over a polygon;
-- :func:`ice_from_field`: N and h sampled (bilinearly) from a concentration / thickness field in
-  a NetCDF file, on a longitude/latitude or projected (x, y in m or km) rectilinear grid. The
-  variables' ``units`` attributes say what they are in (thickness in m, cm, ...; concentration
-  as a fraction "1" or in "%"), converted with cf-units (:mod:`floedem.forcing.file_units`); a
-  concentration without units is in percent when all its values lie in 0-100 and more than one
-  passes 1.5. Concentrations above 100% or below 0 are refused, never capped.
+- :func:`ice_from_field` (:func:`read_ice_field` also says what it read): N and h sampled
+  (linearly) from a concentration / thickness field in a NetCDF file, on a lon/lat, projected
+  (``grid_mapping``), curvilinear or plane grid (:mod:`floedem.setup.ice_grid`), at the record
+  nearest a given time. The variables' ``units`` attributes say what they are in (thickness in
+  m, cm, ...; concentration as a fraction "1" or in "%"), converted with cf-units
+  (:mod:`floedem.forcing.file_units`); a concentration without units is in percent when all its
+  values lie in 0-100 and more than one passes 1.5. Concentrations above 100% or below 0 are
+  refused, never capped. A thickness variable that holds ice volume per cell area (CICE
+  ``hi``, SIMIP ``sivol``) is divided by the concentration; one whose name does not say what
+  it holds needs ``thickness_kind``. A chart of concentration only takes its thickness from a
+  :class:`ThicknessSource` (a number, a law in N, or another file).
 
 Either way the particles (diameter D) sit on a square or hexagonal lattice of spacing D (as
 :func:`lattice_positions`), are kept only inside the ice area, off land
@@ -33,7 +38,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -488,7 +493,7 @@ def _field_at(ds, name: str, quantity: str, source: str, read: Mapping, pts) -> 
     return sample(pts[:, 0], pts[:, 1])
 
 
-def ice_from_field(path: str | Path | xr.Dataset, diameter: float, **options) -> ParticleState:
+def ice_from_field(path: str | Path | xr.Dataset, diameter: float, **options: Any) -> ParticleState:
     """Particles with N and h sampled from a concentration (and thickness) field: the
     particles of :func:`read_ice_field` (which see, for ``options``)."""
     return read_ice_field(path, diameter, **options).state
