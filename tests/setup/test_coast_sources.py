@@ -50,6 +50,8 @@ def test_layers_of_a_geopackage_by_name_and_by_table(tmp_path) -> None:
     np.testing.assert_array_equal(coast.on_land(x, y), [True, True, False])
     with pytest.raises(InputError, match=r"no layer 'coast'; its layers are: land, sea"):
         Coastline.from_file(f"{gpkg}:coast", PROJECTION)
+    with pytest.raises(InputError, match=r"has 2 layers \(land, sea\); name the one"):
+        Coastline.from_file(gpkg, PROJECTION)
 
 
 def test_a_shapefile_and_a_geojson_together(tmp_path) -> None:

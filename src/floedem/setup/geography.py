@@ -191,6 +191,11 @@ def _read_ogr(
     kind = VECTOR_FORMATS.get(path.suffix.lower(), "a vector file (GDAL/OGR)")
     try:
         layers = [str(name) for name in pyogrio.list_layers(path)[:, 0]]
+        if layer is None and len(layers) > 1:
+            raise InputError(
+                f"coastline file {str(path)!r} has {len(layers)} layers ({', '.join(layers)}); "
+                "name the one(s) to read as 'file:layer' or {file = ..., layer = ...}"
+            )
         if layer is not None and layer not in layers:
             raise InputError(
                 f"coastline file {str(path)!r}: no layer {layer!r}; its layers are: "
@@ -227,7 +232,7 @@ def _is_lonlat(crs: str) -> bool:
 
 @dataclass(frozen=True)
 class CoastSource:
-    """One coastline file or layer: ``path``, ``layer`` (None: the file's only or first layer)
+    """One coastline file or layer: ``path``, ``layer`` (None: the file's only layer)
     and whether all its features are open-sea boundaries (``open``)."""
 
     path: Path
