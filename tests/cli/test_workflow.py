@@ -250,8 +250,9 @@ def test_ctrl_c_keeps_output_and_resumes_exactly(tmp_path) -> None:
     assert invoke("run", ref, "--quiet").exit_code == 0
     # the whole resumed file equals the uninterrupted run's: same records, same bits (the
     # off-schedule snapshot written at the interruption is dropped on resuming)
-    with xr.open_dataset(tmp_path / "ref.nc") as a, xr.open_dataset(out) as b:
-        assert float(elapsed_seconds(a)[-1]) == float(elapsed_seconds(b)[-1]) == end * 86400
+    raw = {"decode_times": False}  # seconds as stored, to compare them exactly
+    with xr.open_dataset(tmp_path / "ref.nc", **raw) as a, xr.open_dataset(out, **raw) as b:
+        assert float(a.time[-1]) == float(b.time[-1]) == end * 86400
         assert np.array_equal(a.time.values, b.time.values)
         for name in FIELDS:
             assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
