@@ -88,7 +88,7 @@ def test_thickness_snapshot_draws_true_size_disks_in_km(ds, tmp_path) -> None:
     ax = fig.axes[0]
     assert ax.get_xlabel() == "x (km)" and ax.get_ylabel() == "y (km)"
     assert ax.get_aspect() == 1.0
-    assert ax.get_title() == f"t = {1800.0 / 86400:.2f} d"
+    assert ax.get_title() == f"plot test, thickness, t = {1800.0 / 86400:.2f} d"
     disks = [c for c in ax.collections if isinstance(c, EllipseCollection)]
     assert len(disks) == 1
     np.testing.assert_allclose(disks[0].get_offsets()[:, 0], ds.x.values[-1] / 1e3)
@@ -117,7 +117,7 @@ def test_snapshot_with_velocity_arrows(ds, tmp_path) -> None:
     assert len(quivers) == 1
     assert len(quivers[0].U) == int(np.ceil(ds.sizes["particle"] / 4))
     assert "speed (m/s)" in colorbar_labels(fig)
-    assert ax.get_title() == f"t = {600.0 / 86400:.2f} d"
+    assert ax.get_title() == f"plot test, speed, t = {600.0 / 86400:.2f} d"
 
 
 def test_snapshot_with_contours(ds, tmp_path) -> None:
@@ -137,7 +137,7 @@ def test_snapshot_accepts_a_path_and_an_extent(run_file, tmp_path) -> None:
     saved_png(fig, tmp_path / "zoom.png")
     assert fig.axes[0].get_xlim() == pytest.approx((0.0, 5.0))
     # 1 h is past the end of the run: the nearest output time, 30 min, is drawn
-    assert fig.axes[0].get_title() == f"t = {1800.0 / 86400:.2f} d"
+    assert fig.axes[0].get_title() == f"plot test, thickness, t = {1800.0 / 86400:.2f} d"
 
 
 def test_snapshot_errors(ds) -> None:

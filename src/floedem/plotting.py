@@ -830,10 +830,21 @@ def _draw_frame(
     projection = map_projection_of(ds)
     if projection is not None:
         plot_graticule(ax, projection, fr.extent)
-    ax.set_title(time_label(snap, float(elapsed_seconds(snap))))
+    ax.set_title(figure_title(ds, fr.style, float(elapsed_seconds(snap))))
     if colorbar and mappable is not None:  # after the limits: they set its orientation
         _colorbar(ax, mappable, _label(fr.style))
     return mappable
+
+
+def figure_title(ds: xr.Dataset, style: FieldStyle, seconds: float) -> str:
+    """ "<case>, <field>, <time>": the scenario (and preset) from the file's attributes, the
+    field drawn, and the date of a dated run or the elapsed days."""
+    case = str(ds.attrs.get("scenario", "")).strip()
+    preset = str(ds.attrs.get("preset", "")).strip()
+    if case and preset:
+        case = f"{case} ({preset})"
+    parts = [case, style.name, time_label(ds, seconds)]
+    return ", ".join(p for p in parts if p)
 
 
 def _setup(

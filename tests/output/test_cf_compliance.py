@@ -162,7 +162,7 @@ def test_dated_time_axis_and_map_fields(map_files) -> None:
             assert ds[name].attrs["grid_mapping"] == "crs", name
             assert ds[name].encoding["coordinates"] == "time lat lon", name
         fig = snapshot_figure(ds, 600.0, "thickness")
-        assert fig.axes[0].get_title() == "2021-01-15 06:10 (t = 0.01 d)"
+        assert fig.axes[0].get_title().endswith("thickness, 2021-01-15 06:10 (t = 0.01 d)")
     with xr.open_dataset(gridded) as g:
         assert g.time.encoding["units"] == "seconds since 2021-01-15 06:00:00"
         assert g.attrs["start"] == "2021-01-15T06:00:00"
