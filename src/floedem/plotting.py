@@ -1017,6 +1017,30 @@ def _colorbar_for(fig: Figure, axes: list[Axes], mappable: Any, label: str) -> C
     return bar
 
 
+def grid_figure(
+    ds: xr.Dataset | str | Path,
+    time: str | float,
+    field: str = "sivol",
+    *,
+    cmap: str | Colormap | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+) -> Figure:
+    """Filled contours of a field of floedem's gridded output (``_grid.nc``) at the output
+    time nearest ``time`` (seconds or a string, as :func:`snapshot_figure`)."""
+    ds = _dataset(ds)
+    k = _nearest_index(ds, time)
+    snap = ds.isel(time=k)
+    x0, x1 = float(ds["x"].min()), float(ds["x"].max())
+    y0, y1 = float(ds["y"].min()), float(ds["y"].max())
+    fig = Figure(figsize=_figsize((x0, x1, y0, y1)), layout="compressed")
+    ax = fig.add_subplot()
+    plot_contours(ax, snap, field, cmap=cmap, vmin=vmin, vmax=vmax)
+    attrs = dict(ds[field].attrs) if field in ds else {}
+    ax.set_title(figure_title(ds, field_style(field, attrs), float(elapsed_seconds(snap))))
+    return fig
+
+
 def _series(ds: xr.Dataset, name: str) -> np.ndarray | None:
     return np.asarray(ds[name].values, dtype=np.float64) if name in ds else None
 

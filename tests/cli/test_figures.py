@@ -315,3 +315,24 @@ def test_floedem_warnings_are_printed_not_raised(capsys) -> None:
     with _floedem_warnings():
         warnings.warn("coarse step", FloedemWarning, stacklevel=1)
     assert "warning: coarse step" in capsys.readouterr().err
+
+
+def test_info_and_plot_read_the_gridded_output(tmp_path) -> None:
+    """floedem's own _grid.nc is summarised and drawn, not refused."""
+    from floedem.cli import main as cli
+
+    from .test_workflow import tiny
+
+    runner = CliRunner()
+    assert runner.invoke(cli, ["run", tiny(tmp_path, days=0.05), "--quiet"]).exit_code == 0
+    grid = tmp_path / "tiny_grid.nc"
+    info = runner.invoke(cli, ["info", str(grid)])
+    assert info.exit_code == 0, info.output
+    assert "grid:" in info.output and "cells of 1000 m" in info.output
+    assert "siconc" in info.output and "output times:    4," in info.output
+    png = tmp_path / "grid.png"
+    drawn = runner.invoke(cli, ["plot", str(grid), "--field", "siconc", "--out", str(png)])
+    assert drawn.exit_code == 0, drawn.output
+    assert png.read_bytes().startswith(b"\x89PNG")
+    bad = runner.invoke(cli, ["plot", str(grid), "--field", "diameter"])
+    assert bad.exit_code == 2 and "--field diameter: not in" in bad.output

@@ -202,3 +202,26 @@ def summary(ds: xr.Dataset, path: Path | str | None = None) -> Rows:
         *_mass_rows(ds),
         *_last_rows(ds),
     ]
+
+
+def is_grid_file(ds: xr.Dataset) -> bool:
+    """Whether ``ds`` is floedem's gridded output (dimensions time, y, x and no particles)."""
+    return {"time", "y", "x"} <= set(ds.dims) and "particle" not in ds.dims
+
+
+def grid_summary(ds: xr.Dataset, path: Path | str | None = None) -> Rows:
+    """The lines of ``floedem info`` for a gridded output file."""
+    attrs = dict(ds.attrs)
+    rows: Rows = [] if path is None else [("file", str(path))]
+    rows.append(("title", str(attrs.get("title", "floedem gridded fields"))))
+    rows.append(("floedem version", str(attrs.get("floedem_version", "unknown"))))
+    for key in ("scenario", "run_id"):
+        if key in attrs:
+            rows.append((key.replace("_", " "), str(attrs[key])))
+    spacing = _attr_number(attrs, "grid_spacing")
+    cells = f"{ds.sizes['x']:,} x {ds.sizes['y']:,} cells"
+    rows.append(("grid", cells + ("" if spacing is None else f" of {spacing:g} m")))
+    radius = _attr_number(attrs, "kernel_radius")
+    if radius is not None:
+        rows.append(("kernel radius", f"{radius:g} m"))
+    return [*rows, *_time_rows(ds)]

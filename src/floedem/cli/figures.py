@@ -24,7 +24,13 @@ from typing import TYPE_CHECKING, NoReturn
 import click
 import numpy as np
 
-from floedem.analysis.summary import format_time, output_times, summary
+from floedem.analysis.summary import (
+    format_time,
+    grid_summary,
+    is_grid_file,
+    output_times,
+    summary,
+)
 from floedem.errors import FloedemError, FloedemWarning
 from floedem.output.schema import GRID_FIELDS, PARTICLE_NAMES
 from floedem.units import DAY
@@ -85,8 +91,9 @@ def _hush(caught: list[warnings.WarningMessage], start: str) -> None:
 
 
 @contextlib.contextmanager
-def _open_output(path: Path) -> Iterator[xr.Dataset]:
-    """The floedem output file at ``path``, opened lazily; exits with status 2 if unusable."""
+def _open_output(path: Path, grid: bool = False) -> Iterator[xr.Dataset]:
+    """The floedem output file at ``path``, opened lazily; exits with status 2 if unusable.
+    With ``grid``, floedem's gridded output (``_grid.nc``) is accepted too."""
     import xarray as xr
 
     try:
@@ -115,7 +122,11 @@ def _open_output(path: Path) -> Iterator[xr.Dataset]:
             reason += "; the file may be damaged or incomplete"
         _fail(f"{path}: cannot be read as NetCDF ({reason}){hint}")
     with ds:
-        _check_output(ds, path)
+        if grid and is_grid_file(ds):
+            if ds.sizes["time"] == 0:
+                _fail(f"{path}: no output times in the file yet")
+        else:
+            _check_output(ds, path)
         yield ds
 
 
@@ -335,6 +346,20 @@ _INPUT = click.argument(
 # floedem plot
 
 
+def _grid_plot(ds, output: Path, time, out, field: str, cmap, vmin, vmax):
+    """The figure of a gridded output file: filled contours of ``field`` at the nearest time."""
+    from floedem import plotting
+
+    if field not in ds and field != "speed":
+        fields = sorted(n for n in ds.data_vars if ds[n].dims == ("time", "y", "x"))
+        _fail(f"--field {field}: not in {output}; it has {', '.join(fields)}")
+    times = output_times(ds)
+    k = int(np.argmin(np.abs(times - (times[-1] if time is None else time))))
+    drawn = float(times[k])
+    out = out or output.with_name(f"{output.stem}_{field}_{format_time(drawn)}.png")
+    return out, plotting.grid_figure(ds, drawn, field, cmap=cmap, vmin=vmin, vmax=vmax)
+
+
 @click.command("plot")
 @_INPUT
 @click.option(
@@ -400,10 +425,12 @@ def plot(
         )  # fmt: skip
     if out is not None:
         _check_figure_suffix(out)
-    with _open_output(output) as ds, _floedem_warnings():
+    with _open_output(output, grid=True) as ds, _floedem_warnings():
         times = output_times(ds)
         try:
-            if series:
+            if is_grid_file(ds):
+                out, fig = _grid_plot(ds, output, time, out, field, cmap, vmin, vmax)
+            elif series:
                 out = out or output.with_name(f"{output.stem}_series.png")
                 fig = plotting.time_series_figure(ds)
             else:
@@ -559,8 +586,8 @@ def _variable_rows(ds: xr.Dataset) -> list[tuple[str, str, str, str]]:
 @_INPUT
 def info(output: Path) -> None:
     """Summarise OUT.nc: the run, its particles, times, steps, mass budget and variables."""
-    with _open_output(output) as ds, _floedem_warnings():
-        rows = summary(ds, output)
+    with _open_output(output, grid=True) as ds, _floedem_warnings():
+        rows = grid_summary(ds, output) if is_grid_file(ds) else summary(ds, output)
         variables = _variable_rows(ds)
     width = max(len(label) for label, _ in rows)
     for label, text in rows:
