@@ -333,3 +333,33 @@ def test_a_long_channel_is_split_into_stacked_panels(ds) -> None:
     assert spans[0][1] == pytest.approx(spans[1][0]) and spans[1][1] == pytest.approx(spans[2][0])
     assert len(fig.axes) == 4  # and one colour bar
     assert [ax.get_legend() is not None for ax in maps] == [True, False, False]
+
+
+def test_land_of_a_coastline_is_stored_and_shaded(tmp_path) -> None:
+    """A run whose walls carry land (a coastline) stores the land's rings, and maps shade it."""
+    from matplotlib.collections import PolyCollection
+    from shapely.geometry import box
+
+    from floedem.plotting import LAND_COLOUR
+    from floedem.setup.geography import CoastWalls
+
+    island = box(4e3, 1e3, 6e3, 3e3)
+    walls = CoastWalls(land=island)
+    walls.add_polygon(list(island.exterior.coords))
+    pos = np.array([[1e3, 1e3], [9e3, 3e3]])
+    model = Model(ParticleState.from_floes(pos, 1000.0, 0.8, 0.2), walls=walls)
+    path = tmp_path / "island.nc"
+    sim = Simulation(model, stop_time=600.0)
+    sim.add_writer(NetCDFWriter(path), TimeInterval(300.0))
+    sim.run()
+    with xr.open_dataset(path) as ds:
+        ring = np.column_stack([ds.land_x.values, ds.land_y.values])
+        fig = snapshot_figure(ds.load(), "10min")
+    assert np.isnan(ring[-1]).all()
+    np.testing.assert_allclose(
+        sorted(map(tuple, ring[:-2])), sorted(map(tuple, np.asarray(island.exterior.coords)[:-1]))
+    )
+    shaded = [c for c in fig.axes[0].collections if isinstance(c, PolyCollection)]
+    land = [c for c in shaded if tuple(c.get_facecolor()[0][:3]) == (float(LAND_COLOUR),) * 3]
+    assert len(land) == 1
+    np.testing.assert_allclose(land[0].get_paths()[0].vertices[:4].min(axis=0), (4.0, 1.0))

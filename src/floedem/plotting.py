@@ -35,7 +35,7 @@ import xarray as xr
 from matplotlib import animation, colormaps
 from matplotlib.axes import Axes
 from matplotlib.cm import ScalarMappable
-from matplotlib.collections import EllipseCollection, LineCollection
+from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
 from matplotlib.colorbar import Colorbar
 from matplotlib.colors import BoundaryNorm, Colormap, Normalize
 from matplotlib.contour import QuadContourSet
@@ -450,6 +450,30 @@ def plot_walls(
     return lines
 
 
+LAND_COLOUR = "0.82"
+"""Grey of the land on maps."""
+
+
+def plot_land(ax: Axes, x: np.ndarray, y: np.ndarray) -> PolyCollection | None:
+    """Shade land: the outer rings (m) stored in the output's ``land_x``/``land_y``, each
+    ring ended by NaN; drawn in km below the ice, walls and arrows."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    ends = np.flatnonzero(~np.isfinite(x))
+    starts = np.concatenate([[0], ends[:-1] + 1]) if ends.size else np.array([0])
+    stops = ends if ends.size else np.array([len(x)])
+    rings = [
+        np.column_stack([x[a:b], y[a:b]]) * KM
+        for a, b in zip(starts, stops, strict=True)
+        if b - a > 2
+    ]
+    if not rings:
+        return None
+    shaded = PolyCollection(rings, facecolors=LAND_COLOUR, edgecolors="none", zorder=0.5)
+    ax.add_collection(shaded, autolim=False)
+    return shaded
+
+
 def plot_open_boundaries(
     ax: Axes,
     boundaries: np.ndarray,
@@ -809,6 +833,8 @@ def _draw_frame(
         if x1 > x0 and y1 > y0:  # a path, not a Rectangle, to keep the clip to the axes too
             box = MplPath([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], closed=True)
             mappable.set_clip_path(box, ax.transData)
+    if "land_x" in ds and "land_y" in ds:
+        plot_land(ax, ds["land_x"].values, ds["land_y"].values)
     lines = [plot_walls(ax, walls), plot_open_boundaries(ax, _rows(ds, "open_boundaries"))]
     lines = [line for line in lines if line is not None]
     if lines:

@@ -317,6 +317,31 @@ def _write_geometry(ds: netCDF4.Dataset, model) -> None:
     opens.units = "m"
     if model.open_boundaries:
         opens[:] = model.open_boundary_rows
+    _write_land(ds, getattr(model.walls, "land", None))
+
+
+def land_outlines(land) -> np.ndarray:
+    """The outer rings of the land polygons (plane m) as one (k, 2) array, rings separated by
+    a row of NaN (how the output stores them and :func:`floedem.plotting.plot_land` reads them)."""
+    if land is None or land.is_empty:
+        return np.zeros((0, 2))
+    polygons = getattr(land, "geoms", [land])
+    rings = [np.asarray(p.exterior.coords) for p in polygons if hasattr(p, "exterior")]
+    gap = np.full((1, 2), np.nan)
+    return np.vstack([part for ring in rings for part in (ring[:, :2], gap)])
+
+
+def _write_land(ds: netCDF4.Dataset, land) -> None:
+    """The land the coastline walls bound, for shading it on maps (real-sea runs only)."""
+    outline = land_outlines(land)
+    if not len(outline):
+        return
+    ds.createDimension("land_vertex", len(outline))
+    for k, name in enumerate(("land_x", "land_y")):
+        var = ds.createVariable(name, "f8", ("land_vertex",))
+        var.long_name = f"land polygon outer rings, {name[-1]} (rings end with NaN)"
+        var.units = "m"
+        var[:] = outline[:, k]
 
 
 def _records_before(path: Path, time: float | None) -> list[dict[str, np.ndarray]]:
