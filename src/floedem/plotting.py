@@ -1227,6 +1227,58 @@ def animate(
     return path
 
 
+def animate_grid(
+    ds: xr.Dataset | str | Path,
+    path: str | Path,
+    field: str = "sivol",
+    fps: float = 10,
+    *,
+    stride: int = 1,
+    max_frames: int | None = None,
+    cmap: str | Colormap | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    dpi: float = 100,
+) -> Path:
+    """A film of a field of floedem's gridded output (``_grid.nc``): filled contours, one frame
+    per output time, with bands fixed over the run; MP4 or GIF as :func:`animate`."""
+    ds = _dataset(ds)
+    if not (isinstance(fps, int | float) and not isinstance(fps, bool) and fps > 0):
+        raise InputError(f"fps: {fps!r}; must be a number > 0")
+    frames = _frame_indices(ds.sizes["time"], stride, max_frames)
+    attrs = dict(ds[field].attrs) if field in ds else {}
+    style = field_style(field, attrs)
+    values = _grid_field(ds.isel(time=frames), field).values
+    lo, hi = _limits(values, vmin, vmax, style.upper)
+    edges = _band_edges(lo * style.factor, hi * style.factor, 11, vmin is not None, style)
+    path, writer = _movie_writer(Path(path), fps)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    box = (float(ds["x"].min()), float(ds["x"].max()), float(ds["y"].min()), float(ds["y"].max()))
+    fig = Figure(figsize=_figsize(box, dpi), dpi=dpi, layout="compressed")
+    ax = fig.add_subplot()
+
+    def draw(k: int) -> Any:
+        snap = ds.isel(time=k)
+        filled = plot_contours(
+            ax, snap, field, levels=edges / style.factor, cmap=cmap, colorbar=False
+        )
+        ax.set_title(figure_title(ds, style, float(elapsed_seconds(snap))))
+        return filled
+
+    cm = colormaps[cmap or style.cmap] if not isinstance(cmap, Colormap) else cmap
+    draw(frames[0])
+    _colorbar(ax, ScalarMappable(BoundaryNorm(edges, cm.N), cm), _label(style))
+    fig.draw_without_rendering()
+    fig.set_layout_engine("none")
+    with writer.saving(fig, str(path), dpi):
+        for n, k in enumerate(frames):
+            if n:
+                ax.cla()
+                draw(k)
+            writer.grab_frame()
+    return path
+
+
 def _pick(gridded: xr.Dataset | None, n: int) -> xr.Dataset | None:
     return None if gridded is None else gridded.isel(time=n)
 

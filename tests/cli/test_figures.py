@@ -318,7 +318,7 @@ def test_floedem_warnings_are_printed_not_raised(capsys) -> None:
 
 
 def test_info_and_plot_read_the_gridded_output(tmp_path) -> None:
-    """floedem's own _grid.nc is summarised and drawn, not refused."""
+    """floedem's own _grid.nc is summarised, drawn and animated, not refused."""
     from floedem.cli import main as cli
 
     from .test_workflow import tiny
@@ -336,3 +336,10 @@ def test_info_and_plot_read_the_gridded_output(tmp_path) -> None:
     assert png.read_bytes().startswith(b"\x89PNG")
     bad = runner.invoke(cli, ["plot", str(grid), "--field", "diameter"])
     assert bad.exit_code == 2 and "--field diameter: not in" in bad.output
+    film = tmp_path / "grid.gif"
+    made = runner.invoke(cli, ["animate", str(grid), "--field", "sivol", "--out", str(film)])
+    assert made.exit_code == 0, made.output
+    from PIL import Image
+
+    with Image.open(film) as gif:
+        assert gif.n_frames == 4  # one frame per output time

@@ -346,13 +346,18 @@ _INPUT = click.argument(
 # floedem plot
 
 
+def _check_grid_field(ds, output: Path, field: str) -> None:
+    """Exit with a message unless ``field`` is a gridded field of ``output`` (or speed)."""
+    if field not in ds and field != "speed":
+        fields = sorted(n for n in ds.data_vars if ds[n].dims == ("time", "y", "x"))
+        _fail(f"--field {field}: not in {output}; it has {', '.join(fields)}")
+
+
 def _grid_plot(ds, output: Path, time, out, field: str, cmap, vmin, vmax):
     """The figure of a gridded output file: filled contours of ``field`` at the nearest time."""
     from floedem import plotting
 
-    if field not in ds and field != "speed":
-        fields = sorted(n for n in ds.data_vars if ds[n].dims == ("time", "y", "x"))
-        _fail(f"--field {field}: not in {output}; it has {', '.join(fields)}")
+    _check_grid_field(ds, output, field)
     times = output_times(ds)
     k = int(np.argmin(np.abs(times - (times[-1] if time is None else time))))
     drawn = float(times[k])
@@ -533,18 +538,29 @@ def animate(
             f".gif (or {', '.join(VIDEO_SUFFIXES[1:])})",
             param_hint="'--out'",
         )
-    with _open_output(output) as ds, _floedem_warnings() as caught:
-        _check_field(ds, field, contours)
-        lo, hi = _colour_limits(ds, field, vmin, vmax)
+    with _open_output(output, grid=True) as ds, _floedem_warnings() as caught:
+        grid = is_grid_file(ds)
+        if grid:
+            _check_grid_field(ds, output, field)
+            lo, hi = vmin, vmax
+        else:
+            _check_field(ds, field, contours)
+            lo, hi = _colour_limits(ds, field, vmin, vmax)
         out = out or output.with_name(f"{output.stem}_{field}.mp4")
         count = len(range(0, ds.sizes["time"], stride))
         frames = count if max_frames is None else min(count, max_frames)
         try:
-            written = plotting.animate(
-                ds, out, field, fps, velocity=velocity, every=every, contours=contours,
-                grid_spacing=grid_spacing, stride=stride, max_frames=max_frames, extent=extent,
-                cmap=cmap, vmin=lo, vmax=hi, dpi=dpi,
-            )  # fmt: skip
+            if grid:
+                written = plotting.animate_grid(
+                    ds, out, field, fps, stride=stride, max_frames=max_frames, cmap=cmap,
+                    vmin=lo, vmax=hi, dpi=dpi,
+                )  # fmt: skip
+            else:
+                written = plotting.animate(
+                    ds, out, field, fps, velocity=velocity, every=every, contours=contours,
+                    grid_spacing=grid_spacing, stride=stride, max_frames=max_frames,
+                    extent=extent, cmap=cmap, vmin=lo, vmax=hi, dpi=dpi,
+                )  # fmt: skip
         except FloedemError as exc:
             _fail(str(exc))
         except OSError as exc:
