@@ -253,6 +253,12 @@ def _merge(base: dict, update: dict) -> dict:
     return out
 
 
+MAX_OUTPUT_BYTES = 10e9
+"""A run whose outputs would exceed this (bytes, before compression) needs --force."""
+MAX_STEPS = 1e9
+"""A run of more time steps than this needs --force (days of computing at any size)."""
+
+
 def toml_string(value: str | Path) -> str:
     """``value`` as a TOML string (quotes, backslashes and control characters escaped)."""
     return tomlkit.string(str(value)).as_string()

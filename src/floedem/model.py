@@ -254,25 +254,8 @@ class Model:
             count = remaining
             if math.isfinite(until):  # no step may start after the second loaded record
                 count = max(1, min(remaining, math.floor((until - time) / dt + LANDING) + 1))
-            done, status, rebuilds, longest, longest_wall = run_steps(
-                count,
-                dt,
-                self.state_arrays(),
-                forcing,
-                self.constants,
-                c.lists,
-                c.scratch,
-                c.reference,
-                c.method_code,
-                c.skin,
-                self.segments,
-                self.vertices,
-                self.open_boundary_rows,
-                self._work,
-                time,
-                limit,
-                self._rates,
-                self._thresholds,
+            done, status, rebuilds, longest, longest_wall = self._run_steps(
+                count, dt, forcing, time, limit
             )
             c.rebuilds += rebuilds
             problem = self.forcing.problem()
@@ -291,13 +274,17 @@ class Model:
         """Compile (or load from the cache) the step's kernels for this model's array types,
         advancing nothing: a call of the step with zero steps. Lets a run time its steps
         without the compilation (``RunStatistics.compile_seconds``)."""
-        c = self.contacts
         self.stiffest_contact()
-        run_steps(
-            0,
-            1.0,
+        self._run_steps(0, 1.0, tuple(self.forcing.arrays()), 0.0, math.inf)
+
+    def _run_steps(self, nsteps: int, dt: float, forcing: tuple, time: float, limit: float):
+        """:func:`floedem.integrate.run_steps` on this model's arrays, in the kernel's order."""
+        c = self.contacts
+        return run_steps(
+            nsteps,
+            dt,
             self.state_arrays(),
-            tuple(self.forcing.arrays()),
+            forcing,
             self.constants,
             c.lists,
             c.scratch,
@@ -308,8 +295,8 @@ class Model:
             self.vertices,
             self.open_boundary_rows,
             self._work,
-            0.0,
-            math.inf,
+            time,
+            limit,
             self._rates,
             self._thresholds,
         )

@@ -1043,6 +1043,11 @@ def _colorbar_for(fig: Figure, axes: list[Axes], mappable: Any, label: str) -> C
     return bar
 
 
+def _grid_extent(ds: xr.Dataset) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) (m) of the cell centres of a gridded dataset."""
+    return (float(ds["x"].min()), float(ds["x"].max()), float(ds["y"].min()), float(ds["y"].max()))
+
+
 def grid_figure(
     ds: xr.Dataset | str | Path,
     time: str | float,
@@ -1057,9 +1062,7 @@ def grid_figure(
     ds = _dataset(ds)
     k = _nearest_index(ds, time)
     snap = ds.isel(time=k)
-    x0, x1 = float(ds["x"].min()), float(ds["x"].max())
-    y0, y1 = float(ds["y"].min()), float(ds["y"].max())
-    fig = Figure(figsize=_figsize((x0, x1, y0, y1)), layout="compressed")
+    fig = Figure(figsize=_figsize(_grid_extent(ds)), layout="compressed")
     ax = fig.add_subplot()
     plot_contours(ax, snap, field, cmap=cmap, vmin=vmin, vmax=vmax)
     attrs = dict(ds[field].attrs) if field in ds else {}
@@ -1253,8 +1256,7 @@ def animate_grid(
     edges = _band_edges(lo * style.factor, hi * style.factor, 11, vmin is not None, style)
     path, writer = _movie_writer(Path(path), fps)
     path.parent.mkdir(parents=True, exist_ok=True)
-    box = (float(ds["x"].min()), float(ds["x"].max()), float(ds["y"].min()), float(ds["y"].max()))
-    fig = Figure(figsize=_figsize(box, dpi), dpi=dpi, layout="compressed")
+    fig = Figure(figsize=_figsize(_grid_extent(ds), dpi), dpi=dpi, layout="compressed")
     ax = fig.add_subplot()
 
     def draw(k: int) -> Any:

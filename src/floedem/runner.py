@@ -16,7 +16,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from floedem.config import Config, ConfigError, load_config, toml_string
+from floedem.config import (
+    MAX_OUTPUT_BYTES,
+    MAX_STEPS,
+    Config,
+    ConfigError,
+    load_config,
+    toml_string,
+)
 from floedem.output.checkpoint import (
     CheckpointWriter,
     checkpoint_outputs,
@@ -76,45 +83,44 @@ def input_files(config: Config) -> dict[str, Path]:
     return found
 
 
+def continued_outputs(config: Config, checkpoint: dict) -> dict[str, bool]:
+    """Per output role, whether a run resumed from ``checkpoint`` continues that file: the
+    file the checkpoint recorded (or, for a format-1 checkpoint that recorded none, the one in
+    the configuration). False: another file, a new one (``--out NEW.nc``)."""
+    recorded = checkpoint_outputs(checkpoint)
+    out = {}
+    for role, path in output_paths(config).items():
+        entry = recorded.get(role)
+        out[role] = not recorded or (entry is not None and Path(entry["path"]) == path.resolve())
+    return out
+
+
 def run_files(config: Config, checkpoint: dict | None = None) -> RunFiles:
     """The run's outputs, checked against its inputs; for a resumed run, the files the
     checkpoint names may exist (they are checked by :func:`check_resumed_outputs`)."""
-    paths = output_paths(config)
-    existing = set()
-    if checkpoint is not None:
-        recorded = checkpoint_outputs(checkpoint)
-        for role, path in paths.items():
-            entry = recorded.get(role)
-            if entry is None and not recorded:  # format 1: no record, the files in the config
-                existing.add(OUTPUT_ROLES[role])
-            elif entry is not None and Path(entry["path"]) == path.resolve():
-                existing.add(OUTPUT_ROLES[role])
+    continued = continued_outputs(config, checkpoint) if checkpoint is not None else {}
     return RunFiles(
-        {OUTPUT_ROLES[role]: path for role, path in paths.items()},
+        {OUTPUT_ROLES[role]: path for role, path in output_paths(config).items()},
         input_files(config),
         overwrite=config.output.overwrite,
-        existing=existing,
+        existing={OUTPUT_ROLES[role] for role, going_on in continued.items() if going_on},
     )
 
 
 def check_resumed_outputs(config: Config, checkpoint: dict) -> dict[str, bool]:
     """Check the NetCDF outputs a resumed run continues; returns, per role, whether the run
-    continues that file (False: a new file, e.g. ``--out NEW.nc``)."""
+    continues that file (:func:`continued_outputs`)."""
     recorded = checkpoint_outputs(checkpoint)
     run_id = checkpoint_run_id(checkpoint)
     time = float(checkpoint["clock"][0])
-    continues = {}
-    for role, path in output_paths(config).items():
-        if role == "checkpoint":
-            continue
-        entry = recorded.get(role)
-        if recorded and (entry is None or Path(entry["path"]) != path.resolve()):
-            continues[role] = False  # another file than the checkpoint's: a new one
-            continue
-        records = entry["records"] if entry is not None else 0
-        stored = None if run_id else str(checkpoint["config"])
-        check_resume_target(OUTPUT_ROLES[role], path, run_id, records, time, stored)
-        continues[role] = True
+    stored = None if run_id else str(checkpoint["config"])
+    continues = continued_outputs(config, checkpoint)
+    paths = output_paths(config)
+    for role, going_on in continues.items():
+        if going_on and role != "checkpoint":
+            records = recorded[role]["records"] if role in recorded else 0
+            check_resume_target(OUTPUT_ROLES[role], paths[role], run_id, records, time, stored)
+    continues.pop("checkpoint", None)
     return continues
 
 
@@ -225,10 +231,6 @@ def config_from_checkpoint(path: str | Path, overrides: Sequence[str] = ()) -> t
     return load_config(stored, [*located, *overrides]), data
 
 
-MAX_OUTPUT_BYTES = 10e9
-"""A run whose outputs would exceed this (bytes, before compression) needs --force."""
-MAX_STEPS = 1e9
-"""A run of more time steps than this needs --force (days of computing at any size)."""
 VALUES_PER_PARTICLE = 10
 """Values a snapshot stores per particle (x, y, u, v, D, N, h, mass, lon, lat), at most."""
 

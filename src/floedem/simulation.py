@@ -30,6 +30,7 @@ from floedem.safety import (
     running_limits,
     speed_limit,
 )
+from floedem.signals import STOP_SIGNALS
 
 DEFAULT_BATCH_STEPS = 1000
 """Longest batch of steps run in compiled code between two checks from Python."""
@@ -105,13 +106,6 @@ class Never:
 
     def due(self, time: float, iteration: int) -> bool:
         return False
-
-
-STOP_SIGNALS = tuple(
-    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
-)
-"""Signals that stop a run cleanly at the end of its batch: Ctrl-C, and what batch schedulers
-and closing terminals send."""
 
 
 class Writer(Protocol):

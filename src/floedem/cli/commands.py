@@ -21,17 +21,23 @@ import floedem
 from floedem.cli.figures import animate as animate_command
 from floedem.cli.figures import info as info_command
 from floedem.cli.figures import plot as plot_command
-from floedem.config import Config, ConfigError, load_config, toml_string
+from floedem.config import (
+    MAX_OUTPUT_BYTES,
+    MAX_STEPS,
+    Config,
+    ConfigError,
+    load_config,
+    toml_string,
+)
 from floedem.errors import FloedemError, FloedemWarning, SimulationError
 from floedem.progress import ProgressBar
 from floedem.scenarios import SCENARIOS
-from floedem.simulation import STOP_SIGNALS, RunState
+from floedem.signals import STOP_SIGNALS
+from floedem.simulation import RunState
 from floedem.units import DAY
 
 COMPILE_NOTE_SECONDS = 5.0
 """Kernel loading longer than this (a compilation) is named in the closing line."""
-MAX_STEPS = 1e9  # floedem.runner.MAX_STEPS, without importing the runner at start-up
-MAX_OUTPUT_BYTES = 10e9  # floedem.runner.MAX_OUTPUT_BYTES
 
 console = Console(stderr=True, soft_wrap=True)
 

@@ -10,9 +10,7 @@ from __future__ import annotations
 import signal
 import sys
 
-STARTING_SIGNALS = tuple(
-    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
-)
+from floedem.signals import STOP_SIGNALS
 
 
 def _stopped_while_starting(signum: int, frame: object) -> None:
@@ -24,7 +22,7 @@ def _stopped_while_starting(signum: int, frame: object) -> None:
 
 def main() -> None:
     """Run the ``floedem`` command."""
-    for s in STARTING_SIGNALS:
+    for s in STOP_SIGNALS:
         signal.signal(s, _stopped_while_starting)
     from floedem.cli.commands import main as command
 

@@ -90,6 +90,14 @@ def _describe_holder(lock: Path) -> str:
         return "another floedem run"
 
 
+def _nearest_existing(folder: Path) -> Path:
+    """``folder`` if it exists, else its nearest existing parent (where it would be made)."""
+    existing = folder if str(folder) else Path(".")
+    while not _exists(existing) and existing != existing.parent:
+        existing = existing.parent
+    return existing
+
+
 def _name_problem(role: str, path: Path) -> str | None:
     """A file name the folder cannot hold (with the run's suffixes), in words, or None."""
     if os.sep == "/" and "\\" in path.name:
@@ -97,12 +105,8 @@ def _name_problem(role: str, path: Path) -> str | None:
             f"{role} {path}: the name holds a backslash, which the NetCDF library reads as a "
             "folder separator; use / between folders and no backslash in file names"
         )
-    folder = path.parent if str(path.parent) else Path(".")
-    existing = folder
-    while not _exists(existing) and existing != existing.parent:
-        existing = existing.parent
     try:
-        longest = os.pathconf(existing, "PC_NAME_MAX")
+        longest = os.pathconf(_nearest_existing(path.parent), "PC_NAME_MAX")
     except (OSError, ValueError, AttributeError):
         longest = 255
     name = len(os.fsencode(path.name + LONGEST_SUFFIX))
@@ -116,12 +120,7 @@ def _name_problem(role: str, path: Path) -> str | None:
 
 def _folder_problem(role: str, path: Path) -> str | None:
     """Why the folder of ``path`` cannot take the file, or None."""
-    folder = path.parent if str(path.parent) else Path(".")
-    if folder.exists() and not folder.is_dir():
-        return f"{role} {path}: {folder} is a file, not a folder"
-    existing = folder
-    while not _exists(existing) and existing != existing.parent:
-        existing = existing.parent
+    existing = _nearest_existing(path.parent)
     if not existing.is_dir():
         return f"{role} {path}: {existing} is a file, not a folder"
     if not os.access(existing, os.W_OK | os.X_OK):
