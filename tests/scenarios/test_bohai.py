@@ -230,7 +230,9 @@ def _shipped_ice() -> xr.Dataset:
 
 def test_a_cice_history_file_gives_floes_of_hi_over_aice(tmp_path):
     """CICE's hi is ice volume per cell area: hi = 0.5 m x aice is ice 0.5 m thick (read as a
-    thickness, as before, the floes would be 0.5 aice thick)."""
+    thickness, as before, the floes would be 0.5 aice thick). aice is a fraction of the sea:
+    where it exceeds the pi/4 that a square lattice's disks cover, N is 1 and the floes are
+    thicker, so that the particles hold hi per unit sea area."""
     ice = _shipped_ice()
     cice = xr.Dataset(
         {
@@ -243,7 +245,12 @@ def test_a_cice_history_file_gives_floes_of_hi_over_aice(tmp_path):
     data = {"run": {"scenario": "bohai-example"}, "domain": {"ice_file": str(tmp_path / "iceh.nc")}}
     case = load_config(data).build()
     state = case.model.state
-    np.testing.assert_allclose(state.thickness, 0.5, rtol=1e-6)
+    free = state.concentration < 1.0
+    assert 0 < free.sum() < state.size
+    np.testing.assert_allclose(state.thickness[free], 0.5, rtol=1e-6)
+    per_sea_area = state.concentration * state.thickness * np.pi / 4
+    aice = np.where(free, state.concentration * np.pi / 4, 2 * state.thickness * np.pi / 4)
+    np.testing.assert_allclose(per_sea_area, 0.5 * aice, rtol=1e-6)
     assert state.concentration.min() < 0.9  # so that h x N differs from h
     assert (
         "hi in" in case.metadata["ice_thickness"]
@@ -268,16 +275,15 @@ def test_a_concentration_chart_with_a_thickness_and_the_record_nearest_the_start
     chart.to_netcdf(tmp_path / "osisaf.nc")
     data = {
         "run": {"scenario": "bohai-example"},
-        "domain": {"ice_file": str(tmp_path / "osisaf.nc")},
+        "domain": {"ice_file": str(tmp_path / "osisaf.nc"), "ice_concentration_of": "disk"},
     }
     with pytest.raises(ConfigError, match="no thickness variable"):
         load_config(data).build()
     data["domain"]["thickness"] = 0.25
     data["domain"]["concentration_threshold"] = 0.0
     case = load_config(data).build()
-    shipped = load_config(
-        {"run": {"scenario": "bohai-example"}, "domain": {"concentration_threshold": 0.0}}
-    ).build()
+    per_disk = {"concentration_threshold": 0.0, "ice_concentration_of": "disk"}
+    shipped = load_config({"run": {"scenario": "bohai-example"}, "domain": per_disk}).build()
     np.testing.assert_allclose(case.model.state.thickness, 0.25)
     np.testing.assert_array_equal(case.model.state.position, shipped.model.state.position)
     np.testing.assert_allclose(

@@ -47,15 +47,37 @@ def at_particles(state):
     return aice_of(lon, lat), hi_of(lon, lat)
 
 
+PHI = np.pi / 4  # the sea area a square lattice's disks cover
+
+
 def per_area(state):
     """Ice volume per unit area of each particle's disk: m / (rho pi D^2 / 4)."""
     return state.mass / (RHO * np.pi / 4 * state.diameter**2)
 
 
-def test_cice_hi_is_read_as_volume_per_area(tmp_path) -> None:
+def per_sea_area(state):
+    """Ice volume per unit sea area on a square lattice of spacing D: m / (rho D^2)."""
+    return state.mass / (RHO * state.diameter**2)
+
+
+def test_cice_hi_is_read_as_volume_per_sea_area(tmp_path) -> None:
+    """aice is a fraction of the sea: N = aice / (pi/4) up to 1, and the ice volume per sea area
+    is hi everywhere, also where aice > pi/4 (N capped at 1, thicker floes)."""
     state = ice_from_field(model_file(tmp_path / "cice.nc"), D, projection=PROJECTION, threshold=0)
     aice, hi = at_particles(state)
-    assert state.size > 100
+    capped = aice > PHI
+    assert state.size > 100 and 0 < capped.sum() < state.size
+    np.testing.assert_allclose(per_sea_area(state), hi, rtol=1e-9)
+    np.testing.assert_allclose(state.concentration, np.minimum(aice / PHI, 1.0), rtol=1e-9)
+    np.testing.assert_allclose(state.thickness[~capped], (hi / aice)[~capped], rtol=1e-9)
+    assert (state.thickness[capped] > (hi / aice)[capped]).all()
+
+
+def test_cice_hi_read_per_disk(tmp_path) -> None:
+    """concentration_of="disk": aice is each particle's N, and N h = hi per disk."""
+    path = model_file(tmp_path / "cice.nc")
+    state = ice_from_field(path, D, projection=PROJECTION, threshold=0, concentration_of="disk")
+    aice, hi = at_particles(state)
     np.testing.assert_allclose(per_area(state), hi, rtol=1e-9)
     np.testing.assert_allclose(state.thickness, hi / aice, rtol=1e-9)
     np.testing.assert_allclose(state.concentration, aice, rtol=1e-9)
@@ -71,39 +93,45 @@ def test_half_ice_half_a_metre_of_hi_is_one_metre_floes(tmp_path) -> None:
     ).to_netcdf(tmp_path / "half.nc")
     state = ice_from_field(tmp_path / "half.nc", D, projection=PROJECTION)
     np.testing.assert_allclose(state.thickness, 1.0)
-    np.testing.assert_allclose(per_area(state), 0.5)
+    np.testing.assert_allclose(per_sea_area(state), 0.5)
+    np.testing.assert_allclose(state.concentration * PHI, 0.5)
 
 
 def test_simip_sivol_is_volume_per_area_and_sithick_is_thickness(tmp_path) -> None:
     sivol = model_file(tmp_path / "sivol.nc", "sivol", conc_name="siconc")
     state = ice_from_field(sivol, D, projection=PROJECTION, threshold=0)
-    np.testing.assert_allclose(per_area(state), at_particles(state)[1], rtol=1e-9)
+    np.testing.assert_allclose(per_sea_area(state), at_particles(state)[1], rtol=1e-9)
     sithick = model_file(tmp_path / "sithick.nc", "sithick", conc_name="siconc")
     state = ice_from_field(sithick, D, projection=PROJECTION, threshold=0)
-    np.testing.assert_allclose(state.thickness, at_particles(state)[1], rtol=1e-9)
+    siconc, thick = at_particles(state)
+    free = siconc <= PHI
+    np.testing.assert_allclose(state.thickness[free], thick[free], rtol=1e-9)
+    np.testing.assert_allclose(per_sea_area(state), siconc * thick, rtol=1e-9)
 
 
 def test_a_ratio_hi_over_aice_is_a_thickness(tmp_path) -> None:
     path = model_file(tmp_path / "cice.nc")
     state = ice_from_field(path, D, projection=PROJECTION, threshold=0, thickness_name="hi/aice")
     aice, hi = at_particles(state)
-    np.testing.assert_allclose(state.thickness, hi / aice, rtol=1e-9)
+    free = aice <= PHI
+    np.testing.assert_allclose(state.thickness[free], (hi / aice)[free], rtol=1e-9)
+    np.testing.assert_allclose(per_sea_area(state), hi, rtol=1e-9)
 
 
 def test_an_ambiguous_name_needs_the_user_to_say(tmp_path) -> None:
     path = model_file(tmp_path / "amb.nc", "thickness")
     with pytest.raises(InputError, match=r"variable 'thickness'.*domain\.ice_thickness_kind"):
         ice_from_field(path, D, projection=PROJECTION)
-    state = ice_from_field(
-        path, D, projection=PROJECTION, threshold=0, thickness_kind="volume_per_area"
-    )
+    per_disk = {"threshold": 0, "concentration_of": "disk"}
+    state = ice_from_field(path, D, projection=PROJECTION, thickness_kind="volume_per_area",
+                           **per_disk)  # fmt: skip
     np.testing.assert_allclose(per_area(state), at_particles(state)[1], rtol=1e-9)
-    state = ice_from_field(path, D, projection=PROJECTION, threshold=0, thickness_kind="thickness")
+    state = ice_from_field(path, D, projection=PROJECTION, thickness_kind="thickness", **per_disk)
     np.testing.assert_allclose(state.thickness, at_particles(state)[1], rtol=1e-9)
     # CF cell_methods decide: "where sea_ice" is the floes' thickness
     attrs = {"units": "m", "cell_methods": "area: time: mean where sea_ice"}
     path = model_file(tmp_path / "cm.nc", "hice_mean", attrs)
-    state = ice_from_field(path, D, projection=PROJECTION, threshold=0, thickness_name="hice_mean")
+    state = ice_from_field(path, D, projection=PROJECTION, thickness_name="hice_mean", **per_disk)
     np.testing.assert_allclose(state.thickness, at_particles(state)[1], rtol=1e-9)
 
 
@@ -173,7 +201,7 @@ def test_osisaf_chart_gives_the_concentration_at_the_particles(tmp_path) -> None
     area = square_area(projection, 150e3)
     reading = read_ice_field(
         path, 5000.0, area=area, projection=projection, threshold=0.0, thickness=0.4,
-        time="2021-01-15T06:00",
+        time="2021-01-15T06:00", concentration_of="disk",
     )  # fmt: skip
     state = reading.state
     assert state.size == pytest.approx(area.area / 5000.0**2, rel=0.02)
@@ -190,7 +218,7 @@ def test_the_record_nearest_the_start_and_the_concentration_law(tmp_path) -> Non
     law = ThicknessSource(value=0.5, law="concentration")
     reading = read_ice_field(
         path, 5000.0, area=square_area(projection, 100e3), projection=projection,
-        threshold=0.0, thickness=law, time="2021-01-17T00:00",
+        threshold=0.0, thickness=law, time="2021-01-17T00:00", concentration_of="disk",
     )  # fmt: skip
     gx, gy = grid_xy(projection, reading.state)
     expected = conc_percent(gx, gy, 2) / 100.0
@@ -238,7 +266,7 @@ def test_a_separate_thickness_file(tmp_path) -> None:
     ).to_netcdf(tmp_path / "sit.nc")
     state = ice_from_field(
         path, 5000.0, area=square_area(projection, 100e3), projection=projection, threshold=0,
-        thickness=ThicknessSource(file=tmp_path / "sit.nc"),
+        thickness=ThicknessSource(file=tmp_path / "sit.nc"), concentration_of="disk",
     )  # fmt: skip
     plon, plat = projection.to_lonlat(*state.position.T)
     np.testing.assert_allclose(state.thickness, 0.01 * plat + 0.002 * (plon + 180), rtol=1e-9)
@@ -253,7 +281,7 @@ def test_a_curvilinear_grid_without_grid_mapping(tmp_path) -> None:
     projection = chart_projection(lon, lat)
     state = ice_from_field(
         tmp_path / "curv.nc", 5000.0, area=square_area(projection, 100e3), projection=projection,
-        threshold=0, thickness=0.3, time_index=0,
+        threshold=0, thickness=0.3, time_index=0, concentration_of="disk",
     )  # fmt: skip
     gx, gy = grid_xy(projection, state)
     # linear in the stereographic plane, triangles in the model plane: close, not exact
@@ -287,7 +315,9 @@ def test_a_cice_file_on_its_own_curvilinear_grid(tmp_path) -> None:
         },
     ).to_netcdf(tmp_path / "iceh.nc")
     area = Polygon([(-52e3, 11e3), (-12e3, 11e3), (-12e3, 51e3), (-52e3, 51e3)])  # mid-grid
-    reading = read_ice_field(tmp_path / "iceh.nc", D, area=area, projection=PROJECTION)
+    reading = read_ice_field(
+        tmp_path / "iceh.nc", D, area=area, projection=PROJECTION, concentration_of="disk"
+    )
     state = reading.state
     x, y = state.position.T
     assert state.size > 300 and reading.grid.startswith("curvilinear grid (TLON, TLAT)")
@@ -296,3 +326,54 @@ def test_a_cice_file_on_its_own_curvilinear_grid(tmp_path) -> None:
     outside = Polygon([(-52e3, 11e3), (90e3, 11e3), (90e3, 51e3), (-52e3, 51e3)])
     with pytest.raises(InputError, match=r"curvilinear grid.*does not cover the whole ice area"):
         read_ice_field(tmp_path / "iceh.nc", D, area=outside, projection=PROJECTION)
+
+
+# ------------------------------------------- a chart's ice comes back in the gridded output
+def uniform_chart(path, aice: float, hi: float):
+    shape = (len(LAT), len(LON))
+    xr.Dataset(
+        {
+            "aice": (("lat", "lon"), np.full(shape, aice), {"units": "1"}),
+            "hi": (("lat", "lon"), np.full(shape, hi), {"units": "m"}),
+        },
+        coords={"lat": LAT, "lon": LON},
+    ).to_netcdf(path)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("aice", "hi", "lattice", "area_back", "volume_back"),
+    [
+        (0.5, 0.5, "square", 0.5, 0.5),  # below pi/4: area and volume both kept
+        (0.5, 0.5, "hexagonal", 0.5, 0.5),
+        (0.95, 1.14, "square", np.pi / 4, 1.14),  # above pi/4: area capped, volume kept
+    ],
+)
+def test_a_chart_read_as_sea_fractions_grids_back_to_itself(
+    tmp_path, aice, hi, lattice, area_back, volume_back
+) -> None:
+    """The gridded siconc and sivol of the particles (disk-cell overlaps, an independent
+    computation) equal the chart's aice and hi in cells well inside the ice; per disk, the
+    particles hold the packing fraction of both."""
+    from floedem.analysis.gridding import RegularGrid, ice_area_fraction, ice_volume_per_area
+
+    path = uniform_chart(tmp_path / "chart.nc", aice, hi)
+    area = Polygon([(-30e3, -20e3), (30e3, -20e3), (30e3, 20e3), (-30e3, 20e3)])
+    # well inside, each cell a whole number of lattice rows (10 km; 20 hexagonal rows)
+    dy = 10e3 if lattice == "square" else 20 * 1000.0 * np.sqrt(3) / 2
+    grid = RegularGrid(x0=-10e3, y0=-0.5 * dy, dx=10e3, dy=dy, nx=3, ny=2)
+    for reading, scale in (("sea", 1.0), ("disk", np.pi / 4 if lattice == "square" else None)):
+        state = ice_from_field(
+            path, 1000.0, area=area, projection=PROJECTION, lattice=lattice,
+            concentration_of=reading,
+        )  # fmt: skip
+        x, y = state.position.T
+        a = ice_area_fraction(x, y, state.diameter, state.concentration, grid)
+        v = ice_volume_per_area(x, y, state.diameter, state.concentration, state.thickness, grid)
+        # per cell to the disk sampling of the gridding (cells cut disks), over all cells to 0.5%
+        if reading == "sea":
+            np.testing.assert_allclose(a, area_back, rtol=0.03)
+            np.testing.assert_allclose(v, volume_back, rtol=0.03)
+            np.testing.assert_allclose([a.mean(), v.mean()], [area_back, volume_back], rtol=5e-3)
+        elif scale is not None and aice < np.pi / 4:
+            np.testing.assert_allclose([a.mean(), v.mean()], [scale * aice, scale * hi], rtol=5e-3)

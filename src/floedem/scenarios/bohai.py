@@ -100,6 +100,12 @@ class BohaiDomain(Settings):
         "or ice 'volume_per_area' of the cell (CICE hi, SIMIP sivol; divided by the "
         "concentration); unset: from the name or cell_methods (ambiguous names are refused).",
     )
+    ice_concentration_of: Literal["sea", "disk"] = Field(
+        "sea",
+        description="What ice_file's concentration c is a fraction of: 'sea' (as CICE aice; "
+        "the particles get N = c / packing fraction, capped at 1, and the chart's ice volume "
+        "per sea area) or 'disk' (N = c, each particle's own floe coverage).",
+    )
     thickness: float | None = Field(
         None,
         gt=0,
@@ -296,6 +302,7 @@ def _initial_ice(
         ice_density=parameters.ice.ice_density,
         land_fill=domain.land_fill,
         units=domain.ice_units,
+        concentration_of=domain.ice_concentration_of,
     )
     return reading.state, reading.metadata()
 

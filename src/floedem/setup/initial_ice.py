@@ -11,9 +11,21 @@ Two ways to place the ice:
   (:mod:`floedem.forcing.file_units`); a concentration without units is in percent when all its
   values lie in 0-100 and more than one passes 1.5. Concentrations above 100% or below 0 are
   refused, never capped. A thickness variable that holds ice volume per cell area (CICE
-  ``hi``, SIMIP ``sivol``) is divided by the concentration; one whose name does not say what
-  it holds needs ``thickness_kind``. A chart of concentration only takes its thickness from a
-  :class:`ThicknessSource` (a number, a law in N, or another file).
+  ``hi``, SIMIP ``sivol``) is told apart from a floe thickness (``sithick``) by its name; one
+  whose name does not say what it holds needs ``thickness_kind``. A chart of concentration
+  only takes its thickness from a :class:`ThicknessSource` (a number, a law in N, or another
+  file).
+
+  A chart's concentration c is a fraction of the *sea* (CICE ``aice``), while a particle's N
+  is the fraction of its *disk* covered by floes, and the disks of a lattice cover only the
+  packing fraction phi of the sea (:func:`packing_fraction`). With the default
+  ``concentration_of="sea"`` the particles are given N = min(c / phi, 1) and the thickness
+  that holds the chart's ice volume per unit sea area V (c times the floe thickness, or a
+  volume per area as it is): h = V / (N phi). Where c <= phi, the particles' area fraction is
+  c and h is the chart's floe thickness; where c > phi (more ice than disks can cover), N is 1
+  and h is raised so that the ice volume is kept. ``concentration_of="disk"`` reads c as N
+  (and h = V / c), as for a uniform ``ice_in_polygon``; then the particles hold phi times the
+  chart's area and volume. docs/model.md compares the two.
 
 Either way the particles (diameter D) sit on a square or hexagonal lattice of spacing D (as
 :func:`lattice_positions`), are kept only inside the ice area, off land
@@ -120,6 +132,19 @@ def lattice_positions(
         rng = np.random.default_rng(seed)
         pts = pts + rng.uniform(-jitter, jitter, size=pts.shape)
     return pts
+
+
+PACKING_FRACTION = {"square": math.pi / 4.0, "hexagonal": math.pi / (2.0 * math.sqrt(3.0))}
+"""Fraction of the sea that the disks of a lattice of spacing D cover (square, hexagonal)."""
+CONCENTRATION_READINGS = ("sea", "disk")
+"""What a chart's concentration is a fraction of: the sea (CICE aice) or each particle's disk."""
+
+
+def packing_fraction(lattice: str) -> float:
+    """Fraction of the sea covered by the disks of a ``lattice`` of spacing D (-)."""
+    if lattice not in PACKING_FRACTION:
+        raise InputError(f"lattice: {lattice!r}; allowed 'square' or 'hexagonal'")
+    return PACKING_FRACTION[lattice]
 
 
 def _no_wall_within(position: np.ndarray, diameter: float, walls: Walls | None) -> np.ndarray:
@@ -457,33 +482,54 @@ def _thickness_at(
     spec: ThicknessSource,
     read: Mapping,
     pts: np.ndarray,
-    n: np.ndarray,
-) -> tuple[np.ndarray, str]:
-    """Thickness h (m) at the particles ``pts`` (concentration ``n``), and how it was found.
-
-    A volume per cell area v (CICE ``hi``, SIMIP ``sivol``) gives h = v / N where N > 0; a
-    ratio ``"hi/aice"`` (numerator a volume per area, denominator a concentration) is h."""
+    c: np.ndarray,
+) -> tuple[np.ndarray, str, str]:
+    """What the chart says of the ice's thickness at the particles ``pts`` (concentration
+    ``c``): the values (m), their kind ("thickness" of the floes or "volume_per_area" of the
+    sea, as CICE ``hi``, SIMIP ``sivol``), and how they were found. A ratio ``"hi/aice"`` (a
+    volume per area over a concentration) is a thickness."""
     if spec.value is not None:
         if spec.law == "concentration":
-            return spec.value * n, f"{spec.value:g} m times the concentration (given)"
-        return np.full(len(pts), spec.value), f"{spec.value:g} m uniform (given)"
+            return spec.value * c, "thickness", f"{spec.value:g} m times the concentration (given)"
+        return np.full(len(pts), spec.value), "thickness", f"{spec.value:g} m uniform (given)"
     if spec.file is not None:
         ds, source = _open(spec.file), repr(str(spec.file))
     if spec.name is not None and "/" in spec.name:
         top, bottom = (part.strip() for part in spec.name.split("/", 1))
         v = _field_at(ds, top, "thickness", source, read, pts)
-        c = _field_at(ds, bottom, "concentration", source, read, pts)
+        a = _field_at(ds, bottom, "concentration", source, read, pts)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(c > 0, v / c, np.nan), f"{top}/{bottom} in {source} (thickness)"
+            h = np.where(a > 0, v / a, np.nan)
+        return h, "thickness", f"{top}/{bottom} in {source} (thickness)"
     name = spec.name or find_variable(
         ds, *VARIABLE_NAMES["ice"]["thickness"], "thickness", f"ice field {source}"
     )
     kind = thickness_kind(name, ds[name].attrs, spec.kind, f"ice field {source}, variable {name!r}")
-    h = _field_at(ds, name, "thickness", source, read, pts)
-    if kind == "volume_per_area":
-        with np.errstate(divide="ignore", invalid="ignore"):
-            h = np.where(n > 0, h / n, np.nan)
-    return h, f"{name} in {source} ({kind.replace('_', ' ')})"
+    values = _field_at(ds, name, "thickness", source, read, pts)
+    return values, kind, f"{name} in {source} ({kind.replace('_', ' ')})"
+
+
+def floes_from_chart(
+    c: np.ndarray, values: np.ndarray, kind: str, lattice: str, concentration_of: str = "sea"
+) -> tuple[np.ndarray, np.ndarray]:
+    """Particle concentration N and thickness h (m) from a chart's concentration ``c`` and
+    thickness ``values`` of ``kind`` ("thickness" or "volume_per_area"), so that the ice volume
+    per unit sea area is kept (see the module's notes on ``concentration_of``)."""
+    if concentration_of not in CONCENTRATION_READINGS:
+        raise InputError(
+            f"concentration_of: {concentration_of!r}; allowed {', '.join(CONCENTRATION_READINGS)}"
+        )
+    c = np.asarray(c, dtype=np.float64)
+    volume = c * values if kind == "thickness" else np.asarray(values, dtype=np.float64)
+    if concentration_of == "disk":
+        n, covered = c, c
+    else:
+        phi = packing_fraction(lattice)
+        n = np.minimum(c / phi, 1.0)
+        covered = n * phi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = np.where(covered > 0, volume / covered, np.nan)
+    return n, h
 
 
 def _field_at(ds, name: str, quantity: str, source: str, read: Mapping, pts) -> np.ndarray:
@@ -518,6 +564,7 @@ def read_ice_field(
     ice_density: float = ICE_DENSITY,
     land_fill: int = 0,
     units: Mapping[str, str] | None = None,
+    concentration_of: str = "sea",
 ) -> IceFieldReading:
     """Particles with N and h sampled (linearly) from a concentration/thickness field.
 
@@ -535,9 +582,9 @@ def read_ice_field(
             "hi/aice" (a volume per cell area over a concentration: a thickness).
         thickness: a thickness (m) instead of a thickness variable (uniform), or a
             :class:`ThicknessSource` (a law in N, or another file).
-        thickness_kind: "thickness" or "volume_per_area" (ice volume per cell area, divided
-            by N at each particle); default from the name (sithick: thickness; hi, sivol:
-            volume per area) or the cell_methods; an ambiguous name is an InputError.
+        thickness_kind: "thickness" (of the floes) or "volume_per_area" (ice volume per cell
+            area); default from the name (sithick: thickness; hi, sivol: volume per area) or
+            the cell_methods; an ambiguous name is an InputError.
         threshold: no particle where the concentration (-) is below this (or NaN).
         time: use the record nearest this date (ISO 8601); else ``time_index``; else the first.
         land_fill: extend the fields this many grid cells into NaN nodes (a land mask), so
@@ -545,6 +592,9 @@ def read_ice_field(
         units: units (UDUNITS text) for variables or projected axes whose file has no
             ``units`` attribute; keys among concentration ("1" or "%"), thickness ("m",
             "cm", ...), x, y ("m", "km").
+        concentration_of: "sea" (default: the chart's concentration is a fraction of the
+            sea, as CICE aice; N = c / phi, capped at 1, with the ice volume kept) or "disk"
+            (N = c); see the module's notes.
 
     Thickness and projected axes are read in their units (a thickness without units is an
     InputError); concentration as described in :func:`concentration_fraction`.
@@ -567,13 +617,27 @@ def read_ice_field(
     region = grid.outline() if area is None else _as_polygon(area)
     pts = lattice_at_sea(region, diameter, coastline=coastline, walls=walls, lattice=lattice)
     _check_covered(grid, pts, projection, source, "concentration")
-    n = sample(pts[:, 0], pts[:, 1])
-    h, how = _thickness_at(ds, source, thickness, read, pts, n)
-    keep = np.isfinite(n) & (n >= threshold) & (n > 0) & np.isfinite(h) & (h > 0)
+    c = sample(pts[:, 0], pts[:, 1])
+    values, kind, how = _thickness_at(ds, source, thickness, read, pts, c)
+    n, h = floes_from_chart(c, values, kind, lattice, concentration_of)
+    keep = np.isfinite(c) & (c >= threshold) & (c > 0) & np.isfinite(h) & (h > 0)
     if not keep.any():
         raise InputError(
             f"ice field {source}: no ice in the ice area (concentration below threshold "
             f"{threshold} or thickness not > 0 at every particle)"
         )
     state = ParticleState.from_floes(pts[keep], diameter, n[keep], h[keep], ice_density)
-    return IceFieldReading(state, grid.record, f"{c_name} in {source}", how, grid.describe())
+    reading = f"{c_name} in {source}, {_reading_words(c[keep], lattice, concentration_of)}"
+    return IceFieldReading(state, grid.record, reading, how, grid.describe())
+
+
+def _reading_words(c: np.ndarray, lattice: str, concentration_of: str) -> str:
+    """How the chart's concentrations were read, for the run's metadata."""
+    if concentration_of == "disk":
+        return "read as the particles' N (fraction of each disk)"
+    phi = packing_fraction(lattice)
+    capped = int(np.count_nonzero(c > phi))
+    words = f"a fraction of the sea: N = c / {phi:.4f} ({lattice} lattice)"
+    if capped:
+        words += f", capped at 1 at {capped} of {c.size} particles (thickness raised to keep the volume)"
+    return words
