@@ -363,3 +363,34 @@ def test_land_of_a_coastline_is_stored_and_shaded(tmp_path) -> None:
     land = [c for c in shaded if tuple(c.get_facecolor()[0][:3]) == (float(LAND_COLOUR),) * 3]
     assert len(land) == 1
     np.testing.assert_allclose(land[0].get_paths()[0].vertices[:4].min(axis=0), (4.0, 1.0))
+
+
+def test_an_island_drawn_as_a_bare_wall_ring_is_stored_as_land(tmp_path) -> None:
+    """Bare walls (no coastline): a box with an island ring inside; the ring's inside, which
+    holds no ice, is the land stored and shaded; the sea (the box less the island) is not."""
+    import shapely
+    from shapely.geometry import Polygon, box
+
+    from floedem.boundaries import Walls
+    from floedem.setup.initial_ice import lattice_at_sea
+
+    walls = Walls.box(0.0, 0.0, 20e3, 10e3)
+    island = [(8e3, 3e3), (12e3, 3e3), (12e3, 7e3), (8e3, 7e3)]
+    walls.add_polygon(island)
+    pos = lattice_at_sea(box(0.0, 0.0, 20e3, 10e3), 1000.0, walls=walls)
+    assert not shapely.contains_xy(Polygon(island), pos[:, 0], pos[:, 1]).any()  # none on it
+    land = walls.islands(pos)
+    assert len(land.geoms) == 1 and land.geoms[0].equals(Polygon(island))
+    model = Model(ParticleState.from_floes(pos, 1000.0, 0.8, 0.2), walls=walls)
+    path = tmp_path / "ring.nc"
+    sim = Simulation(model, stop_time=300.0)
+    sim.add_writer(NetCDFWriter(path), TimeInterval(300.0))
+    sim.run()
+    with xr.open_dataset(path) as ds:
+        ring = np.column_stack([ds.land_x.values, ds.land_y.values])
+    assert Polygon(ring[:-1]).equals(Polygon(island))
+    # an island ring with no box around it: the sea is outside every face
+    alone = Walls().add_polygon(island)
+    assert alone.islands(pos).geoms[0].equals(Polygon(island))
+    # a box without islands stores no land
+    assert Walls.box(0.0, 0.0, 20e3, 10e3).islands(pos).is_empty

@@ -118,6 +118,46 @@ class Walls:
             filled[v] += 1
         return np.ascontiguousarray(out)
 
+    def enclosed_faces(self) -> list:
+        """The regions the walls close off, as shapely polygons (m): the faces of the noded
+        segments, so that rings that touch or cross still close (a box, an island ring)."""
+        import shapely
+
+        if self.count == 0:
+            return []
+        lines = shapely.unary_union(shapely.linestrings(self.segments.reshape(-1, 2, 2)))
+        return list(shapely.get_parts(shapely.polygonize(shapely.get_parts(lines))))
+
+    def regions_of(self, points: np.ndarray) -> tuple[list, np.ndarray]:
+        """The enclosed faces and, per face and for the outside of them all (last row), which
+        ``points`` (k, 2) lie there: a (faces + 1, k) boolean array."""
+        import shapely
+
+        faces = self.enclosed_faces()
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        inside = np.array(
+            [shapely.contains_xy(face, pts[:, 0], pts[:, 1]) for face in faces]
+        ).reshape(len(faces), len(pts))
+        return faces, np.vstack([inside, ~inside.any(axis=0)])
+
+    def islands(self, ice: np.ndarray):
+        """Land the walls draw without a coastline: the faces holding none of the ``ice``
+        positions (k, 2) that lie in the sea, the region (face or outside) holding most of
+        them: islands drawn as rings of walls. A shapely MultiPolygon (m), empty if none."""
+        from shapely.geometry import MultiPolygon, Polygon
+
+        faces, regions = self.regions_of(ice)
+        if not faces or not regions.any():
+            return MultiPolygon()
+        sea = int(np.argmax(regions.sum(axis=1)))
+        rim = None if sea == len(faces) else Polygon(faces[sea].exterior)  # the sea's outer ring
+        land = [
+            face for k, face in enumerate(faces)
+            if k != sea and not regions[k].any()
+            and (rim is None or rim.contains(face.representative_point()))
+        ]  # fmt: skip
+        return MultiPolygon(land)
+
 
 @dataclass(frozen=True)
 class OpenBoundary:

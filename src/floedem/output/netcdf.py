@@ -317,7 +317,11 @@ def _write_geometry(ds: netCDF4.Dataset, model) -> None:
     opens.units = "m"
     if model.open_boundaries:
         opens[:] = model.open_boundary_rows
-    _write_land(ds, getattr(model.walls, "land", None))
+    land = getattr(model.walls, "land", None)
+    if land is None:  # bare walls: islands drawn as rings of walls
+        state = model.state
+        land = model.walls.islands(state.position[state.active])
+    _write_land(ds, land)
 
 
 def land_outlines(land) -> np.ndarray:
@@ -332,7 +336,8 @@ def land_outlines(land) -> np.ndarray:
 
 
 def _write_land(ds: netCDF4.Dataset, land) -> None:
-    """The land the coastline walls bound, for shading it on maps (real-sea runs only)."""
+    """The land the walls bound (a coastline's, or islands drawn as wall rings), for shading
+    it on maps."""
     outline = land_outlines(land)
     if not len(outline):
         return

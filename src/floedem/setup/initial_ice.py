@@ -172,14 +172,10 @@ def _in_enclosed_pockets(pts: np.ndarray, keep: np.ndarray, walls: Walls) -> np.
     """True for points in a region closed off by walls (an island drawn as a ring of walls):
     of the regions the walls enclose, and the one outside them all, every one but the one
     holding most of the ``keep`` points (the sea)."""
-    lines = shapely.unary_union(
-        shapely.linestrings(walls.segments.reshape(-1, 2, 2))
-    )  # noded, so that rings that touch or cross still close
-    faces = list(shapely.get_parts(shapely.polygonize(shapely.get_parts(lines))))
+    faces, regions = walls.regions_of(pts)
     if not faces:
         return np.zeros(len(pts), dtype=bool)
-    inside = np.array([shapely.contains_xy(face, pts[:, 0], pts[:, 1]) & keep for face in faces])
-    regions = np.vstack([inside, keep & ~inside.any(axis=0)])  # the faces, and outside them all
+    regions &= keep
     sea = int(np.argmax(regions.sum(axis=1)))
     return np.delete(regions, sea, axis=0).any(axis=0)
 
