@@ -635,5 +635,5 @@ def _reading_words(c: np.ndarray, lattice: str, concentration_of: str) -> str:
     capped = int(np.count_nonzero(c > phi))
     words = f"a fraction of the sea: N = c / {phi:.4f} ({lattice} lattice)"
     if capped:
-        words += f", capped at 1 at {capped} of {c.size} particles (thickness raised to keep the volume)"
+        words += f", capped at 1 at {capped} of {c.size} particles (thicker, volume kept)"
     return words
