@@ -394,3 +394,33 @@ def test_an_island_drawn_as_a_bare_wall_ring_is_stored_as_land(tmp_path) -> None
     assert alone.islands(pos).geoms[0].equals(Polygon(island))
     # a box without islands stores no land
     assert Walls.box(0.0, 0.0, 20e3, 10e3).islands(pos).is_empty
+
+
+def test_a_long_view_follows_the_ice_under_an_overview(ds) -> None:
+    """A 200 km channel whose ice sits in its last 20 km (a jam at the boom): the panels show
+    the ice's stretch only, and a strip above shows the whole channel with it marked."""
+    long = ds.copy(deep=True)
+    channel = np.array(
+        [[0.0, -1e3, 200e3, -1e3], [0.0, 6e3, 200e3, 6e3], [200e3, -1e3, 200e3, 6e3]]
+    )
+    long = long.drop_vars(["wall_segments", "open_boundaries"]).assign(
+        wall_segments=(("wall", "segment_end"), channel)
+    )
+    long["x"] = long["x"] + 185e3
+    fig = snapshot_figure(long, "0.5h")
+    maps = [ax for ax in fig.axes if ax.get_xlabel() == "x (km)"]
+    overview, panels = maps[0], maps[1:]
+    assert overview.get_xlim()[0] < 5 and overview.get_xlim()[1] > 195
+    ice = long["x"].isel(time=-1).values / 1e3
+    for ax in panels:
+        assert ax.get_xlim()[0] > 150  # the empty channel is not drawn
+    assert min(ax.get_xlim()[0] for ax in panels) < np.nanmin(ice) - 0.5
+    assert max(ax.get_xlim()[1] for ax in panels) > np.nanmax(ice) + 0.5
+    assert "plot test" in overview.get_title()
+    # ice along the whole channel: no overview, the panels cover it all
+    spread = long.copy()
+    spread["x"] = (ds["x"] - 0.0) * 19.0
+    fig = snapshot_figure(spread, "0.5h")
+    maps = [ax for ax in fig.axes if ax.get_xlabel() == "x (km)"]
+    assert maps[0].get_xlim()[1] - maps[0].get_xlim()[0] < 100  # split panels, no overview
+    assert min(a.get_xlim()[0] for a in maps) < 5 and max(a.get_xlim()[1] for a in maps) > 195

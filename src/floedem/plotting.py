@@ -983,7 +983,10 @@ def snapshot_figure(
         kernel_radius: kernel radius (m) of the contour grid; default the largest diameter.
         panels: split the view along x into this many stacked panels; default one, or for a
             view more than SPLIT_ASPECT times longer than wide (the paper's channel), enough
-            panels that each is about PANEL_ASPECT times longer than wide.
+            panels that each is about PANEL_ASPECT times longer than wide. Such a default
+            view follows the ice: where the ice spans less than FOLLOW_FRACTION of it (a jam
+            at the boom), the panels show only the ice's stretch, under an overview strip of
+            the whole view with that stretch marked.
 
     Returns:
         The figure (walls drawn from ``wall_segments``, open boundaries dashed).
@@ -995,25 +998,94 @@ def snapshot_figure(
         grid_spacing=grid_spacing, extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
         kernel_radius=kernel_radius,
     )  # fmt: skip
-    views = _panel_extents(frame.extent, panels)
-    if len(views) == 1:
+    follow = extent is None and panels is None and _is_long(frame.extent)
+    span = _ice_span(ds, k, frame.extent) if follow else frame.extent
+    views = _panel_extents(span, panels)
+    if len(views) == 1 and span == frame.extent:
         fig = Figure(figsize=_figsize(frame.extent), layout="compressed")
         _draw_frame(fig.add_subplot(), ds, k, frame, colorbar=True, gridded=gridded)
         return fig
+    return _split_figure(ds, k, frame, gridded, views, overview=span != frame.extent)
+
+
+def _split_figure(
+    ds: xr.Dataset,
+    k: int,
+    frame: _Frame,
+    gridded: xr.Dataset | None,
+    views: list[tuple[float, float, float, float]],
+    overview: bool,
+) -> Figure:
+    """Stacked panels along x, one colour bar; with ``overview``, a strip of the whole view
+    on top, the stretch the panels show marked on it."""
     width, height = _figsize(views[0])
-    fig = Figure(figsize=(width, height * len(views)), layout="compressed")
-    axes = fig.subplots(len(views), 1)
+    rows = len(views) + int(overview)
+    ratios = ([OVERVIEW_HEIGHT] if overview else []) + [1.0] * len(views)
+    fig = Figure(figsize=(width, height * sum(ratios)), layout="compressed")
+    axes = list(np.atleast_1d(fig.subplots(rows, 1, height_ratios=ratios)))
+    if overview:
+        _draw_overview(axes.pop(0), ds, k, frame, (views[0][0], views[-1][1]))
     for i, (ax, view) in enumerate(zip(axes, views, strict=True)):
-        last = i == len(views) - 1
         part = dataclasses.replace(frame, extent=view)
         mappable = _draw_frame(ax, ds, k, part, colorbar=False, gridded=gridded)
-        if i:
+        if i or overview:
             ax.set_title(f"x = {view[0] * KM:.0f} to {view[1] * KM:.0f} km", fontsize="small")
-            if ax.get_legend() is not None:  # one legend, on the first panel
-                ax.get_legend().remove()
-        if last and mappable is not None:
-            _colorbar_for(fig, list(axes), mappable, _label(frame.style))
+        if i and ax.get_legend() is not None:  # one legend, on the first panel
+            ax.get_legend().remove()
+        if i == len(views) - 1 and mappable is not None:
+            _colorbar_for(fig, axes, mappable, _label(frame.style))
     return fig
+
+
+OVERVIEW_HEIGHT = 0.45
+"""Height of a split view's overview strip, relative to one panel."""
+
+
+def _draw_overview(
+    ax: Axes, ds: xr.Dataset, k: int, frame: _Frame, shown: tuple[float, float]
+) -> None:
+    """The whole view in outline, under the figure's title: walls, open boundaries, land, the
+    ice's centres, and the stretch ``shown`` (x0, x1 in m) shaded."""
+    snap = ds.isel(time=k)
+    extent = frame.extent
+    if "land_x" in ds and "land_y" in ds:
+        plot_land(ax, ds["land_x"].values, ds["land_y"].values)
+    plot_walls(ax, _rows(ds, "wall_segments"), linewidth=0.8, label=None)
+    plot_open_boundaries(ax, _rows(ds, "open_boundaries"), linewidth=0.6, label=None)
+    x, y = snap["x"].values * KM, snap["y"].values * KM
+    ax.plot(x, y, ",", color="tab:blue", rasterized=True)
+    ax.axvspan(shown[0] * KM, shown[1] * KM, color="tab:orange", alpha=0.25, lw=0)
+    ax.set_xlim(extent[0] * KM, extent[1] * KM)
+    ax.set_ylim(extent[2] * KM, extent[3] * KM)
+    _km_axes(ax)
+    ax.set_title(figure_title(ds, frame.style, float(elapsed_seconds(snap))))
+
+
+def _is_long(extent: tuple[float, float, float, float]) -> bool:
+    """A view longer along x than SPLIT_ASPECT times its width (the paper's channel)."""
+    return (extent[1] - extent[0]) > SPLIT_ASPECT * max(extent[3] - extent[2], 1e-9)
+
+
+def _ice_span(ds: xr.Dataset, k: int, extent: tuple[float, float, float, float]):
+    """The stretch of ``extent`` along x that holds the ice at frame k (its disks, a margin of
+    FOLLOW_MARGIN of the view's width each side), so that split panels follow the ice."""
+    snap = ds.isel(time=k)
+    x, r = snap["x"].values, 0.5 * snap["diameter"].values
+    ok = np.isfinite(x) & np.isfinite(r)
+    if not ok.any():
+        return extent
+    margin = FOLLOW_MARGIN * (extent[3] - extent[2])
+    x0 = max(extent[0], float((x[ok] - r[ok]).min()) - margin)
+    x1 = min(extent[1], float((x[ok] + r[ok]).max()) + margin)
+    if x1 - x0 >= FOLLOW_FRACTION * (extent[1] - extent[0]):
+        return extent
+    return (x0, x1, extent[2], extent[3])
+
+
+FOLLOW_MARGIN = 0.5
+"""Margin (in view widths) kept beyond the ice at each end of a view that follows the ice."""
+FOLLOW_FRACTION = 0.8
+"""A long view follows the ice only where the ice spans less than this fraction of it."""
 
 
 SPLIT_ASPECT = 8.0
