@@ -74,7 +74,9 @@ def test_field_ice_samples_the_linear_field_at_the_particles(tmp_path) -> None:
         np.array([119.7, 120.3, 120.3, 119.7]), np.array([38.8, 38.8, 39.2, 39.2])
     )
     area = Polygon(np.column_stack([x, y]))
-    state = ice_from_field(path, 2000.0, area=area, projection=PROJECTION, threshold=0.0)
+    state = ice_from_field(
+        path, 2000.0, area=area, projection=PROJECTION, threshold=0.0, concentration_of="disk"
+    )
     lon, lat = PROJECTION.to_lonlat(*state.position.T)
     conc, thick = linear_field(lon, lat)
     assert state.size > 100
@@ -175,7 +177,9 @@ def linear_ice():
 
 def sampled(path, **kwargs):
     """The ice of a file (no threshold) and the linear field's values at its particles."""
-    state = ice_from_field(path, 2000.0, projection=PROJECTION, threshold=0.0, **kwargs)
+    state = ice_from_field(
+        path, 2000.0, projection=PROJECTION, threshold=0.0, **kwargs, concentration_of="disk"
+    )
     lon, lat = PROJECTION.to_lonlat(*state.position.T)
     conc, thick = linear_field(lon, lat)
     return state, conc / 100.0, thick
@@ -235,7 +239,9 @@ def test_one_value_of_1_05_in_a_fraction_field_is_refused(tmp_path) -> None:
             match=r"variable 'siconc' \(.*\): 1 value\(s\) above 100% .*first at latitude index "
             r"2, longitude index 4 \(latitude = 38\.9, longitude = 119\.9\)",
         ):
-            ice_from_field(path, 2000.0, projection=PROJECTION, threshold=0.0)
+            ice_from_field(
+                path, 2000.0, projection=PROJECTION, threshold=0.0, concentration_of="disk"
+            )
 
 
 def test_one_value_above_1_5_does_not_decide_percent(tmp_path) -> None:
@@ -244,7 +250,7 @@ def test_one_value_above_1_5_does_not_decide_percent(tmp_path) -> None:
     fraction[5, 1] = 2.0
     path = write_ice(tmp_path / "one.nc", fraction, thick, None)
     with pytest.raises(InputError, match=r"one value alone \(2\).*units=\{'concentration': '%'\}"):
-        ice_from_field(path, 2000.0, projection=PROJECTION, threshold=0.0)
+        ice_from_field(path, 2000.0, projection=PROJECTION, threshold=0.0, concentration_of="disk")
 
 
 def test_concentration_above_100_percent_is_refused_with_count_and_place(tmp_path) -> None:
@@ -292,7 +298,7 @@ def test_projected_ice_axes_in_km(tmp_path) -> None:
         coords={"x": ("x", x_km, x_attrs), "y": ("y", y_km, y_attrs)},
     )
     ds.to_netcdf(tmp_path / "km.nc")
-    state = ice_from_field(tmp_path / "km.nc", 2000.0, threshold=0.0)
+    state = ice_from_field(tmp_path / "km.nc", 2000.0, threshold=0.0, concentration_of="disk")
     assert np.ptp(state.position[:, 0]) > 50e3  # in metres, over the 60 km of the grid
     np.testing.assert_allclose(state.concentration, conc(*state.position.T), atol=1e-9)
     ds["x"].attrs = {}
