@@ -201,6 +201,49 @@ class DragParameters(Settings):
     )
 
 
+class ThermodynamicsParameters(Settings):
+    """Column thermodynamics: zero-layer ice and snow (Semtner 1976), bulk fluxes (Parkinson &
+    Washington 1979), ocean heat (McPhee 1992), new ice in open water (Hibler 1979); docs/model.md,
+    Sec. 12. None of these is in the paper, which names thermodynamics as future work."""
+
+    ice_conductivity: float = Field(2.03, gt=0, description="k_i (W m^-1 K^-1), Untersteiner.")
+    snow_conductivity: float = Field(0.31, gt=0, description="k_s (W m^-1 K^-1), Maykut.")
+    latent_heat_fusion: float = Field(3.34e5, gt=0, description="L_f of ice (J/kg).")
+    latent_heat_sublimation: float = Field(2.834e6, gt=0, description="L_s (J/kg), over ice.")
+    latent_heat_vaporisation: float = Field(2.501e6, gt=0, description="L_v (J/kg), over water.")
+    snow_density: float = Field(330.0, gt=0, description="rho_s (kg/m^3).")
+    ice_albedo: float = Field(0.64, ge=0, le=1, description="Bare ice albedo (Semtner 1976).")
+    snow_albedo: float = Field(0.75, ge=0, le=1, description="Snow albedo (Semtner 1976).")
+    water_albedo: float = Field(0.06, ge=0, le=1, description="Open-water albedo.")
+    emissivity: float = Field(0.97, gt=0, le=1, description="Longwave emissivity (-).")
+    sensible_coefficient: float = Field(
+        1.75e-3, ge=0, description="Bulk transfer coefficient C_H of sensible heat (-)."
+    )
+    latent_coefficient: float = Field(
+        1.75e-3, ge=0, description="Bulk transfer coefficient C_E of latent heat (-)."
+    )
+    air_heat_capacity: float = Field(1004.0, gt=0, description="c_p of air (J kg^-1 K^-1).")
+    water_heat_capacity: float = Field(3990.0, gt=0, description="c_w (J kg^-1 K^-1).")
+    ocean_transfer_coefficient: float = Field(
+        0.006, ge=0, description="Heat transfer coefficient c_h under the ice (McPhee 1992)."
+    )
+    minimum_friction_velocity: float = Field(
+        5.0e-4, ge=0, description="Floor of the friction velocity u* under the ice (m/s)."
+    )
+    collection_thickness: float = Field(
+        0.1, gt=0, description="Thickness h_0 (m) at which new ice in open water spreads "
+        "(Hibler 1979 used 0.5 m for the Arctic; ours for thin seasonal ice)."
+    )
+    removal_thickness: float = Field(
+        0.005, ge=0, description="A particle whose ice per disk area N h falls below this (m) "
+        "has melted: it is removed and its remaining ice booked as melted."
+    )
+    minimum_wind_speed: float = Field(
+        0.5, ge=0, description="Floor of the wind speed in the bulk fluxes (m/s): free "
+        "convection keeps some exchange in calm air."
+    )
+
+
 class ModelParameters(Settings):
     """All physical parameters of the model, one settings object per process."""
 

@@ -213,6 +213,13 @@ class Clock:
     iteration: int = 0
 
 
+class Operation(Protocol):
+    """Something that changes the state on a schedule, between batches (see
+    :meth:`Simulation.add_operation`)."""
+
+    def apply(self, simulation: Simulation) -> None: ...
+
+
 @dataclass
 class _Attached:
     action: Callable[[Simulation], None]
@@ -306,6 +313,7 @@ class Simulation:
         self.batch_steps = int(batch_steps)
         self.writers: list[tuple[Writer, Schedule]] = []
         self.callbacks: list[_Attached] = []
+        self.operations: list[tuple[Operation, Schedule]] = []
         self.statistics = RunStatistics()
         self._interrupted = False
         self.stop_signal: int | None = None
@@ -355,6 +363,17 @@ class Simulation:
         """Attach an output writer called on ``schedule``."""
         self.writers.append((writer, schedule))
 
+    def add_operation(self, operation: Operation, schedule: Schedule) -> None:
+        """Attach an operation that changes the state on ``schedule`` (operator-split
+        processes such as :class:`floedem.thermodynamics.Thermodynamics`): its ``apply`` runs
+        before the writers at each scheduled time, and its ``start`` (if any) when the run
+        starts; one with ``checkpoint_arrays`` / ``restore_arrays`` is kept by checkpoints."""
+        if not callable(getattr(operation, "apply", None)):
+            raise InputError(
+                f"operation {type(operation).__name__}: needs an apply(simulation) method"
+            )
+        self.operations.append((operation, schedule))
+
     def add_callback(
         self, action: Callable[[Simulation], None], schedule: Schedule, name: str = ""
     ) -> None:
@@ -393,7 +412,11 @@ class Simulation:
         return self.dt, min(rate, unstable_rate(self.dt, zeta) / (1.0 + STIFFNESS_MARGIN))
 
     def _schedules(self) -> list[Schedule]:
-        return [s for _, s in self.writers] + [c.schedule for c in self.callbacks]
+        return (
+            [s for _, s in self.operations]
+            + [s for _, s in self.writers]
+            + [c.schedule for c in self.callbacks]
+        )
 
     def _reached_stop(self) -> StopCondition | None:
         return next((c for c in self.stops if c.reached(self)), None)
@@ -427,6 +450,9 @@ class Simulation:
 
     def _notify(self, first: bool = False) -> None:
         t, it = self.clock.time, self.clock.iteration
+        for operation, schedule in self.operations:
+            if not first and schedule.due(t, it):
+                operation.apply(self)
         for writer, schedule in self.writers:
             if first or schedule.due(t, it):
                 writer.write(self)
@@ -518,6 +544,9 @@ class Simulation:
             compiling = wallclock.perf_counter()
             self.model.compile_kernels()
             self.statistics.compile_seconds += wallclock.perf_counter() - compiling
+            for operation, _ in self.operations:
+                if callable(getattr(operation, "start", None)):
+                    operation.start(self)
             for writer, _ in self.writers:
                 writer.open(self)
         except BaseException:

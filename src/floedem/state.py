@@ -30,6 +30,8 @@ _FLOAT_FIELDS = (
     "thickness",
     "width",
 )
+_THERMO_FIELDS = ("snow_depth", "surface_temperature")
+"""Arrays only the thermodynamics changes (zero snow and NaN, not yet computed, without it)."""
 
 
 def particle_mass(
@@ -54,6 +56,10 @@ class ParticleState:
         active: (n,) False once a particle has left through an open boundary (or, with mass
             0, been crushed into a neighbour).
         width: (n,) undeformed width W (m), the diameter before any ridging; default D.
+        snow_depth: (n,) snow on the floes h_s (m), default 0; only the thermodynamics
+            changes it (:mod:`floedem.thermodynamics`).
+        surface_temperature: (n,) the floes' top surface temperature T_s (K); NaN until the
+            thermodynamics computes it.
     """
 
     position: np.ndarray
@@ -65,11 +71,18 @@ class ParticleState:
     thickness: np.ndarray
     active: np.ndarray = field(default=None)  # type: ignore[assignment]
     width: np.ndarray = field(default=None)  # type: ignore[assignment]
+    snow_depth: np.ndarray = field(default=None)  # type: ignore[assignment]
+    surface_temperature: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         if self.width is None:
             self.width = np.array(self.diameter, dtype=np.float64, copy=True)
-        for name in _FLOAT_FIELDS:
+        n = len(self.mass)
+        if self.snow_depth is None:
+            self.snow_depth = np.zeros(n)
+        if self.surface_temperature is None:
+            self.surface_temperature = np.full(n, np.nan)
+        for name in (*_FLOAT_FIELDS, *_THERMO_FIELDS):
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float64))
         n = len(self.mass)
         if self.active is None:
@@ -127,7 +140,10 @@ class ParticleState:
     def copy(self) -> ParticleState:
         """A deep copy."""
         return ParticleState(
-            **{name: getattr(self, name).copy() for name in (*_FLOAT_FIELDS, "active")}
+            **{
+                name: getattr(self, name).copy()
+                for name in (*_FLOAT_FIELDS, *_THERMO_FIELDS, "active")
+            }
         )
 
     def validate(self, ice_density: float, max_concentration: float) -> None:
@@ -143,8 +159,15 @@ class ParticleState:
             if bad.any():
                 i = int(np.argwhere(bad)[0][0])
                 raise InputError(f"{name}: NaN or infinite value at particle {i}; must be finite")
-        if self.active.shape != (n,):
-            raise InputError(f"active: shape {self.active.shape}, expected ({n},)")
+        for name in ("active", *_THERMO_FIELDS):
+            if getattr(self, name).shape != (n,):
+                raise InputError(f"{name}: shape {getattr(self, name).shape}, expected ({n},)")
+        snow = self.snow_depth
+        _check_range("snow_depth", snow, ">= 0 m, finite", np.isfinite(snow) & (snow >= 0))
+        ts = self.surface_temperature
+        _check_range(
+            "surface_temperature", ts, "> 0 K (or NaN: not yet computed)", np.isnan(ts) | (ts > 0)
+        )
         _check_range("diameter", self.diameter, "> 0 m", self.diameter > 0)
         _check_range(
             "width",

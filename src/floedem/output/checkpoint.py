@@ -34,8 +34,13 @@ if TYPE_CHECKING:
 
 STATE_FIELDS = tuple(f.name for f in dataclasses.fields(ParticleState))
 """Every array of the particle state."""
-OPTIONAL_STATE_FIELDS = {"width": "diameter"}
-"""Fields that checkpoints written before they existed lack, and what stands in for them."""
+OPTIONAL_STATE_FIELDS: dict[str, str | float] = {
+    "width": "diameter",
+    "snow_depth": 0.0,
+    "surface_temperature": float("nan"),
+}
+"""Fields that checkpoints written before they existed lack, and what stands in for them (a
+field's name or a value)."""
 LIST_FIELDS = LIST_NAMES
 STATISTICS_FIELDS = (
     "steps",
@@ -86,6 +91,10 @@ def write_checkpoint(
     data["clock_iteration"] = np.array(simulation.clock.iteration, dtype=np.int64)
     for k in STATISTICS_FIELDS:
         data[f"stats_{k}"] = np.array(getattr(simulation.statistics, k))
+    for operation, _ in simulation.operations:
+        if callable(getattr(operation, "checkpoint_arrays", None)):
+            for k, a in operation.checkpoint_arrays().items():
+                data[f"operation_{operation.name}_{k}"] = a
     data["config"] = np.array(config_toml)
     data["run_id"] = np.array(run_id)
     data["outputs"] = np.array(json.dumps(output_records(simulation)))
@@ -158,12 +167,26 @@ def restore(simulation: Simulation, data: dict[str, np.ndarray]) -> None:
         )
     for k in STATE_FIELDS:
         key = f"state_{k}"
-        if key not in data and k in OPTIONAL_STATE_FIELDS:
-            key = f"state_{OPTIONAL_STATE_FIELDS[k]}"
+        stand_in = OPTIONAL_STATE_FIELDS.get(k)
+        if key not in data and isinstance(stand_in, float):
+            getattr(model.state, k)[:] = stand_in
+            continue
+        if key not in data and stand_in is not None:
+            key = f"state_{stand_in}"
         np.copyto(getattr(model.state, k), data[key])
     model.contacts.restore(*(data[f"lists_{k}"] for k in LIST_FIELDS))
     np.copyto(model.contacts.reference, data["lists_reference"])
     model.contacts.rebuilds = int(data["lists_rebuilds"])
+    for operation, _ in simulation.operations:
+        prefix = f"operation_{getattr(operation, 'name', '')}_"
+        kept = {k.removeprefix(prefix): a for k, a in data.items() if k.startswith(prefix)}
+        if kept and callable(getattr(operation, "restore_arrays", None)):
+            operation.restore_arrays(kept)
+        elif callable(getattr(operation, "checkpoint_arrays", None)):
+            raise InputError(
+                f"checkpoint: has no state of the {operation.name} the configuration attaches "
+                "(it was written by a run without it)"
+            )
     simulation.clock.time = float(data["clock"][0])
     simulation.clock.iteration = int(data["clock_iteration"])
     for k in STATISTICS_FIELDS:

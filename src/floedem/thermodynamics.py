@@ -1,0 +1,347 @@
+"""Thermodynamics: ice that grows, melts and forms in open water, on its own interval.
+
+Units: SI (kg, m, s, J, W/m^2, K). The column physics of one particle is in
+:mod:`floedem.physics.thermo`; this module steps every particle's column (compiled, one
+independent column per particle, so the result does not depend on the thread count) and keeps
+the run's mass and heat budgets.
+
+Operator splitting: the dynamics runs to a time t, then :meth:`Thermodynamics.apply` changes
+each particle's mass, N, h, snow and surface temperature for the interval since its last call,
+with the atmosphere sampled at the interval's middle. Per particle of disk area A = pi D^2/4:
+
+1. the floes (area N A): the surface temperature from the balance, top melt (snow first) from
+   the excess above melting, basal growth or melt from conduction minus the ocean's heat;
+2. the open part (1 - N) A, where the mixed layer is at its freezing point: heat lost to the air
+   freezes new ice, which spreads at the collection thickness h_0 and raises N (Hibler 1979),
+   up to N_max, the rest thickening the floes; heat gained melts the floes laterally (N falls,
+   h kept). Where the mixed layer is warmer, the open water's heat goes to the ocean;
+3. a particle whose ice per disk area N h falls below ``removal_thickness`` is removed, its
+   remaining ice booked as removed (melted without heat).
+
+D never changes; m = rho_i h N A holds after every step. The budgets, in kg and J:
+``mass(t) + left + melted + removed = mass(0) + grown`` and
+``L (grown - melted - snow melted) + heat into the ice - heat passed to the ocean = 0``
+(heat passed to the ocean: what was left after a particle's ice had all melted). Both hold to
+round-off by construction of each step; :meth:`Thermodynamics.budget` reports them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
+
+import numba
+import numpy as np
+
+from floedem._jit import parallel_kernel
+from floedem.errors import InputError
+from floedem.forcing.atmosphere import Atmosphere
+from floedem.parameters import ThermodynamicsParameters
+from floedem.physics.thermo import (
+    ZERO_CELSIUS,
+    atmosphere_flux,
+    freezing_point,
+    friction_velocity,
+    new_ice_concentration,
+    ocean_heat_flux,
+    surface_temperature,
+)
+
+if TYPE_CHECKING:
+    from floedem.model import Model
+    from floedem.simulation import Simulation
+
+DEFAULT_INTERVAL = 3600.0
+"""Thermodynamic step (s): one hour, as column models forced by hourly reanalyses use."""
+
+BUDGET_TERMS = ("grown", "melted", "removed", "snow_fallen", "snow_melted", "heat_in",
+                "heat_to_ocean")  # fmt: skip
+"""Per-particle sums of one step, in the order of the ``budget`` array's columns (kg, J)."""
+GROWN, MELTED, REMOVED, SNOW_FALLEN, SNOW_MELTED, HEAT_IN, HEAT_TO_OCEAN = range(7)
+
+
+class ThermoConstants(NamedTuple):
+    """Flat constants of the column step (SI), from :class:`ThermodynamicsParameters`."""
+
+    k_ice: float
+    k_snow: float
+    latent_fusion: float
+    latent_sublimation: float
+    latent_vaporisation: float
+    snow_density: float
+    ice_albedo: float
+    snow_albedo: float
+    water_albedo: float
+    emissivity: float
+    sensible: float
+    latent: float
+    air_heat_capacity: float
+    water_heat_capacity: float
+    ocean_transfer: float
+    min_friction_velocity: float
+    collection_thickness: float
+    removal_thickness: float
+    min_wind: float
+    ice_density: float
+    water_density: float
+    air_density: float
+    water_drag: float
+    max_concentration: float
+
+
+def thermo_constants(p: ThermodynamicsParameters, model: Model) -> ThermoConstants:
+    """The column step's constants from the thermodynamics and the model's parameters."""
+    ice = model.parameters.ice
+    return ThermoConstants(
+        p.ice_conductivity, p.snow_conductivity, p.latent_heat_fusion,
+        p.latent_heat_sublimation, p.latent_heat_vaporisation, p.snow_density, p.ice_albedo,
+        p.snow_albedo, p.water_albedo, p.emissivity, p.sensible_coefficient,
+        p.latent_coefficient, p.air_heat_capacity, p.water_heat_capacity,
+        p.ocean_transfer_coefficient, p.minimum_friction_velocity, p.collection_thickness,
+        p.removal_thickness, p.minimum_wind_speed, ice.ice_density, ice.water_density,
+        ice.air_density, model.parameters.drag.water_drag_coefficient, ice.max_concentration,
+    )  # fmt: skip
+
+
+# ------------------------------------------------------------------------ the column step --
+@parallel_kernel
+def column_step(
+    mass, diameter, concentration, thickness, active, snow, ts_out, air_t, humidity, shortwave,
+    longwave, pressure, snowfall, water_t, salinity, wind, du, dv, dt, c, budget, rates,
+):  # fmt: skip
+    """One thermodynamic step of every active particle's column (see the module's list).
+
+    ``budget`` (n, 7) receives each particle's terms (BUDGET_TERMS); ``rates`` (n, 3) its
+    basal growth, top melt (m/s of floe thickness) and open-water growth (kg/s)."""
+    for i in numba.prange(len(mass)):
+        for k in range(budget.shape[1]):
+            budget[i, k] = 0.0
+        for k in range(rates.shape[1]):
+            rates[i, k] = 0.0
+        if active[i]:
+            column(i, mass, diameter, concentration, thickness, active, snow, ts_out, air_t,
+                   humidity, shortwave, longwave, pressure, snowfall, water_t, salinity, wind,
+                   du, dv, dt, c, budget, rates)  # fmt: skip
+
+
+@numba.njit(cache=True, inline="always")
+def column(
+    i, mass, diameter, concentration, thickness, active, snow, ts_out, air_t, humidity,
+    shortwave, longwave, pressure, snowfall, water_t, salinity, wind, du, dv, dt, c, budget,
+    rates,
+):  # fmt: skip
+    """The column of particle i (called by :func:`column_step`)."""
+    area = 0.25 * math.pi * diameter[i] * diameter[i]
+    n, h, m = concentration[i], thickness[i], mass[i]
+    ice_area = n * area
+    t_f = freezing_point(salinity[i])
+    u = max(wind[i], c.min_wind)
+    snow_mass = c.snow_density * snow[i] * ice_area + snowfall[i] * ice_area * dt
+    budget[i, SNOW_FALLEN] = snowfall[i] * ice_area * dt
+    hs = snow_mass / (c.snow_density * ice_area)
+    albedo = c.snow_albedo if hs > 0.0 else c.ice_albedo
+    guess = ts_out[i] if ts_out[i] > 0.0 else min(air_t[i], ZERO_CELSIUS)
+    ts, excess = surface_temperature(
+        t_f, h, hs, c.k_ice, c.k_snow, albedo, c.emissivity, shortwave[i], longwave[i],
+        air_t[i], humidity[i], u, pressure[i], c.air_density, c.sensible, c.latent,
+        c.air_heat_capacity, c.latent_sublimation, ZERO_CELSIUS, guess,
+    )  # fmt: skip
+    f_atm, _ = atmosphere_flux(
+        ts, albedo, c.emissivity, shortwave[i], longwave[i], air_t[i], humidity[i], u,
+        pressure[i], c.air_density, c.sensible, c.latent, c.air_heat_capacity,
+        c.latent_sublimation, True,
+    )  # fmt: skip
+    f_c = excess - f_atm  # the conduction that balances the surface (exactly, by construction)
+    t_w = water_t[i] if water_t[i] == water_t[i] else t_f
+    u_star = friction_velocity(c.water_drag, du[i], dv[i], c.min_friction_velocity)
+    f_w = ocean_heat_flux(c.water_density, c.water_heat_capacity, c.ocean_transfer, u_star,
+                          t_w, t_f)  # fmt: skip
+    budget[i, HEAT_IN] = (f_atm + f_w) * ice_area * dt
+    lf = c.latent_fusion
+    top = excess * ice_area * dt  # J that melt the top: snow first
+    snow_melt = min(top / lf, snow_mass)
+    snow_mass -= snow_melt
+    budget[i, SNOW_MELTED] = snow_melt
+    top_melt = (top - snow_melt * lf) / lf
+    basal = (f_c - f_w) * ice_area * dt / lf
+    rates[i, 0] = basal / (c.ice_density * ice_area * dt)
+    rates[i, 1] = top_melt / (c.ice_density * ice_area * dt)
+    grown = max(basal, 0.0)
+    melted = top_melt + max(-basal, 0.0)
+    m1 = m + grown - melted
+    if m1 < 0.0:  # all the ice melted: the rest of the heat goes to the ocean
+        budget[i, HEAT_TO_OCEAN] += -m1 * lf
+        melted += m1
+        m1 = 0.0
+    h1 = m1 / (c.ice_density * ice_area)
+    n2, m2 = n, m1
+    if t_w <= t_f and n < 1.0:  # open water at freezing: freezes, or melts the floes
+        q, _ = atmosphere_flux(
+            t_f, c.water_albedo, c.emissivity, shortwave[i], longwave[i], air_t[i], humidity[i],
+            u, pressure[i], c.air_density, c.sensible, c.latent, c.air_heat_capacity,
+            c.latent_vaporisation, False,
+        )  # fmt: skip
+        open_heat = q * (1.0 - n) * area * dt
+        budget[i, HEAT_IN] += open_heat
+        change = -open_heat / lf
+        rates[i, 2] = change / dt
+        if change > 0.0:
+            grown += change
+            n2 = new_ice_concentration(n, change / c.ice_density, c.collection_thickness, area,
+                                       c.max_concentration)  # fmt: skip
+            m2 = m1 + change
+        elif m1 > 0.0:
+            lost = min(-change, m1)
+            budget[i, HEAT_TO_OCEAN] += (-change - lost) * lf
+            melted += lost
+            m2 = m1 - lost
+            n2 = n * m2 / m1  # lateral melt: N falls, h kept
+    budget[i, GROWN] = grown
+    budget[i, MELTED] = melted
+    finish(i, m2, n2, h1, snow_mass, ts, area, mass, concentration, thickness, active, snow,
+           ts_out, c, budget)  # fmt: skip
+
+
+@numba.njit(cache=True, inline="always")
+def finish(i, m2, n2, h1, snow_mass, ts, area, mass, concentration, thickness, active, snow,
+           ts_out, c, budget):  # fmt: skip
+    """Store particle i's new ice (m = rho_i h N A), or remove it if too little is left."""
+    if m2 <= 0.0 or n2 <= 0.0 or m2 / (c.ice_density * area) < c.removal_thickness:
+        budget[i, REMOVED] = m2
+        mass[i] = 0.0
+        active[i] = False
+        snow[i] = 0.0
+        ts_out[i] = ts
+        return
+    mass[i] = m2
+    concentration[i] = n2
+    thickness[i] = m2 / (c.ice_density * n2 * area)
+    snow[i] = snow_mass / (c.snow_density * n2 * area)
+    ts_out[i] = ts
+
+
+# ----------------------------------------------------------------------- the operation --
+@dataclass
+class Budget:
+    """Totals since the run began (kg, J) and the mass at its start (kg)."""
+
+    initial_mass: float = 0.0
+    totals: np.ndarray = field(default_factory=lambda: np.zeros(len(BUDGET_TERMS)))
+
+    def as_dict(self) -> dict[str, float]:
+        return {name: float(v) for name, v in zip(BUDGET_TERMS, self.totals, strict=True)}
+
+
+class Thermodynamics:
+    """Column thermodynamics of every particle, attached to a Simulation as an operation:
+    ``simulation.add_operation(Thermodynamics(atmosphere), TimeInterval(3600.0))``.
+
+    Args:
+        atmosphere: the air and mixed-layer values (:class:`floedem.forcing.atmosphere.Atmosphere`).
+        parameters: the column's parameters; default :class:`ThermodynamicsParameters`.
+    """
+
+    name = "thermodynamics"
+
+    def __init__(
+        self, atmosphere: Atmosphere, parameters: ThermodynamicsParameters | None = None
+    ) -> None:
+        if not isinstance(atmosphere, Atmosphere):
+            raise InputError(
+                f"thermodynamics: atmosphere must be a floedem Atmosphere, not "
+                f"{type(atmosphere).__name__}"
+            )
+        self.atmosphere = atmosphere
+        self.parameters = parameters or ThermodynamicsParameters()
+        self.last_time: float | None = None
+        self.budget = Budget()
+        self.rates: np.ndarray | None = None
+        """Per particle, the last step's basal growth and top melt (m/s of floe thickness) and
+        open-water growth (kg/s)."""
+
+    def start(self, simulation: Simulation) -> None:
+        """Called when the run starts: the clock and the mass the budget starts from (a resumed
+        run keeps the checkpoint's)."""
+        if self.last_time is None:
+            self.start_budget(simulation.model, simulation.clock.time)
+
+    def start_budget(self, model: Model, time: float = 0.0) -> None:
+        """Start the budget from ``model``'s mass now, and the clock at ``time`` (s)."""
+        self.last_time = float(time)
+        self.budget = Budget(initial_mass=model.total_mass() + model.mass_left())
+        self.rates = np.zeros((model.state.size, 3))
+
+    def apply(self, simulation: Simulation) -> None:
+        """Step every column over the interval since the last call (operator split)."""
+        if self.last_time is None:
+            self.start(simulation)
+        t = simulation.clock.time
+        dt = t - self.last_time
+        if dt <= 0.0:
+            return
+        self.step(simulation.model, self.last_time, dt)
+        self.last_time = t
+
+    def step(self, model: Model, t0: float, dt: float) -> np.ndarray:
+        """One column step of ``model``'s particles over [t0, t0 + dt]; returns the per-particle
+        budget terms (n, 7)."""
+        s = model.state
+        mid = t0 + 0.5 * dt
+        x, y = s.position[:, 0], s.position[:, 1]
+        air = self.atmosphere.sample(x, y, mid)
+        wind = np.hypot(*model.forcing.velocity("wind", s.position, mid).T)
+        current = model.forcing.velocity("current", s.position, mid)
+        relative = s.velocity - current
+        budget = np.zeros((s.size, len(BUDGET_TERMS)))
+        if self.rates is None or len(self.rates) != s.size:
+            self.rates = np.zeros((s.size, 3))
+        column_step(
+            s.mass, s.diameter, s.concentration, s.thickness, s.active, s.snow_depth,
+            s.surface_temperature, air.air_temperature, air.humidity, air.shortwave,
+            air.longwave, air.pressure, air.snowfall, air.water_temperature, air.salinity,
+            wind, np.ascontiguousarray(relative[:, 0]), np.ascontiguousarray(relative[:, 1]),
+            float(dt), thermo_constants(self.parameters, model), budget, self.rates,
+        )  # fmt: skip
+        self.budget.totals += budget.sum(axis=0)
+        return budget
+
+    # ------------------------------------------------------------------- budgets --
+    def mass_error(self, model: Model) -> float:
+        """mass(t) + left + melted + removed - mass(0) - grown (kg)."""
+        b = self.budget.as_dict()
+        return (
+            model.total_mass() + model.mass_left() + b["melted"] + b["removed"]
+            - self.budget.initial_mass - b["grown"]
+        )  # fmt: skip
+
+    def heat_error(self) -> float:
+        """L (grown - melted - snow melted) + heat in - heat to the ocean (J)."""
+        b = self.budget.as_dict()
+        lf = self.parameters.latent_heat_fusion
+        return (
+            lf * (b["grown"] - b["melted"] - b["snow_melted"]) + b["heat_in"] - b["heat_to_ocean"]
+        )
+
+    # ---------------------------------------------------------------- checkpoints --
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        """What a checkpoint keeps of this operation (the clock and the budget)."""
+        return {
+            "last_time": np.array(np.nan if self.last_time is None else self.last_time),
+            "initial_mass": np.array(self.budget.initial_mass),
+            "totals": self.budget.totals.copy(),
+        }
+
+    def restore_arrays(self, data: dict[str, np.ndarray]) -> None:
+        """Put back what :meth:`checkpoint_arrays` kept."""
+        last = float(data["last_time"])
+        self.last_time = None if math.isnan(last) else last
+        self.budget.initial_mass = float(data["initial_mass"])
+        self.budget.totals = np.array(data["totals"], dtype=np.float64)
+
+    def describe(self) -> dict:
+        """JSON-serialisable description, for output metadata."""
+        return {
+            "thermodynamics": self.parameters.model_dump(),
+            "atmosphere": self.atmosphere.describe(),
+        }
