@@ -20,6 +20,7 @@ overrides and validates everything, raising :class:`ConfigError` with one line p
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import tomllib
 import typing
@@ -42,6 +43,7 @@ from floedem.parameters import (
 )
 from floedem.scenarios import SCENARIOS
 from floedem.scenarios.common import Scenario
+from floedem.thermodynamics import ThermodynamicsSettings
 from floedem.units import DAY
 
 
@@ -143,6 +145,7 @@ SECTION_ORDER = (
     "contact",
     "plasticity",
     "drag",
+    "thermodynamics",
     "forcing",
     "domain",
     "output",
@@ -161,6 +164,9 @@ class Config:
     output: OutputSettings
     source_file: Path | None = None
     """The TOML file the configuration was read from (an input no output may replace)."""
+    thermodynamics: ThermodynamicsSettings = dataclasses.field(
+        default_factory=ThermodynamicsSettings
+    )
 
     def as_dict(self) -> dict:
         """Plain dict with every section (unset optional values left out)."""
@@ -169,6 +175,7 @@ class Config:
             "run": self.run.model_dump(),
             "time": self.time.model_dump(),
             **{name: physics[name] for name in PHYSICS_SECTIONS},
+            "thermodynamics": self.thermodynamics.model_dump(),
             "forcing": self.forcing.model_dump(),
             "domain": self.domain.model_dump(),
             "output": self.output.model_dump(),
@@ -394,6 +401,7 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
         domain=sections["domain"],
         output=sections["output"],
         source_file=None if isinstance(source, dict) else Path(source),
+        thermodynamics=sections["thermodynamics"],
     )
 
 
@@ -404,6 +412,7 @@ def section_models(scenario: str) -> dict[str, type[BaseModel]]:
         "run": RunSettings,
         "time": TimeSettings,
         **PHYSICS_SECTIONS,
+        "thermodynamics": ThermodynamicsSettings,
         "forcing": spec.forcing,
         "domain": spec.domain,
         "output": OutputSettings,

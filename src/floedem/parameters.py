@@ -231,16 +231,22 @@ class ThermodynamicsParameters(Settings):
         5.0e-4, ge=0, description="Floor of the friction velocity u* under the ice (m/s)."
     )
     collection_thickness: float = Field(
-        0.1, gt=0, description="Thickness h_0 (m) at which new ice in open water spreads "
-        "(Hibler 1979 used 0.5 m for the Arctic; ours for thin seasonal ice)."
+        0.1,
+        gt=0,
+        description="Thickness h_0 (m) at which new ice in open water spreads "
+        "(Hibler 1979 used 0.5 m for the Arctic; ours for thin seasonal ice).",
     )
     removal_thickness: float = Field(
-        0.005, ge=0, description="A particle whose ice per disk area N h falls below this (m) "
-        "has melted: it is removed and its remaining ice booked as melted."
+        0.005,
+        ge=0,
+        description="A particle whose ice per disk area N h falls below this (m) "
+        "has melted: it is removed and its remaining ice booked as melted.",
     )
     minimum_wind_speed: float = Field(
-        0.5, ge=0, description="Floor of the wind speed in the bulk fluxes (m/s): free "
-        "convection keeps some exchange in calm air."
+        0.5,
+        ge=0,
+        description="Floor of the wind speed in the bulk fluxes (m/s): free "
+        "convection keeps some exchange in calm air.",
     )
 
 

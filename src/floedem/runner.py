@@ -10,6 +10,7 @@ that its outputs are the files of the run the checkpoint belongs to.
 from __future__ import annotations
 
 import glob
+import json
 import tomllib
 import uuid
 from collections.abc import Sequence
@@ -165,6 +166,10 @@ def _build(
         batch_steps=config.time.batch_steps,
         wall_time_limit=None if wall is None else wall * HOUR,
     )
+    thermodynamics = config.thermodynamics.build()
+    if thermodynamics is not None:  # before the restore, which puts back its budget
+        sim.add_operation(thermodynamics, TimeInterval(config.thermodynamics.interval))
+        case.metadata["thermodynamics"] = json.dumps(thermodynamics.describe())
     resume_time = None
     if checkpoint is not None:
         restore(sim, checkpoint)

@@ -543,10 +543,10 @@ class Simulation:
             self._check_state()  # a state changed by hand since the last batch
             compiling = wallclock.perf_counter()
             self.model.compile_kernels()
-            self.statistics.compile_seconds += wallclock.perf_counter() - compiling
-            for operation, _ in self.operations:
+            for operation, _ in self.operations:  # an operation compiles its kernels here too
                 if callable(getattr(operation, "start", None)):
                     operation.start(self)
+            self.statistics.compile_seconds += wallclock.perf_counter() - compiling
             for writer, _ in self.writers:
                 writer.open(self)
         except BaseException:

@@ -28,11 +28,13 @@ round-off by construction of each step; :meth:`Thermodynamics.budget` reports th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 from typing import TYPE_CHECKING, NamedTuple
 
 import numba
 import numpy as np
+from pydantic import Field, model_validator
 
 from floedem._jit import parallel_kernel
 from floedem.errors import InputError
@@ -88,6 +90,14 @@ class ThermoConstants(NamedTuple):
     air_density: float
     water_drag: float
     max_concentration: float
+
+
+def thermodynamics_of(simulation: Simulation) -> Thermodynamics | None:
+    """The thermodynamics attached to ``simulation`` (None if there is none)."""
+    for operation, _ in getattr(simulation, "operations", ()):
+        if isinstance(operation, Thermodynamics):
+            return operation
+    return None
 
 
 def thermo_constants(p: ThermodynamicsParameters, model: Model) -> ThermoConstants:
@@ -227,7 +237,7 @@ class Budget:
     """Totals since the run began (kg, J) and the mass at its start (kg)."""
 
     initial_mass: float = 0.0
-    totals: np.ndarray = field(default_factory=lambda: np.zeros(len(BUDGET_TERMS)))
+    totals: np.ndarray = dataclass_field(default_factory=lambda: np.zeros(len(BUDGET_TERMS)))
 
     def as_dict(self) -> dict[str, float]:
         return {name: float(v) for name, v in zip(BUDGET_TERMS, self.totals, strict=True)}
@@ -265,6 +275,19 @@ class Thermodynamics:
         run keeps the checkpoint's)."""
         if self.last_time is None:
             self.start_budget(simulation.model, simulation.clock.time)
+        self.compile_kernels(simulation.model)
+
+    def compile_kernels(self, model: Model) -> None:
+        """Compile (or load from the cache) the column step, changing nothing: a call on no
+        particles, so that a run times its steps without the compilation."""
+        s = model.state
+        empty = np.zeros(0)
+        column_step(
+            s.mass[:0], s.diameter[:0], s.concentration[:0], s.thickness[:0], s.active[:0],
+            s.snow_depth[:0], s.surface_temperature[:0], *([empty] * 11), 1.0,
+            thermo_constants(self.parameters, model), np.zeros((0, len(BUDGET_TERMS))),
+            np.zeros((0, 3)),
+        )  # fmt: skip
 
     def start_budget(self, model: Model, time: float = 0.0) -> None:
         """Start the budget from ``model``'s mass now, and the clock at ``time`` (s)."""
@@ -323,6 +346,34 @@ class Thermodynamics:
             lf * (b["grown"] - b["melted"] - b["snow_melted"]) + b["heat_in"] - b["heat_to_ocean"]
         )
 
+    def output_fields(self, model: Model) -> dict[str, np.ndarray]:
+        """The per-particle fields the particle file gets (schema THERMO_PARTICLE_VARIABLES),
+        NaN for particles no longer in the model."""
+        s = model.state
+        rates = self.rates if self.rates is not None else np.zeros((s.size, 3))
+        fields = {
+            "snow_depth": s.snow_depth,
+            "surface_temperature": s.surface_temperature,
+            "basal_growth_rate": rates[:, 0],
+            "top_melt_rate": rates[:, 1],
+        }
+        return {k: np.where(s.active, v, np.nan) for k, v in fields.items()}
+
+    def output_series(self, model: Model) -> dict[str, float]:
+        """The budget now (schema THERMO_RUN_VARIABLES)."""
+        b = self.budget.as_dict()
+        return {
+            "ice_grown": b["grown"],
+            "ice_melted": b["melted"],
+            "ice_removed": b["removed"],
+            "snow_fallen": b["snow_fallen"],
+            "snow_melted": b["snow_melted"],
+            "heat_into_ice": b["heat_in"],
+            "heat_to_ocean": b["heat_to_ocean"],
+            "mass_budget_error": self.mass_error(model),
+            "heat_budget_error": self.heat_error(),
+        }
+
     # ---------------------------------------------------------------- checkpoints --
     def checkpoint_arrays(self) -> dict[str, np.ndarray]:
         """What a checkpoint keeps of this operation (the clock and the budget)."""
@@ -345,3 +396,71 @@ class Thermodynamics:
             "thermodynamics": self.parameters.model_dump(),
             "atmosphere": self.atmosphere.describe(),
         }
+
+
+# ------------------------------------------------------------------- the configuration --
+class ThermodynamicsSettings(ThermodynamicsParameters):
+    """Thermodynamics: off by default, as the paper's cases are dynamics only.
+
+    The column's parameters, its interval, and a uniform, steady atmosphere (SI: K, W/m^2, Pa,
+    kg m^-2 s^-1 of snowfall as water equivalent, g/kg). The wind is the run's own."""
+
+    enabled: bool = Field(False, description="Run the thermodynamics (off: dynamics only).")
+    interval_hours: float = Field(
+        DEFAULT_INTERVAL / 3600.0, gt=0, description="Hours between thermodynamic steps."
+    )
+    air_temperature: float = Field(258.15, description="2 m air temperature (K).")
+    dew_point: float | None = Field(
+        None, description="2 m dew point (K); or give specific_humidity (one of the two)."
+    )
+    specific_humidity: float | None = Field(
+        None, description="2 m specific humidity (kg/kg), instead of dew_point."
+    )
+    shortwave: float = Field(0.0, ge=0, description="Downward shortwave radiation (W/m^2).")
+    longwave: float = Field(250.0, ge=0, description="Downward longwave radiation (W/m^2).")
+    pressure: float = Field(101325.0, gt=0, description="Sea-level pressure (Pa).")
+    snowfall: float = Field(
+        0.0, ge=0, description="Snowfall (kg m^-2 s^-1, water equivalent; 1e-4 is 8.6 mm/day)."
+    )
+    water_temperature: float | None = Field(
+        None, description="Mixed-layer temperature (K); unset: at its freezing point."
+    )
+    salinity: float = Field(32.0, ge=0, description="Mixed-layer salinity (g/kg).")
+
+    @model_validator(mode="after")
+    def _atmosphere_is_whole(self) -> ThermodynamicsSettings:
+        if self.enabled:
+            try:
+                self.atmosphere()
+            except InputError as exc:
+                raise ValueError(str(exc).replace("atmosphere.", "")) from None
+        return self
+
+    def column_parameters(self) -> ThermodynamicsParameters:
+        """The column's parameters alone."""
+        names = ThermodynamicsParameters.model_fields
+        return ThermodynamicsParameters(**{k: getattr(self, k) for k in names})
+
+    def atmosphere(self) -> Atmosphere:
+        """The uniform atmosphere of this section."""
+        humidity = (
+            {"specific_humidity": self.specific_humidity}
+            if self.specific_humidity is not None
+            else {"dew_point": self.dew_point}
+        )
+        return Atmosphere(
+            air_temperature=self.air_temperature, shortwave=self.shortwave,
+            longwave=self.longwave, pressure=self.pressure, snowfall=self.snowfall,
+            water_temperature=self.water_temperature, salinity=self.salinity, **humidity,
+        )  # fmt: skip
+
+    def build(self) -> Thermodynamics | None:
+        """The operation this section describes (None when it is off)."""
+        if not self.enabled:
+            return None
+        return Thermodynamics(self.atmosphere(), self.column_parameters())
+
+    @property
+    def interval(self) -> float:
+        """Seconds between thermodynamic steps."""
+        return self.interval_hours * 3600.0

@@ -29,8 +29,9 @@ def kernels_cached() -> bool | None:
 
 
 def warm_up() -> float:
-    """Compile the kernels of a run (step, neighbour search, checks, output) by running a tiny
-    jam case with gridded output and a checkpoint in a temporary folder; returns seconds."""
+    """Compile the kernels of a run (step, neighbour search, thermodynamics, checks, output) by
+    running a tiny jam case with gridded output, a checkpoint and thermodynamics in a temporary
+    folder; returns seconds."""
     from floedem.config import load_config, toml_string
     from floedem.runner import build_simulation
 
@@ -47,6 +48,9 @@ def warm_up() -> float:
                 "output.interval_hours=0.02",
                 "output.grid_spacing=1000.0",
                 "output.checkpoint_interval_hours=0.02",
+                "thermodynamics.enabled=true",
+                "thermodynamics.interval_hours=0.01",
+                "thermodynamics.dew_point=250.0",
             ],
         )
         sim, _ = build_simulation(config)

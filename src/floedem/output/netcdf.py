@@ -34,7 +34,10 @@ from floedem.output.schema import (
     LONLAT_VARIABLES,
     PARTICLE_VARIABLES,
     RUN_VARIABLES,
+    THERMO_PARTICLE_VARIABLES,
+    THERMO_RUN_VARIABLES,
 )
+from floedem.thermodynamics import thermodynamics_of
 from floedem.timeaxis import run_origin, write_time_variable
 
 DTYPES = {"float32": "f4", "float64": "f8"}
@@ -149,6 +152,9 @@ class NetCDFWriter(RecordCount):
         self.names = _define_particle_variables(
             ds, model.state.size, model.projection, self.variables, DTYPES[self.dtype]
         )
+        self.thermodynamics = thermodynamics_of(simulation)
+        if self.thermodynamics is not None:
+            _define_thermo_variables(ds, model.state.size, model.projection, DTYPES[self.dtype])
         _write_geometry(ds, model)
         self._write_global_attributes(ds, simulation)
         self._ds = ds
@@ -211,6 +217,11 @@ class NetCDFWriter(RecordCount):
         ds["time_step"][k] = simulation.statistics.dt_last
         ds["mass_left"][k] = simulation.model.mass_left()
         ds["kinetic_energy"][k] = simulation.model.kinetic_energy()
+        if self.thermodynamics is not None:
+            for name, values in self.thermodynamics.output_fields(simulation.model).items():
+                ds[name][k, :] = values
+            for name, value in self.thermodynamics.output_series(simulation.model).items():
+                ds[name][k] = value
         self._update_run_attributes(simulation)
         ds.sync()
         self._last_time = simulation.clock.time
@@ -230,7 +241,30 @@ class NetCDFWriter(RecordCount):
             self._ds = None
 
 
-RECORD_VARIABLES = (*PARTICLE_VARIABLES, *LONLAT_VARIABLES, "time", *RUN_VARIABLES)
+RECORD_VARIABLES = (
+    *PARTICLE_VARIABLES, *LONLAT_VARIABLES, "time", *RUN_VARIABLES,
+    *THERMO_PARTICLE_VARIABLES, *THERMO_RUN_VARIABLES,
+)  # fmt: skip
+
+
+def _define_thermo_variables(ds: netCDF4.Dataset, n: int, projection, dtype) -> None:
+    """The thermodynamics' (time, particle) fields and (time,) budget series."""
+    for name, (long_name, units, standard) in THERMO_PARTICLE_VARIABLES.items():
+        var = ds.createVariable(
+            name, dtype, ("time", "particle"), zlib=True, complevel=1, fill_value=np.nan,
+            chunksizes=(1, n),
+        )  # fmt: skip
+        var.long_name = long_name
+        var.units = units
+        if standard:
+            var.standard_name = standard
+        var.coordinates = coordinates_of(name, projection)
+        if projection is not None:
+            var.grid_mapping = GRID_MAPPING
+    for name, (long_name, units) in THERMO_RUN_VARIABLES.items():
+        var = ds.createVariable(name, "f8", ("time",))
+        var.long_name = long_name
+        var.units = units
 
 
 def check_variables(variables: Sequence[str] | None, known: Sequence[str], who: str):

@@ -41,6 +41,36 @@ RUN_VARIABLES: dict[str, tuple[str, str]] = {
     "kinetic_energy": ("kinetic energy of the ice", "J"),
 }
 
+THERMO_PARTICLE_VARIABLES: dict[str, tuple[str, str, str | None]] = {
+    "snow_depth": ("snow depth on the floes", "m", "surface_snow_thickness"),
+    "surface_temperature": (
+        "floe top surface temperature (snow or ice)",
+        "K",
+        "sea_ice_surface_temperature",
+    ),
+    "basal_growth_rate": (
+        "basal growth of the floes in the last thermodynamic step (< 0: melt)",
+        "m s-1",
+        None,
+    ),
+    "top_melt_rate": ("top melt of the floes in the last thermodynamic step", "m s-1", None),
+}
+"""(time, particle) variables written when the thermodynamics runs."""
+
+THERMO_RUN_VARIABLES: dict[str, tuple[str, str]] = {
+    # (time,) budget series since the start of the run
+    "ice_grown": ("ice grown by the thermodynamics since the start", "kg"),
+    "ice_melted": ("ice melted by the thermodynamics since the start", "kg"),
+    "ice_removed": ("ice of particles removed as melted, below the removal thickness", "kg"),
+    "snow_fallen": ("snow fallen on the floes since the start (water equivalent)", "kg"),
+    "snow_melted": ("snow melted since the start", "kg"),
+    "heat_into_ice": ("heat into the ice and its open water from air and ocean", "J"),
+    "heat_to_ocean": ("heat passed to the ocean where a particle's ice had all melted", "J"),
+    "mass_budget_error": ("mass(t) + left + melted + removed - mass(0) - grown", "kg"),
+    "heat_budget_error": ("L (grown - melted - snow melted) + heat in - heat to ocean", "J"),
+}
+"""(time,) variables written when the thermodynamics runs: its budget."""
+
 PARTICLE_NAMES = tuple(PARTICLE_VARIABLES)
 """The (time, particle) variables every floedem particle file has."""
 

@@ -1,0 +1,78 @@
+"""A run with thermodynamics from a configuration: the budget in the output to round-off, the
+new fields, and a resumed run equal to an uninterrupted one bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+from click.testing import CliRunner
+
+from floedem.cli import main
+
+COLD = """
+[run]
+scenario = "jam"
+[time]
+days = {days}
+[domain]
+width = 3000.0
+loose_length = 12000.0
+[forcing]
+current_speed = 0.3
+[thermodynamics]
+enabled = true
+interval_hours = 0.4
+air_temperature = 250.0
+dew_point = 247.0
+longwave = 180.0
+snowfall = 2e-5
+[output]
+path = "{out}"
+interval_hours = 0.5
+checkpoint_interval_hours = 1.0
+"""
+
+FIELDS = ("x", "y", "u", "v", "thickness", "concentration", "mass", "snow_depth",
+          "surface_temperature", "ice_grown", "heat_into_ice")  # fmt: skip
+
+
+def cold(tmp_path, name: str, days: float = 0.1) -> str:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(COLD.format(days=days, out=tmp_path / f"{name}.nc"))
+    return str(path)
+
+
+def invoke(*args: str):
+    return CliRunner().invoke(main, list(args))
+
+
+def test_a_cold_run_grows_ice_and_closes_its_budget(tmp_path) -> None:
+    result = invoke("run", cold(tmp_path, "cold"), "--quiet")
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(tmp_path / "cold.nc") as ds:
+        grown = ds.ice_grown.values  # records every 0.5 h and at the end (2.4 h)
+        assert grown[0] == 0 and (np.diff(grown) > 0).all()
+        mass = np.nansum(ds.mass.values, axis=1) + ds.mass_left.values
+        # the ice in the file plus what left equals the start plus what grew, melted, removed
+        balance = mass + ds.ice_melted.values + ds.ice_removed.values - mass[0] - grown
+        assert np.abs(balance).max() < 1e-12 * mass[0]
+        assert np.abs(ds.mass_budget_error.values).max() < 1e-12 * mass[0]
+        heat = ds.heat_budget_error.values
+        assert np.abs(heat).max() < 1e-9 * 3.34e5 * grown[-1]
+        assert (ds.heat_into_ice.values[1:] < 0).all()  # the ice loses heat to cold air
+        t_s = ds.surface_temperature.values[-1]
+        assert np.nanmax(t_s) < 271.0 and np.nanmin(t_s) > 250.0
+        assert np.nanmin(ds.snow_depth.values[-1]) > 0
+        assert ds.snow_depth.attrs["standard_name"] == "surface_snow_thickness"
+        assert "thermodynamics" in ds.attrs
+
+
+def test_a_resumed_thermodynamic_run_equals_the_uninterrupted_one(tmp_path) -> None:
+    assert invoke("run", cold(tmp_path, "full"), "--quiet").exit_code == 0
+    assert invoke("run", cold(tmp_path, "part"), "--quiet", "--days", str(1 / 24)).exit_code == 0
+    result = invoke("resume", str(tmp_path / "part.checkpoint.npz"), "--days", "0.1", "--quiet")
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(tmp_path / "full.nc") as a, xr.open_dataset(tmp_path / "part.nc") as b:
+        assert np.array_equal(a.time.values, b.time.values)
+        for name in FIELDS:
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
