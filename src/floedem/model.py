@@ -62,6 +62,17 @@ class TimeStepLimits:
     """Stability limit of the fastest mode of a close-packed pack."""
 
 
+def _padded(coriolis: np.ndarray, count: int) -> np.ndarray:
+    """A per-particle Coriolis array for ``count`` more particles (one value only)."""
+    values = np.unique(coriolis)
+    if len(values) > 1:
+        raise InputError(
+            "coriolis: reserving particle slots needs one Coriolis value for all, or "
+            "coriolis='latitude' (new particles get theirs from where they form)"
+        )
+    return np.concatenate([coriolis, np.full(count, values[0] if len(values) else 0.0)])
+
+
 class Model:
     """Particles, their physics, walls, open boundaries and forcing.
 
@@ -202,6 +213,43 @@ class Model:
     def sampling_interval(self) -> float | None:
         """Shortest refresh interval of the fields sampled from Python (s), or None."""
         return self.forcing.sampling_interval
+
+    def reserve(self, count: int) -> np.ndarray:
+        """Append ``count`` empty, inactive particle slots that an operation may fill later
+        (ice forming in open water); returns their indices. Call before a run starts (a
+        resumed run: before the checkpoint is restored): the neighbour rows are built anew,
+        with springs at zero as at any start."""
+        count = int(count)
+        s = self.state
+        n = s.size
+        if count <= 0:
+            return np.zeros(0, dtype=np.int64)
+        pad = np.zeros(count)
+        self.state = ParticleState(
+            position=np.vstack([s.position, np.zeros((count, 2))]),
+            velocity=np.vstack([s.velocity, np.zeros((count, 2))]),
+            angular_velocity=np.concatenate([s.angular_velocity, pad]),
+            mass=np.concatenate([s.mass, pad]),
+            diameter=np.concatenate([s.diameter, pad + float(s.diameter.max())]),
+            concentration=np.concatenate([s.concentration, pad + 1.0]),
+            thickness=np.concatenate([s.thickness, pad + float(s.thickness.max())]),
+            active=np.concatenate([s.active, np.zeros(count, dtype=bool)]),
+            width=np.concatenate([s.width, pad + float(s.diameter.max())]),
+            snow_depth=np.concatenate([s.snow_depth, pad]),
+            surface_temperature=np.concatenate([s.surface_temperature, pad + np.nan]),
+        )
+        f = self.forcing
+        coriolis = "latitude" if f.coriolis_from_latitude else _padded(f.coriolis, count)
+        self.forcing = ExternalForcing(
+            f.wind, f.current, f.tilt, coriolis, position=self.state.position,
+            active=self.state.active, gravity=f.gravity, projection=f.projection,
+        )  # fmt: skip
+        self.contacts = ContactLists(self.state.size, self.contacts.skin, self.contacts.method)
+        self._work = work_arrays(self.state.size)
+        self._rates = np.zeros(self.state.size)
+        self._thresholds = np.full(self.state.size, np.inf)
+        self.rebuild()
+        return np.arange(n, n + count)
 
     # ----------------------------------------------------------------------- operations --
     def rebuild(self) -> None:

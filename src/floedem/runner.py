@@ -166,8 +166,9 @@ def _build(
         batch_steps=config.time.batch_steps,
         wall_time_limit=None if wall is None else wall * HOUR,
     )
-    thermodynamics = config.thermodynamics.build()
-    if thermodynamics is not None:  # before the restore, which puts back its budget
+    thermodynamics = config.thermodynamics.build(case.model, getattr(case, "sea", None))
+    if thermodynamics is not None:  # before the restore, which puts back its budget and slots
+        thermodynamics.reserve(case.model)
         sim.add_operation(thermodynamics, TimeInterval(config.thermodynamics.interval))
         case.metadata["thermodynamics"] = json.dumps(thermodynamics.describe())
     resume_time = None

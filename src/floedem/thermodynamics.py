@@ -231,6 +231,143 @@ def finish(i, m2, n2, h1, snow_mass, ts, area, mass, concentration, thickness, a
     ts_out[i] = ts
 
 
+@parallel_kernel
+def open_water_heat(air_t, humidity, shortwave, longwave, pressure, wind, salinity, c, out):
+    """Heat into open water at its freezing point from the air (W/m^2) at each point."""
+    for i in numba.prange(len(out)):
+        q, _ = atmosphere_flux(
+            freezing_point(salinity[i]), c.water_albedo, c.emissivity, shortwave[i],
+            longwave[i], air_t[i], humidity[i], max(wind[i], c.min_wind), pressure[i],
+            c.air_density, c.sensible, c.latent, c.air_heat_capacity, c.latent_vaporisation,
+            False,
+        )  # fmt: skip
+        out[i] = q
+
+
+class FreezeUp:
+    """Ice forming in open water outside every particle, on a grid of ``spacing`` (m).
+
+    The cells are those of a square grid whose centres lie in ``sea`` (a shapely polygon, m)
+    at least spacing/2 inside its edge. A cell is open where a particle of diameter ``spacing``
+    at its centre would touch no particle. The heat an open cell of mixed layer at freezing
+    loses to the air freezes ice that the cell holds (``pending``) until there is enough for
+    a particle of diameter ``spacing``, concentration ``concentration`` and the collection
+    thickness h_0; the particle then forms there, in one of the slots the model reserved
+    (:meth:`floedem.model.Model.reserve`). Heat gained melts the cell's pending ice first.
+    """
+
+    def __init__(
+        self, sea, spacing: float, concentration: float = 0.5, capacity: int | None = None
+    ) -> None:
+        import shapely
+
+        if not (math.isfinite(spacing) and spacing > 0):
+            raise InputError(f"freeze-up spacing: {spacing!r}; must be > 0 m")
+        if not (0 < concentration <= 1):
+            raise InputError(f"freeze-up concentration: {concentration!r}; allowed (0, 1]")
+        inner = sea.buffer(-0.5 * spacing)
+        x0, y0, x1, y1 = sea.bounds
+        xs = np.arange(x0 + 0.5 * spacing, x1, spacing)
+        ys = np.arange(y0 + 0.5 * spacing, y1, spacing)
+        gx, gy = (a.ravel() for a in np.meshgrid(xs, ys))
+        keep = shapely.intersects_xy(inner, gx, gy)  # on the inner edge: just touching
+        self.centres = np.column_stack([gx[keep], gy[keep]])
+        if not len(self.centres):
+            raise InputError(
+                f"freeze-up: no cell of {spacing:g} m fits in the sea given; choose a finer spacing"
+            )
+        self.spacing = float(spacing)
+        self.concentration = float(concentration)
+        self.capacity = len(self.centres) if capacity is None else int(capacity)
+        self.pending = np.zeros(len(self.centres))  # ice held by each cell (kg)
+        self.slots = np.zeros(0, dtype=np.int64)  # reserved slots, in the order they fill
+        self.used = 0
+        self.refused = 0  # particles that could not form for want of a slot
+
+    def open_cells(self, state) -> np.ndarray:
+        """Cells where a particle of diameter ``spacing`` would touch no active particle."""
+        from scipy.spatial import cKDTree
+
+        a = state.active
+        if not a.any():
+            return np.ones(len(self.centres), dtype=bool)
+        reach = 0.5 * (state.diameter[a].max() + self.spacing)
+        tree = cKDTree(state.position[a])
+        near = tree.query_ball_point(self.centres, reach)
+        pos, radius = state.position[a], 0.5 * state.diameter[a]
+        out = np.ones(len(self.centres), dtype=bool)
+        for k, partners in enumerate(near):
+            if partners:
+                d = np.hypot(*(pos[partners] - self.centres[k]).T)
+                out[k] = bool((d >= radius[partners] + 0.5 * self.spacing).all())
+        return out
+
+    def step(self, model: Model, air, wind, c: ThermoConstants, dt: float) -> np.ndarray:
+        """Freeze the open cells for ``dt`` and form particles; returns the budget terms
+        (BUDGET_TERMS) of the cells, summed."""
+        terms = np.zeros(len(BUDGET_TERMS))
+        cells = np.flatnonzero(self.open_cells(model.state) & freezing(air))
+        if not len(cells):
+            return terms
+        q = np.empty(len(cells))
+        open_water_heat(
+            *(np.ascontiguousarray(getattr(air, k)[cells]) for k in (
+                "air_temperature", "humidity", "shortwave", "longwave", "pressure")),
+            np.ascontiguousarray(wind[cells]), np.ascontiguousarray(air.salinity[cells]), c, q,
+        )  # fmt: skip
+        lf, area = c.latent_fusion, self.spacing**2
+        change = -q * area * dt / lf  # kg frozen (> 0) or melted (< 0)
+        melt = np.minimum(-np.minimum(change, 0.0), self.pending[cells])
+        growth = np.maximum(change, 0.0)
+        terms[GROWN] = growth.sum()
+        terms[MELTED] = melt.sum()
+        terms[HEAT_IN] = (-(growth - melt) * lf).sum()
+        self.pending[cells] += growth - melt
+        self._form(model, cells, c)
+        return terms
+
+    def _form(self, model: Model, cells: np.ndarray, c: ThermoConstants) -> None:
+        s = model.state
+        d = self.spacing
+        mass = c.ice_density * c.collection_thickness * self.concentration * math.pi / 4 * d * d
+        ready = cells[self.pending[cells] >= mass]
+        formed = False
+        for k in ready:
+            if self.used >= len(self.slots):
+                self.refused += 1
+                continue
+            i = int(self.slots[self.used])
+            self.used += 1
+            self.pending[k] -= mass
+            s.position[i] = self.centres[k]
+            s.velocity[i] = 0.0
+            s.angular_velocity[i] = 0.0
+            s.mass[i] = mass
+            s.diameter[i] = s.width[i] = d
+            s.concentration[i] = self.concentration
+            s.thickness[i] = c.collection_thickness
+            s.snow_depth[i] = 0.0
+            s.surface_temperature[i] = np.nan
+            s.active[i] = True
+            formed = True
+        if formed:
+            model.rebuild()
+
+    def pending_mass(self) -> float:
+        """Ice frozen in open cells, not yet in a particle (kg)."""
+        return float(self.pending.sum())
+
+
+def freezing(air) -> np.ndarray:
+    """Where the mixed layer is at its freezing point (no temperature given there, or one at
+    or below freezing)."""
+    from floedem.physics.thermo import freezing_point as tf
+
+    water = air.water_temperature
+    limit = np.array([tf(s) for s in air.salinity])
+    return np.isnan(water) | (water <= limit)
+
+
 # ----------------------------------------------------------------------- the operation --
 @dataclass
 class Budget:
@@ -250,12 +387,17 @@ class Thermodynamics:
     Args:
         atmosphere: the air and mixed-layer values (:class:`floedem.forcing.atmosphere.Atmosphere`).
         parameters: the column's parameters; default :class:`ThermodynamicsParameters`.
+        freeze_up: ice forming in open water between the particles (:class:`FreezeUp`);
+            default none.
     """
 
     name = "thermodynamics"
 
     def __init__(
-        self, atmosphere: Atmosphere, parameters: ThermodynamicsParameters | None = None
+        self,
+        atmosphere: Atmosphere,
+        parameters: ThermodynamicsParameters | None = None,
+        freeze_up: FreezeUp | None = None,
     ) -> None:
         if not isinstance(atmosphere, Atmosphere):
             raise InputError(
@@ -266,6 +408,7 @@ class Thermodynamics:
         self.parameters = parameters or ThermodynamicsParameters()
         self.last_time: float | None = None
         self.budget = Budget()
+        self.freeze_up = freeze_up
         self.rates: np.ndarray | None = None
         """Per particle, the last step's basal growth and top melt (m/s of floe thickness) and
         open-water growth (kg/s)."""
@@ -273,9 +416,16 @@ class Thermodynamics:
     def start(self, simulation: Simulation) -> None:
         """Called when the run starts: the clock and the mass the budget starts from (a resumed
         run keeps the checkpoint's)."""
+        self.reserve(simulation.model)
         if self.last_time is None:
             self.start_budget(simulation.model, simulation.clock.time)
         self.compile_kernels(simulation.model)
+
+    def reserve(self, model: Model) -> None:
+        """Give the model the empty slots the freeze-up fills (once; before a resumed run
+        restores its checkpoint, whose state has them)."""
+        if self.freeze_up is not None and not len(self.freeze_up.slots):
+            self.freeze_up.slots = model.reserve(self.freeze_up.capacity)
 
     def compile_kernels(self, model: Model) -> None:
         """Compile (or load from the cache) the column step, changing nothing: a call on no
@@ -327,14 +477,22 @@ class Thermodynamics:
             float(dt), thermo_constants(self.parameters, model), budget, self.rates,
         )  # fmt: skip
         self.budget.totals += budget.sum(axis=0)
+        if self.freeze_up is not None:
+            cells = self.freeze_up.centres
+            air_cells = self.atmosphere.sample(cells[:, 0], cells[:, 1], mid)
+            wind_cells = np.hypot(*model.forcing.velocity("wind", cells, mid).T)
+            constants = thermo_constants(self.parameters, model)
+            self.budget.totals += self.freeze_up.step(model, air_cells, wind_cells, constants, dt)
         return budget
 
     # ------------------------------------------------------------------- budgets --
     def mass_error(self, model: Model) -> float:
-        """mass(t) + left + melted + removed - mass(0) - grown (kg)."""
+        """mass(t) + left + pending (frozen in open cells) + melted + removed - mass(0) - grown
+        (kg)."""
         b = self.budget.as_dict()
+        pending = self.freeze_up.pending_mass() if self.freeze_up is not None else 0.0
         return (
-            model.total_mass() + model.mass_left() + b["melted"] + b["removed"]
+            model.total_mass() + model.mass_left() + pending + b["melted"] + b["removed"]
             - self.budget.initial_mass - b["grown"]
         )  # fmt: skip
 
@@ -366,6 +524,7 @@ class Thermodynamics:
             "ice_grown": b["grown"],
             "ice_melted": b["melted"],
             "ice_removed": b["removed"],
+            "ice_pending": self.freeze_up.pending_mass() if self.freeze_up is not None else 0.0,
             "snow_fallen": b["snow_fallen"],
             "snow_melted": b["snow_melted"],
             "heat_into_ice": b["heat_in"],
@@ -377,11 +536,16 @@ class Thermodynamics:
     # ---------------------------------------------------------------- checkpoints --
     def checkpoint_arrays(self) -> dict[str, np.ndarray]:
         """What a checkpoint keeps of this operation (the clock and the budget)."""
-        return {
+        kept = {
             "last_time": np.array(np.nan if self.last_time is None else self.last_time),
             "initial_mass": np.array(self.budget.initial_mass),
             "totals": self.budget.totals.copy(),
         }
+        if self.freeze_up is not None:
+            f = self.freeze_up
+            kept |= {"pending": f.pending.copy(), "slots": f.slots.copy(),
+                     "used": np.array([f.used, f.refused])}  # fmt: skip
+        return kept
 
     def restore_arrays(self, data: dict[str, np.ndarray]) -> None:
         """Put back what :meth:`checkpoint_arrays` kept."""
@@ -389,6 +553,16 @@ class Thermodynamics:
         self.last_time = None if math.isnan(last) else last
         self.budget.initial_mass = float(data["initial_mass"])
         self.budget.totals = np.array(data["totals"], dtype=np.float64)
+        if self.freeze_up is not None:
+            f = self.freeze_up
+            if "pending" not in data or len(data["pending"]) != len(f.pending):
+                raise InputError(
+                    "checkpoint: its freeze-up cells differ from the configuration's (another "
+                    "spacing or sea); resume with the settings it was written with"
+                )
+            f.pending = np.array(data["pending"], dtype=np.float64)
+            f.slots = np.array(data["slots"], dtype=np.int64)
+            f.used, f.refused = (int(v) for v in data["used"])
 
     def describe(self) -> dict:
         """JSON-serialisable description, for output metadata."""
@@ -426,6 +600,18 @@ class ThermodynamicsSettings(ThermodynamicsParameters):
         None, description="Mixed-layer temperature (K); unset: at its freezing point."
     )
     salinity: float = Field(32.0, ge=0, description="Mixed-layer salinity (g/kg).")
+    freeze_up_spacing: float | None = Field(
+        None,
+        gt=0,
+        description="Grid spacing (m) on which open water between the particles freezes into "
+        "new particles of this diameter; unset: no ice forms there.",
+    )
+    freeze_up_concentration: float = Field(
+        0.5, gt=0, le=1, description="Concentration N of a particle formed in open water."
+    )
+    freeze_up_capacity: int | None = Field(
+        None, ge=1, description="Most particles that may form; unset: one per freeze-up cell."
+    )
 
     @model_validator(mode="after")
     def _atmosphere_is_whole(self) -> ThermodynamicsSettings:
@@ -454,13 +640,39 @@ class ThermodynamicsSettings(ThermodynamicsParameters):
             water_temperature=self.water_temperature, salinity=self.salinity, **humidity,
         )  # fmt: skip
 
-    def build(self) -> Thermodynamics | None:
-        """The operation this section describes (None when it is off)."""
+    def build(self, model: Model | None = None, sea=None) -> Thermodynamics | None:
+        """The operation this section describes (None when it is off); freeze-up needs the
+        ``sea`` (a polygon, m), or walls that enclose the ``model``'s ice."""
         if not self.enabled:
             return None
-        return Thermodynamics(self.atmosphere(), self.column_parameters())
+        freeze_up = None
+        if self.freeze_up_spacing is not None:
+            if sea is None:
+                sea = enclosed_sea(model)
+            freeze_up = FreezeUp(
+                sea, self.freeze_up_spacing, self.freeze_up_concentration,
+                self.freeze_up_capacity,
+            )  # fmt: skip
+        return Thermodynamics(self.atmosphere(), self.column_parameters(), freeze_up)
 
     @property
     def interval(self) -> float:
         """Seconds between thermodynamic steps."""
         return self.interval_hours * 3600.0
+
+
+def enclosed_sea(model: Model | None):
+    """The region the model's walls close around most of its ice, less any land they carry."""
+    if model is None:
+        raise InputError("thermodynamics.freeze_up_spacing: needs the model's sea")
+    s = model.state
+    faces, regions = model.walls.regions_of(s.position[s.active])
+    best = int(np.argmax(regions.sum(axis=1))) if faces else len(faces)
+    if best == len(faces):
+        raise InputError(
+            "thermodynamics.freeze_up_spacing: the walls do not close a sea around the ice, so "
+            "where open water may freeze is not known; this scenario cannot form new ice"
+        )
+    sea = faces[best]
+    land = getattr(model.walls, "land", None)
+    return sea.difference(land) if land is not None else sea

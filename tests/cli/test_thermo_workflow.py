@@ -76,3 +76,14 @@ def test_a_resumed_thermodynamic_run_equals_the_uninterrupted_one(tmp_path) -> N
         assert np.array_equal(a.time.values, b.time.values)
         for name in FIELDS:
             assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+
+
+def test_freeze_up_needs_a_closed_sea(tmp_path) -> None:
+    path = cold(tmp_path, "open")
+    text = (
+        open(path).read().replace("snowfall = 2e-5", "snowfall = 2e-5\nfreeze_up_spacing = 1000.0")
+    )
+    open(path, "w").write(text)
+    result = invoke("run", path, "--quiet")
+    assert result.exit_code != 0
+    assert "walls do not close a sea around the ice" in result.output

@@ -267,3 +267,49 @@ def test_bad_atmosphere_values_name_the_quantity() -> None:
                      shortwave=0.0, longwave=200.0, dew_point=245.0)  # fmt: skip
     with pytest.raises(InputError, match=r"air_temperature: NaN at t = 0 s, particle 0"):
         bad.sample(np.array([-1.0]), np.array([0.0]), 0.0)
+
+
+# ----------------------------------------------------------------------------- freeze-up --
+def test_freeze_up_in_an_empty_box_forms_ice_of_the_heat_lost() -> None:
+    """A 20 km box of open water with one small floe in a corner, cold air: after one step each
+    open cell holds -Q s^2 dt / L (Q computed apart); later, particles of diameter s form in
+    the open cells, and the ice formed plus the ice still pending equals the heat lost over L;
+    the budget closes with the new particles in it."""
+    from shapely.geometry import box
+
+    from floedem.boundaries import Walls
+    from floedem.thermodynamics import FreezeUp
+
+    ta, lw, qa, wind, s = 248.15, 170.0, 0.0004, 10.0, 2000.0
+    tf = freezing_point(32.0)
+    atmosphere = Atmosphere(air_temperature=ta, shortwave=0.0, longwave=lw, specific_humidity=qa)
+    model = one_particle(h=0.3, n=1.0, d=500.0, walls=Walls.box(0, 0, 20e3, 20e3),
+                         wind=UniformField(wind, 0.0))  # fmt: skip
+    model.state.position[0] = (600.0, 600.0)
+    model.rebuild()
+    freeze = FreezeUp(box(0, 0, 20e3, 20e3), s, concentration=0.5)
+    assert len(freeze.centres) == 100
+    thermo = Thermodynamics(atmosphere, freeze_up=freeze)
+    thermo.reserve(model)
+    assert model.state.size == 101 and not model.state.active[1:].any()
+    thermo.start_budget(model)
+    thermo.step(model, 0.0, HOUR)
+    q = f_atm(tf, P.water_albedo, 0.0, lw, ta, qa, wind, latent_heat=P.latent_heat_vaporisation,
+              over_ice=False)  # fmt: skip
+    per_cell = -q * s * s * HOUR / P.latent_heat_fusion
+    open_now = freeze.pending > 0
+    assert open_now.sum() == 99  # all but the cell of the floe
+    np.testing.assert_allclose(freeze.pending[open_now], per_cell, rtol=1e-12)
+    stepped(thermo, model, 47)
+    st = model.state
+    formed = st.active[1:].sum()
+    assert formed > 50
+    new_mass = st.mass[1:][st.active[1:]]
+    assert (new_mass >= RHO_I * 0.1 * 0.5 * math.pi / 4 * s * s).all()  # formed, then grew
+    assert (st.diameter[1:][st.active[1:]] == s).all()
+    assert abs(thermo.mass_error(model)) < 1e-12 * model.total_mass()
+    assert abs(thermo.heat_error()) < 1e-9 * P.latent_heat_fusion * thermo.budget.as_dict()["grown"]
+    # formed particles touch no other particle and no wall
+    from floedem.safety import check_initial_overlaps
+
+    check_initial_overlaps(model)

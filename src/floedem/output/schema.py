@@ -62,11 +62,14 @@ THERMO_RUN_VARIABLES: dict[str, tuple[str, str]] = {
     "ice_grown": ("ice grown by the thermodynamics since the start", "kg"),
     "ice_melted": ("ice melted by the thermodynamics since the start", "kg"),
     "ice_removed": ("ice of particles removed as melted, below the removal thickness", "kg"),
+    "ice_pending": ("ice frozen in open water between particles, not yet a particle", "kg"),
     "snow_fallen": ("snow fallen on the floes since the start (water equivalent)", "kg"),
     "snow_melted": ("snow melted since the start", "kg"),
     "heat_into_ice": ("heat into the ice and its open water from air and ocean", "J"),
     "heat_to_ocean": ("heat passed to the ocean where a particle's ice had all melted", "J"),
-    "mass_budget_error": ("mass(t) + left + melted + removed - mass(0) - grown", "kg"),
+    "mass_budget_error": (
+        "mass(t) + left + pending + melted + removed - mass(0) - grown", "kg"
+    ),
     "heat_budget_error": ("L (grown - melted - snow melted) + heat in - heat to ocean", "J"),
 }
 """(time,) variables written when the thermodynamics runs: its budget."""

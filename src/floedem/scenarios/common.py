@@ -35,6 +35,9 @@ class Scenario:
     output_interval: float
     dt: float | None = None
     metadata: dict = field(default_factory=dict)
+    sea: object = None
+    """The sea (a shapely polygon, plane m) where open water may freeze into new particles;
+    None: the region the walls close around the ice."""
 
 
 def _table1(preset: str | None) -> ModelParameters:
