@@ -19,7 +19,8 @@ from floedem.units import HOUR
 
 def test_forcing_fields_are_the_steps_arguments_in_order() -> None:
     names = list(inspect.signature(advance_particles.py_func).parameters)
-    n_state = len(State.__dataclass_fields__)
+    model = Model(State.from_floes(np.zeros((1, 2)), 1000.0, 0.8, 0.2))
+    n_state = len(model.state_arrays())  # the state arrays the step takes, then the forcing
     assert names[n_state : n_state + len(ForcingArrays._fields)] == list(ForcingArrays._fields)
 
 
