@@ -43,3 +43,32 @@ def test_bitwise_identical_on_one_and_two_threads(plastic: bool) -> None:
         assert np.array_equal(getattr(one.state, name), getattr(two.state, name)), name
     for a, b in zip(one.contacts.lists, two.contacts.lists, strict=True):
         assert np.array_equal(a, b)  # partner rows, counts and the tangential springs
+
+
+def _thermo_run(threads: int) -> Model:
+    from floedem.forcing.atmosphere import Atmosphere
+    from floedem.thermodynamics import Thermodynamics
+
+    numba.set_num_threads(threads)
+    try:
+        pos = lattice_positions(0, 20e3, 0, 10e3, 1000.0, jitter=20.0, seed=4)
+        n = np.linspace(0.5, 1.0, len(pos))
+        state = ParticleState.from_floes(pos, 1000.0, n, np.linspace(0.05, 1.5, len(pos)))
+        model = Model(state, wind=UniformField(8.0, 2.0))
+        air = Atmosphere(air_temperature=lambda x, y, t: 250.0 + 1e-3 * x, shortwave=20.0,
+                         longwave=200.0, dew_point=247.0, snowfall=1e-5)  # fmt: skip
+        thermo = Thermodynamics(air)
+        thermo.start_budget(model)
+        for k in range(24):
+            thermo.step(model, 3600.0 * k, 3600.0)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return model
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads")
+def test_thermodynamics_bitwise_identical_on_one_and_two_threads() -> None:
+    one, two = _thermo_run(1), _thermo_run(2)
+    for name in ("mass", "concentration", "thickness", "snow_depth", "surface_temperature"):
+        assert np.array_equal(getattr(one.state, name), getattr(two.state, name)), name
+    assert (one.state.concentration > np.linspace(0.5, 1.0, one.state.size) - 1e-15).all()

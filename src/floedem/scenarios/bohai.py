@@ -369,6 +369,7 @@ def bohai(
         output_interval=output_interval,
         dt=dt,
         metadata={"scenario": "bohai-example", "start": start, **ice_metadata},
+        sea=sea,
     )
 
 
