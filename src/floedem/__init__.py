@@ -15,6 +15,10 @@ _EXPORTS = {
     "UniformField": "floedem.forcing.fields",
     "VortexField": "floedem.forcing.fields",
     "GriddedField": "floedem.forcing.gridded",
+    "Atmosphere": "floedem.forcing.atmosphere",
+    "Thermodynamics": "floedem.thermodynamics",
+    "FreezeUp": "floedem.thermodynamics",
+    "ThermodynamicsParameters": "floedem.parameters",
     "SeaSurfaceHeightTilt": "floedem.forcing.gridded",
     "Model": "floedem.model",
     "ContactParameters": "floedem.parameters",
@@ -64,11 +68,13 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "Atmosphere",
     "CheckpointWriter",
     "ContactParameters",
     "DragParameters",
     "FloedemError",
     "FloedemWarning",
+    "FreezeUp",
     "FunctionField",
     "GriddedField",
     "GriddedWriter",
@@ -89,6 +95,8 @@ __all__ = [
     "SimulationError",
     "StabilityError",
     "SurfaceTilt",
+    "Thermodynamics",
+    "ThermodynamicsParameters",
     "TimeInterval",
     "UniformField",
     "VortexField",

@@ -67,9 +67,7 @@ THERMO_RUN_VARIABLES: dict[str, tuple[str, str]] = {
     "snow_melted": ("snow melted since the start", "kg"),
     "heat_into_ice": ("heat into the ice and its open water from air and ocean", "J"),
     "heat_to_ocean": ("heat passed to the ocean where a particle's ice had all melted", "J"),
-    "mass_budget_error": (
-        "mass(t) + left + pending + melted + removed - mass(0) - grown", "kg"
-    ),
+    "mass_budget_error": ("mass(t) + left + pending + melted + removed - mass(0) - grown", "kg"),
     "heat_budget_error": ("L (grown - melted - snow melted) + heat in - heat to ocean", "J"),
 }
 """(time,) variables written when the thermodynamics runs: its budget."""
