@@ -286,3 +286,77 @@ def test_a_concentration_chart_with_a_thickness_and_the_record_nearest_the_start
     assert case.metadata["ice_record"] == "2026-01-10T06:00:00, record 2 of 3"
     data["domain"]["ice_time"] = "2026-01-10T20:00"
     assert load_config(data).build().metadata["ice_record"].startswith("2026-01-11T00:00:00")
+
+
+def test_a_polar_stereographic_wind_file_in_the_toml(tmp_path):
+    """A CMEMS-Arctic-like wind over the example's sea on a polar-stereographic grid (x/y in km,
+    a CF grid_mapping, 2-D lat/lon): the TOML names the file and nothing else; the wind at the
+    ice is the analytic eastward/northward one turned into the plane, and the run goes."""
+    import pyproj
+
+    cf = {
+        "grid_mapping_name": "polar_stereographic",
+        "straight_vertical_longitude_from_pole": -45.0,
+        "latitude_of_projection_origin": 90.0,
+        "standard_parallel": 70.0,
+        "semi_major_axis": 6378137.0,
+        "inverse_flattening": 298.257223563,
+    }
+    crs = pyproj.CRS.from_cf(cf)
+    gx, gy = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True).transform(
+        [117.5, 124.0, 117.5, 124.0], [37.0, 37.0, 42.5, 42.5]
+    )
+    xk = np.arange(np.floor(min(gx) / 1e4), np.ceil(max(gx) / 1e4) + 1) * 10.0  # km
+    yk = np.arange(np.floor(min(gy) / 1e4), np.ceil(max(gy) / 1e4) + 1)[::-1] * 10.0
+    lon, lat = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(
+        *np.meshgrid(1e3 * xk, 1e3 * yk)
+    )
+
+    def east(lon, lat):
+        return 6.0 + 0.3 * (lon - 120.5)
+
+    def north(lon, lat):
+        return -2.0 + 0.4 * (lat - 40.0)
+
+    times = np.datetime64("2026-01-10T00:00", "ns") + np.arange(17) * np.timedelta64(6, "h")
+    shape = (len(times), 1, 1)
+    xr.Dataset(
+        {
+            "u10": (("time", "y", "x"), np.tile(east(lon, lat), shape), {
+                "units": "m s-1", "standard_name": "eastward_wind", "grid_mapping": "crs"}),
+            "v10": (("time", "y", "x"), np.tile(north(lon, lat), shape), {
+                "units": "m s-1", "standard_name": "northward_wind", "grid_mapping": "crs"}),
+            "crs": ((), 0, cf),
+        },
+        coords={
+            "time": times,
+            "x": ("x", xk, {"units": "km", "standard_name": "projection_x_coordinate"}),
+            "y": ("y", yk, {"units": "km", "standard_name": "projection_y_coordinate"}),
+            "lat": (("y", "x"), lat, {"units": "degrees_north"}),
+            "lon": (("y", "x"), lon, {"units": "degrees_east"}),
+        },
+    ).to_netcdf(tmp_path / "arctic_wind.nc")  # fmt: skip
+    toml = tmp_path / "stereo.toml"
+    toml.write_text(
+        f'[run]\nscenario = "bohai-example"\n\n[forcing.wind_file]\n'
+        f'files = "{tmp_path / "arctic_wind.nc"}"\n'
+    )
+    model = load_config(toml).build().model
+    assert model.wind.grid == "projected" and model.wind.frame == "east_north"
+    x, y = model.state.position.T
+    plon, plat = model.projection.to_lonlat(x, y)
+    p = model.projection
+    tmerc = f"+proj=tmerc +lat_0={p.lat_0} +lon_0={p.lon_0} +k=1 +ellps=WGS84 +units=m"
+    g = np.radians(pyproj.Proj(tmerc).get_factors(plon, plat).meridian_convergence)
+    e, n = east(plon, plat), north(plon, plat)
+    expected = np.column_stack([e * np.cos(g) - n * np.sin(g), e * np.sin(g) + n * np.cos(g)])
+    # 10 km cells ~5600 km from the pole: bilinear interpolation of lon/lat errs by ~1e-5 m/s
+    np.testing.assert_allclose(model.wind.sample(x, y, 3600.0), expected, rtol=0, atol=1e-4)
+    out = tmp_path / "stereo.nc"
+    result = CliRunner().invoke(
+        main, ["run", str(toml), "--days", str(SHORT_DAYS), "--out", str(out), "--quiet"]
+    )
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(out) as ds:
+        wind = json.loads(ds.attrs["model"])["wind"]
+    assert (wind["grid"], wind["grid_mapping"]) == ("projected", "crs (polar_stereographic)")

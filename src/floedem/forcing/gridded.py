@@ -51,6 +51,7 @@ import math
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from datetime import datetime
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -70,7 +71,6 @@ from floedem.forcing.fields import (
     GRID_T0,
     GRID_X0,
     GRID_Y0,
-    LOOKUP_CHANNELS,
     STATUS_NAN,
     STATUS_OK,
     STATUS_OUTSIDE,
@@ -83,6 +83,17 @@ from floedem.forcing.fields import (
     no_lookup,
 )
 from floedem.forcing.file_units import UnitConversion, is_length, si_units, written_units
+from floedem.forcing.grids import (
+    check_against_lonlat,
+    components_frame,
+    coordinate_2d,
+    curvilinear_lookup,
+    grid_axes_in_plane,
+    grid_crs,
+    grid_mapping_of,
+    grid_transformers,
+    mapping_label,
+)
 from floedem.forcing.names import COORDINATE_NAMES, VARIABLE_NAMES, find_variable
 from floedem.forcing.records import index_records
 from floedem.setup.projection import MapProjection
@@ -109,7 +120,10 @@ DEFAULT_LOOKUP_REFINEMENT = 8
 MAX_LOOKUP_NODES = 1_000_000
 """Largest lookup table (nodes); a coarser one is used for larger domains."""
 EVEN_SPACING_TOLERANCE = 1.0e-6
-"""Relative tolerance of the even spacing a projected grid must have."""
+"""Relative tolerance of the even spacing a grid in the plane's own coordinates must have."""
+SAME_PLANE_TOLERANCE = 1.0e-3
+"""A grid mapping whose nodes all lie within this distance (m) of their plane positions is the
+model plane's own, and its grid is mapped affinely."""
 RECORD_TIME_TOLERANCE = 1.0e-3
 """Slack (s) when comparing a model time with record times."""
 FULL_CIRCLE_DEGREES = 360.0
@@ -231,6 +245,46 @@ def find_coordinate(ds: xr.Dataset, role: str, given: str | None, path: Path, ki
     return ""
 
 
+def horizontal_coordinates(
+    ds: xr.Dataset, var: xr.DataArray, names: dict, units: dict, path: Path, kind: str, placed: bool
+) -> dict[str, str]:
+    """The x and y coordinates of the grid of ``var`` and its kind (the module docstring):
+    1-D lon/lat axes, then 1-D x/y axes in degrees ("lonlat"), with a grid_mapping
+    ("projected"), 2-D lat/lon if ``placed`` or there are no 1-D x/y ("curvilinear"), else 1-D
+    x/y axes ("plane")."""
+    given_x, given_y = names.get("x"), names.get("y")
+    lon = find_coordinate(ds, "lon", given_x, path, kind)
+    lat = find_coordinate(ds, "lat", given_y, path, kind)
+    if lon and lat and given_x is None and ds[lon].ndim == ds[lat].ndim == 1:
+        return {"x": lon, "y": lat, "grid": "lonlat"}
+    x = find_coordinate(ds, "x", given_x, path, kind)
+    y = find_coordinate(ds, "y", given_y, path, kind)
+    axes = bool(x and y) and ds[x].ndim == ds[y].ndim == 1
+    if axes:
+        x_units = written_units(ds[x].attrs) or units.get("x") or ""
+        degrees = x_units.lower().replace(" ", "") in LONGITUDE_UNITS
+        degrees = degrees or _attribute(ds[x], "standard_name") == "longitude"
+        if degrees or x in COORDINATE_NAMES["lon"]:
+            return {"x": x, "y": y, "grid": "lonlat"}
+        if grid_mapping_of(var) is not None:
+            return {"x": x, "y": y, "grid": "projected"}
+    if given_x is not None and ds[given_x].ndim == 2:
+        lon2, lat2 = given_x, given_y or coordinate_2d(ds, var, "lat")
+    else:
+        lon2, lat2 = coordinate_2d(ds, var, "lon"), coordinate_2d(ds, var, "lat")
+    if lon2 and lat2 and (placed or not axes):
+        return {"x": lon2, "y": lat2, "grid": "curvilinear"}
+    if axes:
+        return {"x": x, "y": y, "grid": "plane"}
+    raise InputError(
+        f"{kind} files: {str(path)!r} has no horizontal coordinates for {var.name!r} (looked "
+        "for 1-D longitude/latitude, lon/lat (degrees_east/north), 1-D x/y in m or km "
+        "(projection_x/y_coordinate) or 2-D lat/lon such as nav_lon/nav_lat); its "
+        f"coordinates are: {', '.join(_coordinate_candidates(ds))}; name them with "
+        "names={'x': ..., 'y': ...}"
+    )
+
+
 def fractional_index(axis: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Fractional index of ``values`` on an increasing 1-D ``axis``, extrapolated linearly."""
     n = len(axis)
@@ -240,6 +294,15 @@ def fractional_index(axis: np.ndarray, values: np.ndarray) -> np.ndarray:
     out[below] = (values[below] - axis[0]) / (axis[1] - axis[0])
     out[above] = n - 1 + (values[above] - axis[-1]) / (axis[-1] - axis[-2])
     return out
+
+
+def index_jacobian(node_x: np.ndarray, node_y: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(di/dx, di/dy, dj/dx, dj/dy) (1/m) at the nodes of a grid whose nodes (ny, nx) lie at
+    plane positions (node_x, node_y) (m): central differences, one-sided at the edges."""
+    dxdi, dxdj = np.gradient(node_x, axis=1), np.gradient(node_x, axis=0)
+    dydi, dydj = np.gradient(node_y, axis=1), np.gradient(node_y, axis=0)
+    det = dxdi * dydj - dxdj * dydi
+    return dydj / det, -dxdj / det, -dydi / det, dxdi / det
 
 
 def fill_missing(values: np.ndarray, cells: int) -> np.ndarray:
@@ -423,7 +486,9 @@ class GriddedField(Field):
             variables = tuple(
                 forcing_variable(ds, kind, c, names.get(c), files[0]) for c in components
             )
-            coordinates = cls._coordinates(ds, names, units, files[0], kind)
+            coordinates = cls._coordinates(
+                ds, variables[0], names, units, files[0], kind, projection is not None
+            )
         finally:
             ds.close()
         return cls(
@@ -443,8 +508,16 @@ class GriddedField(Field):
 
     @staticmethod
     def _coordinates(
-        ds: xr.Dataset, names: dict, units: dict, path: Path, kind: str
+        ds: xr.Dataset,
+        variable: str,
+        names: dict,
+        units: dict,
+        path: Path,
+        kind: str,
+        placed: bool,
     ) -> dict[str, str]:
+        """Time, x and y coordinate names, grid kind and depth of ``variable``'s grid
+        (``placed``: whether there is a projection to place 2-D lat/lon in the plane)."""
         time = find_coordinate(ds, "time", names.get("time"), path, kind)
         if not time:
             raise InputError(
@@ -452,36 +525,10 @@ class GriddedField(Field):
                 f"{', '.join(COORDINATE_NAMES['time'])} or standard_name time); name it with "
                 "names={'time': ...}"
             )
-        out = {"time": time}
-        given_x, given_y = names.get("x"), names.get("y")
-        lon = find_coordinate(ds, "lon", given_x, path, kind)
-        lat = find_coordinate(ds, "lat", given_y, path, kind)
-        if lon and lat and given_x is None:
-            out.update(x=lon, y=lat, grid="lonlat")
-        else:
-            x = find_coordinate(ds, "x", given_x, path, kind)
-            y = find_coordinate(ds, "y", given_y, path, kind)
-            if not (x and y):
-                raise InputError(
-                    f"{kind} files: {str(path)!r} has no horizontal coordinates (looked for "
-                    "longitude/latitude, lon/lat (degrees_east/north) or x/y in m or km "
-                    "(projection_x/y_coordinate)); its coordinates are: "
-                    f"{', '.join(_coordinate_candidates(ds))}; name them with "
-                    "names={'x': ..., 'y': ...}"
-                )
-            x_units = written_units(ds[x].attrs) or units.get("x") or ""
-            degrees = x_units.lower().replace(" ", "") in LONGITUDE_UNITS
-            degrees = degrees or _attribute(ds[x], "standard_name") == "longitude"
-            grid = "lonlat" if degrees or x in COORDINATE_NAMES["lon"] else "plane"
-            out.update(x=x, y=y, grid=grid)
-        for role in ("x", "y"):
-            if ds[out[role]].ndim != 1:
-                raise InputError(
-                    f"{kind} files: {str(path)!r}: coordinate {out[role]!r} is "
-                    f"{ds[out[role]].ndim}-D; only grids with 1-D coordinates are supported"
-                )
         if ds[time].ndim != 1:
             raise InputError(f"{kind} files: {str(path)!r}: time coordinate {time!r} is not 1-D")
+        out = {"time": time}
+        out.update(horizontal_coordinates(ds, ds[variable], names, units, path, kind, placed))
         out["depth"] = names.get("depth", "")
         return out
 
@@ -501,73 +548,142 @@ class GriddedField(Field):
         )
         return conversion(values)
 
+    @property
+    def _where(self) -> str:
+        return f"{self.field_kind} files: {str(self.files[0])!r}"
+
+    def _need_projection(self, what: str) -> None:
+        if self.projection is None:
+            raise InputError(
+                f"{self._where}: {what} needs the model's map projection: pass "
+                "projection=MapProjection(...)"
+            )
+
     def _grid_from(self, ds: xr.Dataset, refinement: int) -> None:
+        """The map from the plane to the grid: affine (the plane's own coordinates) or a lookup
+        table; the rotation of the components; the Jacobian of the indices for grad(xi)."""
+        self.grid = self.coordinates["grid"]
+        self.lonlat = self.grid == "lonlat"
+        self.mapping = ""
+        self.time_dim = ds[self.coordinates["time"]].dims[0]
+        self.frame = self._vector_frame(ds)
+        if self.grid == "curvilinear":
+            node_x, node_y, locate = self._curvilinear_nodes(ds)
+        else:
+            node_x, node_y, locate = self._axis_nodes(ds)
+        p = np.zeros(FIELD_PARAMETER_COUNT)
+        p[GRID_SCALE] = 1.0
+        self.axes = None  # east/north unit vectors at the nodes, where rotated on reading
+        if locate is None:
+            x, y = self.x_axis, self.y_axis
+            dx = (x[-1] - x[0]) / (self.nx - 1)
+            dy = (y[-1] - y[0]) / (self.ny - 1)
+            p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x[0], 1.0 / dx, y[0], 1 / dy
+            self.lookup = no_lookup()
+            if self.frame == "east_north":
+                self._need_projection("east/north vectors")
+                lonlat = self.projection.to_lonlat(node_x, node_y)
+                self.axes = self.projection.east_north_axes(*lonlat)
+        else:
+            self.lookup, (x0, y0, h) = self._lookup_table(node_x, node_y, refinement, locate)
+            p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x0, 1.0 / h, y0, 1.0 / h
+            p[GRID_LOOKUP] = 1.0
+            p[GRID_ROTATE] = 0.0 if self.field_kind == "ssh" else 1.0
+        self.p = p
+        self.index_gradient = index_jacobian(node_x, node_y)
+
+    def _vector_frame(self, ds: xr.Dataset) -> str:
+        """ "east_north" or "grid": the directions of the file's two components."""
+        if self.field_kind == "ssh":
+            return "grid"
+        if self.vectors != "auto":
+            return self.vectors
+        if self.grid in ("lonlat", "plane"):
+            return "east_north" if self.lonlat else "grid"
+        said = components_frame([_attribute(ds[v], "standard_name") for v in self.variables])
+        return said or ("grid" if self.grid == "projected" else "east_north")
+
+    def _axis_nodes(self, ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, object]:
+        """A grid on 1-D axes: its nodes' plane positions and the lookup's ``locate`` (None
+        for the plane's own coordinates, mapped affinely)."""
         c = self.coordinates
         x = self._axis_values(ds, "x")
         y = self._axis_values(ds, "y")
-        where = f"{self.field_kind} files: {str(self.files[0])!r}"
         for name, axis in ((c["x"], x), (c["y"], y)):
             if len(axis) < 2:
-                raise InputError(f"{where}: coordinate {name!r} needs at least 2 values")
+                raise InputError(f"{self._where}: coordinate {name!r} needs at least 2 values")
             steps = np.diff(axis)
             if not (np.isfinite(axis).all() and ((steps > 0).all() or (steps < 0).all())):
                 raise InputError(
-                    f"{where}: coordinate {name!r} must be finite and strictly monotonic"
+                    f"{self._where}: coordinate {name!r} must be finite and strictly monotonic"
                 )
         self.x_dim = ds[c["x"]].dims[0]
         self.y_dim = ds[c["y"]].dims[0]
-        self.time_dim = ds[c["time"]].dims[0]
+        if self.grid == "projected":
+            var = ds[self.variables[0]]
+            crs, mapping = grid_crs(ds, var, self._where)
+            check_against_lonlat(ds, var, crs, x, y, (self.x_dim, self.y_dim), self._where, mapping)
+            self.mapping = mapping_label(crs, mapping)
         self.flip_x = bool(x[1] < x[0])
         self.flip_y = bool(y[1] < y[0])
         x = x[::-1] if self.flip_x else x
         y = y[::-1] if self.flip_y else y
         self.x_axis, self.y_axis = x, y
         self.nx, self.ny = len(x), len(y)
-        self.lonlat = c["grid"] == "lonlat"
-        east_north = self.vectors == "east_north" or (self.vectors == "auto" and self.lonlat)
-        if (self.lonlat or east_north) and self.projection is None:
-            raise InputError(
-                f"{where}: a longitude/latitude grid (or east/north vectors) needs the model's "
-                "map projection: pass projection=MapProjection(...)"
-            )
-        p = np.zeros(FIELD_PARAMETER_COUNT)
-        p[GRID_SCALE] = 1.0
+        X, Y = np.meshgrid(x, y)
         if self.lonlat:
-            lon_grid, lat_grid = np.meshgrid(x, y)
-            node_x, node_y = self.projection.to_plane(lon_grid, lat_grid)
-            self.lookup, (x0, y0, h) = self._lookup_table(node_x, node_y, refinement)
-            p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x0, 1.0 / h, y0, 1.0 / h
-            p[GRID_LOOKUP] = 1.0
-            p[GRID_ROTATE] = 1.0 if east_north and self.field_kind != "ssh" else 0.0
-        else:
-            for name, axis in ((c["x"], x), (c["y"], y)):
-                steps = np.diff(axis)
-                if np.ptp(steps) > EVEN_SPACING_TOLERANCE * abs(steps.mean()):
-                    raise InputError(
-                        f"{where}: projected coordinate {name!r} is not evenly spaced "
-                        f"(spacing {steps.min():.6g} to {steps.max():.6g} m); regrid it"
-                    )
-            dx = (x[-1] - x[0]) / (self.nx - 1)
-            dy = (y[-1] - y[0]) / (self.ny - 1)
-            p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x[0], 1.0 / dx, y[0], 1 / dy
-            node_x, node_y = np.meshgrid(x, y)
-            self.lookup = no_lookup()
-            if east_north:
-                lon_grid, lat_grid = self.projection.to_lonlat(node_x, node_y)
-        self.p = p
-        self.axes = None  # east/north unit vectors at the nodes, where rotated on reading
-        if east_north and not self.lonlat:
-            self.axes = self.projection.east_north_axes(lon_grid, lat_grid)
-        # Jacobian of the source index (i, j) with respect to the plane (x, y), for grad(xi)
-        dxdi, dxdj = np.gradient(node_x, axis=1), np.gradient(node_x, axis=0)
-        dydi, dydj = np.gradient(node_y, axis=1), np.gradient(node_y, axis=0)
-        det = dxdi * dydj - dxdj * dydi
-        self.index_gradient = (dydj / det, -dxdj / det, -dydi / det, dxdi / det)
+            self._need_projection("a longitude/latitude grid")
+            return *self.projection.to_plane(X, Y), self._lonlat_channels
+        if self.grid == "projected" and self.projection is not None:
+            forward, inverse = grid_transformers(crs)
+            node_x, node_y = self.projection.to_plane(*inverse.transform(X, Y))
+            if max(np.abs(node_x - X).max(), np.abs(node_y - Y).max()) > SAME_PLANE_TOLERANCE:
+                return node_x, node_y, partial(self._projected_channels, forward, inverse)
+        for name, axis in ((c["x"], x), (c["y"], y)):
+            steps = np.diff(axis)
+            if np.ptp(steps) > EVEN_SPACING_TOLERANCE * abs(steps.mean()):
+                raise InputError(
+                    f"{self._where}: projected coordinate {name!r} is not evenly spaced "
+                    f"(spacing {steps.min():.6g} to {steps.max():.6g} m); regrid it"
+                )
+        return X, Y, None
+
+    def _curvilinear_nodes(self, ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, object]:
+        """A grid of 2-D lat/lon: its nodes' plane positions and the lookup's ``locate``."""
+        c = self.coordinates
+        var = ds[self.variables[0]]
+        lon_da, lat_da = ds[c["x"]], ds[c["y"]]
+        shared = lon_da.ndim == 2 and lon_da.dims == lat_da.dims
+        if not (shared and set(lon_da.dims) <= set(var.dims)):
+            raise InputError(
+                f"{self._where}: 2-D coordinates {c['x']!r} {lon_da.dims} and {c['y']!r} "
+                f"{lat_da.dims} must lie on two dimensions of {var.name!r} {var.dims}"
+            )
+        self.y_dim, self.x_dim = (d for d in var.dims if d in lon_da.dims)
+        lon = np.asarray(lon_da.transpose(self.y_dim, self.x_dim).values, dtype=float)
+        lat = np.asarray(lat_da.transpose(self.y_dim, self.x_dim).values, dtype=float)
+        missing = ~(np.isfinite(lon) & np.isfinite(lat))
+        if missing.any():
+            j, i = np.argwhere(missing)[0]
+            raise InputError(
+                f"{self._where}: curvilinear coordinates {c['x']}/{c['y']} are missing (NaN) "
+                f"at {int(missing.sum())} of {missing.size} grid points, e.g. ({self.y_dim} {j}, "
+                f"{self.x_dim} {i}); every grid point needs its position (take them from the "
+                "model's grid file)"
+            )
+        self._need_projection(f"a curvilinear grid (2-D {c['x']}/{c['y']})")
+        self.ny, self.nx = lon.shape
+        if self.nx < 2 or self.ny < 2:
+            raise InputError(f"{self._where}: a {self.ny} x {self.nx} grid; needs 2 x 2 or more")
+        self.flip_x = self.flip_y = False
+        self.extent = (lon.min(), lon.max(), lat.min(), lat.max())
+        node_x, node_y = self.projection.to_plane(lon, lat)
+        return node_x, node_y, partial(self._curvilinear_channels, node_x, node_y)
 
     def _lookup_table(
-        self, node_x: np.ndarray, node_y: np.ndarray, refinement: int
+        self, node_x: np.ndarray, node_y: np.ndarray, refinement: int, locate
     ) -> tuple[np.ndarray, tuple[float, float, float]]:
-        """Fractional source indices on a regular plane grid covering the source grid."""
+        """The lookup channels ``locate(X, Y)`` on a regular plane grid covering the nodes."""
         spacing = min(
             np.hypot(np.diff(node_x, axis=1), np.diff(node_y, axis=1)).min(),
             np.hypot(np.diff(node_x, axis=0), np.diff(node_y, axis=0)).min(),
@@ -580,16 +696,51 @@ class GriddedField(Field):
             h *= math.sqrt(nodes / MAX_LOOKUP_NODES)
         xl = x0 + h * np.arange(math.ceil((x1 - x0) / h) + 1)
         yl = y0 + h * np.arange(math.ceil((y1 - y0) / h) + 1)
-        lon, lat = self.projection.to_lonlat(*np.meshgrid(xl, yl))
+        table = np.stack(locate(*np.meshgrid(xl, yl)), axis=-1)
+        return np.ascontiguousarray(table), (x0, y0, h)
+
+    def _lonlat_channels(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Lookup channels at plane points (m) on a lon/lat grid: indices, east, north."""
+        lon, lat = self.projection.to_lonlat(x, y)
         centre = 0.5 * (self.x_axis[0] + self.x_axis[-1])
         lon = centre + np.mod(lon - centre + HALF_CIRCLE_DEGREES, FULL_CIRCLE_DEGREES)
         lon -= HALF_CIRCLE_DEGREES
-        table = np.empty((len(yl), len(xl), LOOKUP_CHANNELS))
-        table[..., 0] = fractional_index(self.x_axis, lon)
-        table[..., 1] = fractional_index(self.y_axis, lat)
-        for k, axis in enumerate(self.projection.east_north_axes(lon, lat)):
-            table[..., 2 + k] = axis
-        return np.ascontiguousarray(table), (x0, y0, h)
+        fi, fj = fractional_index(self.x_axis, lon), fractional_index(self.y_axis, lat)
+        return fi, fj, *self.projection.east_north_axes(lon, lat)
+
+    def _projected_channels(
+        self, forward, inverse, x: np.ndarray, y: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """Lookup channels at plane points (m) on a projected grid: plane -> lon/lat -> the
+        file's x/y -> indices; the components' directions (grid axes, or east and north)."""
+        lon, lat = self.projection.to_lonlat(x, y)
+        gx, gy = (np.asarray(g, dtype=float) for g in forward.transform(lon, lat))
+        fi, fj = fractional_index(self.x_axis, gx), fractional_index(self.y_axis, gy)
+        if self.frame == "east_north":
+            return fi, fj, *self.projection.east_north_axes(lon, lat)
+
+        def to_plane(a, b):
+            return self.projection.to_plane(*inverse.transform(a, b))
+
+        return fi, fj, *grid_axes_in_plane(to_plane, gx, gy)
+
+    def _curvilinear_channels(
+        self, node_x: np.ndarray, node_y: np.ndarray, x: np.ndarray, y: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """Lookup channels at plane points (m) on a curvilinear grid (see
+        :func:`floedem.forcing.grids.curvilinear_lookup`)."""
+        from scipy.spatial import QhullError
+
+        try:
+            fi, fj, *grid_axes = curvilinear_lookup(node_x, node_y, x, y)
+        except QhullError as exc:
+            raise InputError(
+                f"{self._where}: the grid points of {self.coordinates['x']}/"
+                f"{self.coordinates['y']} cannot be triangulated ({str(exc).splitlines()[0]})"
+            ) from None
+        if self.frame == "east_north":
+            return fi, fj, *self.projection.east_north_axes(*self.projection.to_lonlat(x, y))
+        return fi, fj, *grid_axes
 
     def _index_records(self, origin: np.datetime64 | None) -> None:
         stamps = []
@@ -628,10 +779,11 @@ class GriddedField(Field):
                     f"{self.field_kind} files: {str(path)!r} has no variable {v!r}; its "
                     f"variables are: {', '.join(map(str, ds.data_vars))}"
                 )
-        if len(ds[c["x"]]) != self.nx or len(ds[c["y"]]) != self.ny:
+        size = (ds.sizes.get(self.y_dim, 0), ds.sizes.get(self.x_dim, 0))
+        if size != (self.ny, self.nx):
             raise InputError(
-                f"{self.field_kind} files: {str(path)!r} has a {len(ds[c['y']])} x "
-                f"{len(ds[c['x']])} grid, {str(self.files[0])!r} a {self.ny} x {self.nx} "
+                f"{self.field_kind} files: {str(path)!r} has a {size[0]} x {size[1]} grid "
+                f"({self.y_dim}, {self.x_dim}), {str(self.files[0])!r} a {self.ny} x {self.nx} "
                 "one; all files must share the grid"
             )
 
@@ -826,10 +978,18 @@ class GriddedField(Field):
 
     def extent_text(self) -> str:
         """The grid's extent, for messages."""
+        x, y = self.coordinates["x"], self.coordinates["y"]
+        if self.grid == "curvilinear":
+            lon0, lon1, lat0, lat1 = self.extent
+            return (
+                f"curvilinear grid {x}/{y} of {self.ny} x {self.nx} points, longitude "
+                f"{lon0:.6g} to {lon1:.6g}, latitude {lat0:.6g} to {lat1:.6g} degrees"
+            )
         unit = "degrees" if self.lonlat else "m"
+        mapping = f" in {self.mapping}" if self.mapping else ""
         return (
-            f"{self.coordinates['x']} {self.x_axis[0]:.6g} to {self.x_axis[-1]:.6g}, "
-            f"{self.coordinates['y']} {self.y_axis[0]:.6g} to {self.y_axis[-1]:.6g} {unit}"
+            f"{x} {self.x_axis[0]:.6g} to {self.x_axis[-1]:.6g}, "
+            f"{y} {self.y_axis[0]:.6g} to {self.y_axis[-1]:.6g} {unit}{mapping}"
         )
 
     def where_text(self, x: float, y: float) -> str:
@@ -870,7 +1030,9 @@ class GriddedField(Field):
             "kind": self.field_kind,
             "files": [str(f) for f in self.files],
             "variables": list(self.variables),
-            "grid": "lonlat" if self.lonlat else "plane",
+            "grid": self.grid,
+            "grid_mapping": self.mapping,
+            "vectors": None if self.field_kind == "ssh" else self.frame,
             "origin": str(np.datetime_as_string(self.origin, unit="s")),
             "scale": self.scale,
             "units": {v: self.conversions[0][v].text for v in self.variables},

@@ -30,6 +30,13 @@ from shapely.geometry import Polygon
 
 from floedem.errors import InputError
 from floedem.forcing.file_units import si_units, written_units
+from floedem.forcing.grids import (
+    check_against_lonlat,
+    coordinate_2d,
+    grid_crs,
+    grid_transformers,
+    mapping_label,
+)
 from floedem.forcing.names import COORDINATE_NAMES
 
 if TYPE_CHECKING:
@@ -39,9 +46,6 @@ if TYPE_CHECKING:
 
 OUTLINE_POINTS = 64
 """Points per edge of a grid's outline drawn in the plane (its edges may be curves there)."""
-
-GRID_CHECK_CELLS = 0.5
-"""2-D lat/lon and the grid mapping may disagree by this many grid cells before it is an error."""
 
 
 @dataclass
@@ -145,25 +149,6 @@ def _dim_axis(ds: xr.Dataset, var: xr.DataArray, role: str, standard: str) -> st
     return None
 
 
-def _coordinate_2d(ds: xr.Dataset, var: xr.DataArray, role: str) -> str | None:
-    """A 2-D longitude or latitude variable on the grid of ``var`` (by name, standard name or
-    CF units, as CICE's TLON/TLAT in degrees_east/degrees_north)."""
-    standard = "longitude" if role == "lon" else "latitude"
-    units = ("degrees_east", "degree_east", "degree_e", "degrees_e") if role == "lon" else (
-        "degrees_north", "degree_north", "degree_n", "degrees_n")  # fmt: skip
-    for name in ds.variables:
-        c = ds[name]
-        if c.ndim != 2 or not set(c.dims) <= set(var.dims):
-            continue
-        if (
-            str(name).lower() in COORDINATE_NAMES[role]
-            or c.attrs.get("standard_name") == standard
-            or str(c.attrs.get("units", "")).strip().lower() in units
-        ):
-            return str(name)
-    return None
-
-
 def _time_dim(var: xr.DataArray) -> str | None:
     """The time dimension of ``var`` (by name), or None."""
     for dim in var.dims:
@@ -217,62 +202,6 @@ def _projected_axis(ds: xr.Dataset, name: str, role: str, source: str, units) ->
     return conversion(np.asarray(ds[name].values, dtype=np.float64))
 
 
-def _grid_crs(ds: xr.Dataset, var: xr.DataArray, source: str):
-    """The pyproj CRS of the variable's ``grid_mapping`` (None if it has none)."""
-    import pyproj
-
-    mapping = var.attrs.get("grid_mapping") or var.encoding.get("grid_mapping")
-    if not mapping:
-        return None
-    mapping = str(mapping).split(":")[0].strip()
-    if mapping not in ds.variables:
-        raise InputError(
-            f"ice field {source}: variable {var.name!r} names grid_mapping {mapping!r}, but the "
-            f"file has no such variable (it has {sorted(map(str, ds.variables))})"
-        )
-    try:
-        crs = pyproj.CRS.from_cf(dict(ds[mapping].attrs))
-    except (pyproj.exceptions.CRSError, KeyError, ValueError) as exc:
-        raise InputError(
-            f"ice field {source}: grid_mapping variable {mapping!r} does not describe a "
-            f"coordinate system pyproj understands ({exc}); it needs CF attributes such as "
-            "grid_mapping_name, straight_vertical_longitude_from_pole, standard_parallel, "
-            "semi_major_axis (or crs_wkt)"
-        ) from None
-    if not crs.is_projected:
-        raise InputError(
-            f"ice field {source}: grid_mapping {mapping!r} is not a projection "
-            f"({crs.name}); x/y axes need a projected grid mapping"
-        )
-    return crs, mapping
-
-
-def _check_against_lonlat(ds, var, crs, xs, ys, axes, source, mapping) -> None:
-    """Refuse a grid mapping (or axis units) that disagrees with the file's 2-D lat/lon."""
-    import pyproj
-
-    lon_name, lat_name = _coordinate_2d(ds, var, "lon"), _coordinate_2d(ds, var, "lat")
-    if lon_name is None or lat_name is None:
-        return
-    xa, ya = axes
-    lon = ds[lon_name].transpose(ya, xa).values
-    lat = ds[lat_name].transpose(ya, xa).values
-    to_grid = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
-    gx, gy = to_grid.transform(lon, lat)
-    X, Y = np.meshgrid(xs, ys)
-    spacing = min(np.min(np.abs(np.diff(xs))), np.min(np.abs(np.diff(ys))))
-    miss = np.hypot(gx - X, gy - Y)
-    worst = float(np.nanmax(miss))
-    if worst > GRID_CHECK_CELLS * spacing:
-        j, i = np.unravel_index(int(np.nanargmax(miss)), miss.shape)
-        raise InputError(
-            f"ice field {source}: the grid mapping {mapping!r} puts ({xa}, {ya}) = "
-            f"({X[j, i]:.6g}, {Y[j, i]:.6g}) m {worst / 1e3:.6g} km from the point the file's "
-            f"{lon_name}/{lat_name} give ({lon[j, i]:.4f} E, {lat[j, i]:.4f} N); check the "
-            f"units of {xa}/{ya} (km or m) and the grid mapping's parameters"
-        )
-
-
 def field_grid(
     ds: xr.Dataset,
     var: xr.DataArray,
@@ -289,14 +218,14 @@ def field_grid(
         return _lonlat_grid(var, (lon, lat), source, projection)
     if not (x and y) and var.ndim == 2:
         y, x = (str(d) for d in var.dims)
-    lon2, lat2 = _coordinate_2d(ds, var, "lon"), _coordinate_2d(ds, var, "lat")
+    lon2, lat2 = coordinate_2d(ds, var, "lon"), coordinate_2d(ds, var, "lat")
     if not (x and y):
         raise InputError(
             f"ice field {source}: variable {var.name!r} has dimensions {list(var.dims)}; it "
             "needs 1-D lon/lat axes, x/y axes (m, km) or 2-D lat/lon coordinates"
         )
     var = var.transpose(y, x)
-    found = _grid_crs(ds, var, source)
+    found = grid_crs(ds, var, f"ice field {source}")
     if found is not None and x in ds.variables and y in ds.variables:
         return var, _projected_grid(ds, var, found, (x, y), source, projection, units)
     has_axes = x in ds.variables and y in ds.variables
@@ -323,18 +252,15 @@ def _lonlat_grid(var, axes, source, projection):
 
 
 def _projected_grid(ds, var, found, axes, source, projection, units) -> IceGrid:
-    import pyproj
-
     crs, mapping = found
-    label = f"{mapping} ({crs.to_cf().get('grid_mapping_name', crs.name)})"
+    label = mapping_label(crs, mapping)
     x, y = axes
     xs = _projected_axis(ds, x, "x", source, units)
     ys = _projected_axis(ds, y, "y", source, units)
-    _check_against_lonlat(ds, var, crs, xs, ys, axes, source, mapping)
+    check_against_lonlat(ds, var, crs, xs, ys, axes, f"ice field {source}", mapping)
     if projection is None:
         return IceGrid("projected", axes, xs, ys, _same, _same, label)
-    forward = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
-    inverse = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    forward, inverse = grid_transformers(crs)
 
     def to_grid(px, py):
         gx, gy = forward.transform(*projection.to_lonlat(px, py))

@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     import pyproj
 
 DERIVATIVE_STEP_DEGREES = 1.0e-4
-"""Step (degrees) of the finite differences that find east and north in the plane."""
+"""Step (degrees) of the central differences that find east and north in the plane."""
 
 
 @dataclass(frozen=True)
@@ -99,11 +99,12 @@ class MapProjection:
         lon = np.asarray(lon, float)
         lat = np.asarray(lat, float)
         step = DERIVATIVE_STEP_DEGREES
-        x0, y0 = self.to_plane(lon, lat)
+        xw, yw = self.to_plane(lon - step, lat)
         xe, ye = self.to_plane(lon + step, lat)
+        xs, ys = self.to_plane(lon, lat - step)
         xn, yn = self.to_plane(lon, lat + step)
-        ex, ey = xe - x0, ye - y0
-        nx, ny = xn - x0, yn - y0
+        ex, ey = xe - xw, ye - yw
+        nx, ny = xn - xs, yn - ys
         e_norm = np.hypot(ex, ey)
         n_norm = np.hypot(nx, ny)
         return ex / e_norm, ey / e_norm, nx / n_norm, ny / n_norm
