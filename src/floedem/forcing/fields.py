@@ -88,15 +88,18 @@ GRID_INV_DX = 3
 GRID_Y0 = 4
 GRID_INV_DY = 5
 GRID_LOOKUP = 6
-"""1 if that first grid is a lookup table of fractional source indices (lon/lat files), else 0."""
+"""1 if that first grid is a lookup table of fractional source indices (lon/lat, projected and
+curvilinear files), else 0."""
 GRID_SCALE = 7
 """Factor applied to the interpolated pair (the SSH tilt puts -g here)."""
 GRID_ROTATE = 8
-"""1 if the pair is eastward/northward and is turned to the plane's x/y at the particle with the
-east and north unit vectors stored in the lookup, else 0."""
+"""1 if the pair (a, b) is turned to the plane's x/y at the particle, a e1 + b e2, with the unit
+vectors e1, e2 of the file's components (east and north, or the file grid's axes) stored in the
+lookup, else 0."""
 
 LOOKUP_CHANNELS = 6
-"""A lookup node holds fi, fj (fractional source indices), then east (ex, ey), north (nx, ny)."""
+"""A lookup node holds fi, fj (fractional source indices), then the plane unit vectors of the
+file's first component (e1x, e1y) and second (e2x, e2y): east and north, or its grid's axes."""
 
 
 TIME_SLACK = 1.0e-6
@@ -210,9 +213,10 @@ def grid_position(
 ) -> tuple[float, float, bool, int, int, float, float]:
     """Fractional index (fi, fj) on an nx x ny source grid of the plane point (x, y) (m).
 
-    A plane grid maps (x, y) affinely; a lon/lat grid maps it affinely onto a fine lookup table
-    of fractional source indices, interpolated bilinearly. Returns (fi, fj, inside, and the
-    lookup cell and fractions, for :func:`lookup_value`); inside is False off the grid.
+    A plane grid maps (x, y) affinely; other grids (lon/lat, projected, curvilinear) map it
+    affinely onto a fine lookup table of fractional source indices, interpolated bilinearly.
+    Returns (fi, fj, inside, and the lookup cell and fractions, for :func:`lookup_value`);
+    inside is False off the grid.
     """
     ax = (x - p[GRID_X0]) * p[GRID_INV_DX]
     ay = (y - p[GRID_Y0]) * p[GRID_INV_DY]
@@ -240,9 +244,9 @@ def gridded_pair(
     """Two-component gridded quantity at (x, y) (m), time t (s), times p[GRID_SCALE], and a status.
 
     Bilinear in space between the four nodes around the point, linear in time between the two
-    records of ``records`` (shape (2, ny, nx, 2)); east/north pairs are then turned to the
-    plane's x/y (p[GRID_ROTATE]). Outside the grid, outside the records' times or on NaN data
-    the value is 0 and the status says why.
+    records of ``records`` (shape (2, ny, nx, 2)); pairs along east/north or a file grid's
+    axes are then turned to the plane's x/y (p[GRID_ROTATE]). Outside the grid, outside the
+    records' times or on NaN data the value is 0 and the status says why.
     """
     ny = records.shape[1]
     nx = records.shape[2]

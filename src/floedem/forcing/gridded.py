@@ -18,25 +18,63 @@ current time are read when the model reaches them, across file boundaries, into 
 interpolates them bilinearly in space and linearly in time at every particle
 (:func:`floedem.forcing.fields.gridded_pair`).
 
-Grids:
+Grids, told apart by the coordinates of the (first) variable (CF conventions):
 
-- a **projected** grid (coordinates ``x``/``y`` in metres, or standard names
-  ``projection_x_coordinate``/``projection_y_coordinate``) is taken to be in the model plane's
-  coordinates; it must be evenly spaced. Its vector components are taken along x and y unless
-  ``vectors="east_north"`` (then they are rotated with the projection);
-- a **longitude/latitude** grid (``longitude``/``latitude``/``lon``/``lat``, units
-  ``degrees_east``/``degrees_north`` or the standard names) needs a
-  :class:`~floedem.setup.projection.MapProjection`. Eastward/northward components are rotated to the
-  plane's x/y at the particle. Once, a lookup table on a regular plane grid
-  ``lookup_refinement`` times finer than the source grid stores, at each of its nodes, the
-  fractional source indices and the east and north unit vectors in the plane; the step
-  interpolates that table bilinearly, then the data bilinearly in source-index space, and turns
-  the east/north pair to x/y. A field linear in longitude and latitude is thus reproduced to the
-  error of interpolating the smooth map (plane -> index, rotation) on the fine table, which falls
-  as refinement^-2: on a 0.25 degree grid over the Bohai, 1.5e-6 m/s for winds of 2-10 m/s at
-  the default refinement 8 (5e-6 at 4, 4e-5 at 1; tests/forcing/test_gridded_drift.py). Points
-  within a lookup cell of the grid's edge are interpolated from indices extrapolated past it, so
-  coverage is exact. The lookup has at most MAX_LOOKUP_NODES nodes (coarser for huge domains).
+- **longitude/latitude**: 1-D ``longitude``/``latitude``/``lon``/``lat`` axes (units
+  ``degrees_east``/``degrees_north`` or the standard names), as ERA5 and CMEMS regional files;
+- **projected**: 1-D x/y axes (``x``/``y``, ``xc``/``yc``, standard names
+  ``projection_x/y_coordinate``) in their own units (m, km, "100 km") with a CF
+  ``grid_mapping`` variable, read by pyproj (``CRS.from_cf``), as CMEMS Arctic and OSI-SAF's
+  polar-stereographic grids. Where the file also has 2-D lat/lon they are checked against the
+  mapping: axes in km labelled "m", or a wrong mapping, stop with the distance and the place
+  (:mod:`floedem.forcing.grids`, shared with the ice reader). Without a projection, or with
+  the model in the mapping's own CRS (every node within SAME_PLANE_TOLERANCE of its plane
+  position), the grid is read as a plane grid;
+- **curvilinear**: 2-D lat/lon on the data's two horizontal dimensions (NEMO's
+  ``nav_lon``/``nav_lat``, CICE's ``TLON``/``TLAT``, by name, standard name or units), no 1-D
+  axes or no grid mapping (1-D x/y axes without one, next to 2-D lat/lon, are read as
+  curvilinear when there is a projection, as by the ice reader); every node needs its
+  position (NaN is refused);
+- **plane**: 1-D x/y axes without a grid mapping: the model plane's own coordinates (m, or in
+  their units), evenly spaced, mapped affinely.
+
+All but the plane grid need a :class:`~floedem.setup.projection.MapProjection` and go through
+a lookup table: once, on a regular plane grid ``lookup_refinement`` times finer than the
+source grid (at most MAX_LOOKUP_NODES nodes, coarser for huge domains), each node stores the
+fractional source indices (fi, fj) and the plane unit vectors of the file's first and second
+vector components there (channels of LOOKUP_CHANNELS). The step interpolates that table
+bilinearly, then the data bilinearly in source-index space, and turns the pair (u, v) into
+u e1 + v e2. The indices come from plane -> lon/lat -> the axes (lon/lat grids); plane ->
+lon/lat -> the file's x/y (pyproj, always x first) -> the axes (projected grids); or the (i, j)
+of the nodes interpolated linearly on the Delaunay triangulation of their plane positions
+(scipy, curvilinear grids), NaN (outside) beyond the grid: triangles across a concave edge are
+not the grid's, and its edge is the polyline through its edge nodes. Points within a lookup
+cell of the edge are interpolated from indices extrapolated past it, so coverage is exact.
+
+Vector components (``vectors``): "east_north" are eastward/northward, e1 and e2 the plane
+directions of east and north; "grid" are along the file grid's axes: on lon/lat grids the same
+as east/north, on projected grids e1, e2 are the plane directions of the file's +x and +y
+(central differences through pyproj and the projection, normalised), on curvilinear grids those
+of +i and +j (differences of the nodes' plane positions, interpolated at the index). "auto":
+east/north on lon/lat grids and x/y on plane grids; on projected and curvilinear grids the CF
+standard names decide (``eastward_*``/``northward_*``: east/north; ``x_wind``,
+``sea_water_x_velocity``, ``sea_ice_x_displacement``: grid), else along the grid on projected
+grids (CMEMS Arctic, OSI-SAF's dX/dY) and east/north on curvilinear ones (ocean-model uo/vo on
+their native grid, as distributed). The directions are stored in the lookup, not applied to the
+records on reading, so that every grid but the plane's takes one path in the compiled step and
+the vectors are turned with the directions at the particle (plane grids with east/north
+components are turned at the nodes on reading: :attr:`GriddedField.axes`).
+
+Accuracy (tests/forcing/test_gridded_drift.py, test_gridded_grids.py): a field linear in
+longitude and latitude on a lon/lat grid is reproduced to the error of interpolating the smooth
+map (plane -> index, rotation) on the fine table, which falls as refinement^-2: on a 0.25
+degree grid over the Bohai, 1.5e-6 m/s for winds of 2-10 m/s at the default refinement 8
+(5e-6 at 4, 4e-5 at 1). On a 25 km EPSG:3413 grid at 77 N a wind linear in its x/y along its
+axes is reproduced to 7e-8 m/s (3.9e-6 at refinement 1), an east/north wind to 9e-6 m/s of
+bilinear interpolation on the file's grid (east and north turn fast near the pole). On a
+curvilinear grid the index is linear on the triangles, an error of order cell^2 that does not
+fall with refinement: 6e-5 m/s for currents up to 0.5 m/s linear in lon/lat on a skewed grid of
+12-25 km cells at 74-82 N; exact on a grid straight in the plane.
 
 The sea-surface tilt -g grad(xi) of Eq. (1) comes from SSH: grad(xi) is computed at the source
 nodes (central differences in index space and the chain rule through the plane positions of the
@@ -49,7 +87,7 @@ from __future__ import annotations
 import glob
 import math
 from collections import OrderedDict
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from datetime import datetime
 from functools import partial
 from pathlib import Path
@@ -99,7 +137,11 @@ from floedem.forcing.records import index_records
 from floedem.setup.projection import MapProjection
 
 if TYPE_CHECKING:
+    import pyproj
     import xarray as xr
+
+Locate = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, ...]]
+"""Lookup channels (fi, fj, e1x, e1y, e2x, e2y) at plane points (x, y) (m)."""
 
 KINDS = ("wind", "current", "ssh")
 """What a gridded file can give: wind (u, v), ocean current (u, v), sea-surface height."""
@@ -116,7 +158,7 @@ QUANTITY = {"u": "velocity", "v": "velocity", "ssh": "length", "x": "length", "y
 :data:`floedem.forcing.file_units.SI_UNITS`)."""
 
 DEFAULT_LOOKUP_REFINEMENT = 8
-"""Lookup nodes per source-grid spacing (lon/lat grids)."""
+"""Lookup nodes per source-grid spacing (lon/lat, projected and curvilinear grids)."""
 MAX_LOOKUP_NODES = 1_000_000
 """Largest lookup table (nodes); a coarser one is used for larger domains."""
 EVEN_SPACING_TOLERANCE = 1.0e-6
@@ -456,17 +498,20 @@ class GriddedField(Field):
         Args:
             paths: a file, a glob pattern ("era5/2021-01-*.nc") or a list of them.
             kind: "wind", "current" or "ssh".
-            projection: the model's map projection; required for lon/lat grids (and for
-                ``vectors="east_north"`` on a projected grid).
+            projection: the model's map projection; required for lon/lat and curvilinear
+                grids, for projected grids in another CRS than the plane's, and for
+                ``vectors="east_north"`` on a plane grid.
             names: variable and coordinate names where the usual ones are not found; keys
                 among u, v, ssh, time, x (or longitude), y (or latitude), depth.
             scale: a further factor applied to the data after their conversion to SI from
                 their units (1 for files whose units are right).
             origin: date and time of model time 0; default the first record's time. Wind,
                 current and SSH of one model must share it.
-            vectors: "auto" (east/north on lon/lat grids, x/y on projected ones),
-                "east_north" or "grid".
-            lookup_refinement: lookup nodes per source spacing (lon/lat grids).
+            vectors: "auto" (east/north on lon/lat grids, x/y on plane ones; on projected
+                and curvilinear grids by the CF standard names, else along the grid on
+                projected grids and east/north on curvilinear ones), "east_north" or "grid"
+                (along the file grid's axes).
+            lookup_refinement: lookup nodes per source spacing (all grids but the plane's).
             land_fill: extend the data this many grid cells into missing (NaN) nodes, e.g.
                 an ocean model's land mask, so that ice next to the coast sees the nearest
                 sea values (see :func:`fill_missing`); 0 leaves NaN as it is (an error under
@@ -593,7 +638,7 @@ class GriddedField(Field):
         self.index_gradient = index_jacobian(node_x, node_y)
 
     def _vector_frame(self, ds: xr.Dataset) -> str:
-        """ "east_north" or "grid": the directions of the file's two components."""
+        """The directions of the file's two components: "east_north" or "grid"."""
         if self.field_kind == "ssh":
             return "grid"
         if self.vectors != "auto":
@@ -603,7 +648,7 @@ class GriddedField(Field):
         said = components_frame([_attribute(ds[v], "standard_name") for v in self.variables])
         return said or ("grid" if self.grid == "projected" else "east_north")
 
-    def _axis_nodes(self, ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, object]:
+    def _axis_nodes(self, ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, Locate | None]:
         """A grid on 1-D axes: its nodes' plane positions and the lookup's ``locate`` (None
         for the plane's own coordinates, mapped affinely)."""
         c = self.coordinates
@@ -648,7 +693,7 @@ class GriddedField(Field):
                 )
         return X, Y, None
 
-    def _curvilinear_nodes(self, ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, object]:
+    def _curvilinear_nodes(self, ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, Locate]:
         """A grid of 2-D lat/lon: its nodes' plane positions and the lookup's ``locate``."""
         c = self.coordinates
         var = ds[self.variables[0]]
@@ -681,7 +726,7 @@ class GriddedField(Field):
         return node_x, node_y, partial(self._curvilinear_channels, node_x, node_y)
 
     def _lookup_table(
-        self, node_x: np.ndarray, node_y: np.ndarray, refinement: int, locate
+        self, node_x: np.ndarray, node_y: np.ndarray, refinement: int, locate: Locate
     ) -> tuple[np.ndarray, tuple[float, float, float]]:
         """The lookup channels ``locate(X, Y)`` on a regular plane grid covering the nodes."""
         spacing = min(
@@ -709,7 +754,11 @@ class GriddedField(Field):
         return fi, fj, *self.projection.east_north_axes(lon, lat)
 
     def _projected_channels(
-        self, forward, inverse, x: np.ndarray, y: np.ndarray
+        self,
+        forward: pyproj.Transformer,
+        inverse: pyproj.Transformer,
+        x: np.ndarray,
+        y: np.ndarray,
     ) -> tuple[np.ndarray, ...]:
         """Lookup channels at plane points (m) on a projected grid: plane -> lon/lat -> the
         file's x/y -> indices; the components' directions (grid axes, or east and north)."""

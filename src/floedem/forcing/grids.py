@@ -153,9 +153,9 @@ def check_against_lonlat(
 
 
 def components_frame(standard_names: Sequence[str]) -> str | None:
-    """ "east_north" if the CF standard names of a vector's components say eastward/northward
-    (``eastward_wind``), "grid" if they say x/y (``sea_water_x_velocity``, ``x_wind``,
-    ``sea_ice_x_displacement``), None if they say neither or disagree."""
+    """The frame of a vector's components that their CF standard names say: "east_north" for
+    eastward/northward (``eastward_wind``), "grid" for x/y (``sea_water_x_velocity``,
+    ``x_wind``, ``sea_ice_x_displacement``), None if they say neither or disagree."""
     frames = set()
     for name in standard_names:
         words = str(name).lower().split("_")
@@ -237,14 +237,13 @@ def curvilinear_lookup(
     the plane unit vectors (x1, y1, x2, y2) of its i and j axes there.
 
     ``node_x``, ``node_y`` (ny, nx): the plane positions of the grid's nodes. The index fields
-    are interpolated linearly on the Delaunay triangulation of the nodes (scipy
-    LinearNDInterpolator); points beyond its hull, or in a triangle that is not the grid's
-    (:func:`grid_triangles`), are NaN; then :func:`extend_edges` extrapolates the indices a
-    lookup node or so past that edge, so that the bilinear lookup covers the grid to its edge
-    (the polyline through its edge nodes). The axes are the bilinear interpolants of the node
-    positions' differences along i and j.
+    are interpolated linearly on the Delaunay triangulation of the nodes (scipy's Delaunay,
+    barycentric weights as in LinearNDInterpolator); points beyond its hull, or in a triangle
+    that is not the grid's (:func:`grid_triangles`), are NaN; then :func:`extend_edges`
+    extrapolates the indices a lookup node or so past that edge, so that the bilinear lookup
+    covers the grid to its edge (the polyline through its edge nodes). The axes are the
+    bilinear interpolants of the node positions' differences along i and j.
     """
-    from scipy.interpolate import LinearNDInterpolator
     from scipy.spatial import Delaunay
 
     ny, nx = node_x.shape
@@ -252,10 +251,16 @@ def curvilinear_lookup(
     index = np.column_stack([i.ravel(), j.ravel()]).astype(float)
     triangles = Delaunay(np.column_stack([node_x.ravel(), node_y.ravel()]))
     points = np.column_stack([x.ravel(), y.ravel()])
-    found = LinearNDInterpolator(triangles, index)(points)
     simplex = triangles.find_simplex(points)
-    on_grid = grid_triangles(index, triangles.simplices, node_x, node_y)
-    found[~on_grid[simplex] | (simplex < 0)] = np.nan
+    on = simplex >= 0
+    on[on] = grid_triangles(index, triangles.simplices, node_x, node_y)[simplex[on]]
+    # barycentric weights in each point's triangle, as scipy's LinearNDInterpolator (which
+    # is ~100 times slower on a lookup table of 1e6 nodes with many beyond the hull)
+    affine = triangles.transform[simplex[on]]
+    b = np.einsum("mij,mj->mi", affine[:, :2], points[on] - affine[:, 2])
+    weights = np.column_stack([b, 1.0 - b.sum(axis=1)])
+    found = np.full(points.shape, np.nan)
+    found[on] = np.einsum("mk,mkc->mc", weights, index[triangles.simplices[simplex[on]]])
     fi, fj = (extend_edges(found[:, k].reshape(x.shape)) for k in (0, 1))
     differences = [np.gradient(c, axis=a) for a in (1, 0) for c in (node_x, node_y)]
     xi, yi, xj, yj = (node_bilinear(d, fi, fj) for d in differences)

@@ -65,8 +65,12 @@ class ForcingFileSettings(Settings):
     u: str | None = Field(None, description="Eastward (or x) component; unset: detected.")
     v: str | None = Field(None, description="Northward (or y) component; unset: detected.")
     time: str | None = Field(None, description="Time coordinate; unset: time or valid_time.")
-    x: str | None = Field(None, description="Longitude or projected x coordinate; unset: detected.")
-    y: str | None = Field(None, description="Latitude or projected y coordinate; unset: detected.")
+    x: str | None = Field(
+        None, description="Longitude (1-D or 2-D) or projected x coordinate; unset: detected."
+    )
+    y: str | None = Field(
+        None, description="Latitude (1-D or 2-D) or projected y coordinate; unset: detected."
+    )
     depth: str | None = Field(None, description="Depth dimension (its surface level is used).")
     scale: float = Field(
         1.0, description="Further factor applied to the velocities after their units (-), not 0."
@@ -84,14 +88,15 @@ class ForcingFileSettings(Settings):
     )
     vectors: Literal["auto", "east_north", "grid"] = Field(
         "auto",
-        description="Components: 'auto' (east/north on lon/lat grids, x/y on projected ones), "
-        "'east_north' or 'grid'.",
+        description="Components: 'auto' (east/north on lon/lat grids; on projected and "
+        "curvilinear grids by the CF standard names, else along a projected grid's x/y and "
+        "east/north on a curvilinear one), 'east_north' or 'grid' (along the file grid's axes).",
     )
     lookup_refinement: int = Field(
         DEFAULT_LOOKUP_REFINEMENT,
         ge=1,
         le=64,
-        description="Lookup nodes per source grid spacing (lon/lat grids).",
+        description="Lookup nodes per source grid spacing (all grids but the plane's).",
     )
     land_fill: int = Field(
         DEFAULT_LAND_FILL,

@@ -14,6 +14,8 @@ dimensions and attributes (CF conventions):
 - ``"plane"``: 1-D x/y axes with no grid mapping: the model plane's own coordinates (m), as
   when the file was written in ``domain.crs``.
 
+The grid mapping is read and checked by :mod:`floedem.forcing.grids`, as for the forcing files.
+
 The record used is the one nearest a given time (or a given index); :class:`IceGrid.record`
 says which, for the run's metadata.
 """
