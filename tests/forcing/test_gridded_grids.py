@@ -111,10 +111,11 @@ def wind_north(lon, lat):
 BILINEAR_TOLERANCE = 1.0e-3
 """m/s: bilinear interpolation on the 25 km stereographic cells of a wind linear in lon/lat.
 Longitude curves on the grid at 1/rho (rho ~ 1400 km from the pole): the interpolation error is
-about 0.2 m/s/degree x 57.3 degrees x (25/1400)^2 / 8 = 5e-4 m/s (measured 6.0e-4)."""
+about 0.2 m/s/degree x 57.3 degrees x (25/1400)^2 / 8 = 5e-4 m/s (measured about 6e-4)."""
 LOOKUP_TOLERANCE = 3.0e-5
 """m/s, for winds of 2-8 m/s: the lookup table's error (refinement 8), mostly its bilinear
-interpolation of the east/north axes, which turn by ~1/rho per metre here (measured 8.8e-6)."""
+interpolation of the east/north axes, which turn by ~1/rho per metre here (measured about
+9e-6)."""
 
 
 def test_stereographic_east_north_wind(tmp_path, rng) -> None:
@@ -209,7 +210,7 @@ def test_a_grid_mapping_that_is_the_plane_is_read_affinely(tmp_path, rng) -> Non
 SSH_TOLERANCE = 2.0e-4
 """Relative to |grad(xi)|: central differences of the nodes' plane positions (one-sided in the
 edge cells, where the error is largest; 2e-6 inside them) and bilinear interpolation (measured
-9.4e-5)."""
+about 8e-5)."""
 
 
 def test_ssh_tilt_on_a_stereographic_grid(tmp_path, rng) -> None:
@@ -231,6 +232,33 @@ def test_ssh_tilt_on_a_stereographic_grid(tmp_path, rng) -> None:
     expected = np.column_stack(expected)
     scale = np.hypot(*expected.T).max()
     np.testing.assert_allclose(got, expected, rtol=0, atol=SSH_TOLERANCE * scale)
+
+
+def test_grid_components_on_a_lonlat_grid_are_east_north(tmp_path, rng) -> None:
+    """A lon/lat grid's axes are east and north: vectors="grid" reads its components as "auto"
+    does (and turns them into the plane, to the lookup's error)."""
+    lon, lat = np.arange(10.0, 40.01, 0.5), np.arange(74.0, 80.01, 0.25)
+    glon, glat = np.meshgrid(lon, lat)
+    dims = ("time", "latitude", "longitude")
+    path = tmp_path / "lonlat.nc"
+    xr.Dataset(
+        {
+            "u10": (dims, np.stack([wind_east(glon, glat)] * 2), m_s()),
+            "v10": (dims, np.stack([wind_north(glon, glat)] * 2), m_s()),
+        },
+        coords={
+            "time": hours(0, 1),
+            "latitude": ("latitude", lat, {"units": "degrees_north"}),
+            "longitude": ("longitude", lon, {"units": "degrees_east"}),
+        },
+    ).to_netcdf(path)
+    plon, plat = rng.uniform(12.0, 38.0, 500), rng.uniform(74.5, 79.5, 500)
+    x, y = ARCTIC.to_plane(plon, plat)
+    auto = GriddedField.from_files(path, "wind", projection=ARCTIC).sample(x, y, 0.0)
+    grid = GriddedField.from_files(path, "wind", projection=ARCTIC, vectors="grid")
+    np.testing.assert_array_equal(grid.sample(x, y, 0.0), auto)
+    expected = east_north_to_plane(plon, plat, wind_east(plon, plat), wind_north(plon, plat))
+    np.testing.assert_allclose(auto, np.column_stack(expected), rtol=0, atol=LOOKUP_TOLERANCE)
 
 
 # ------------------------------------------------------------------- curvilinear grids --
@@ -273,7 +301,8 @@ def current_north(lon, lat):
 CURVILINEAR_TOLERANCE = 1.5e-4
 """m/s, for currents of 0-0.5 m/s linear in the grid's indices: the error of the fractional
 index, linear on the Delaunay triangles of cells of 12-25 km while i(x, y) curves with the
-meridians (~6e-3 cells x 0.01 m/s per cell; measured 6.4e-5, the same at refinements 4 and 8)."""
+meridians (~6e-3 cells x 0.01 m/s per cell; measured about 6e-5, the same at refinements 1, 4
+and 8)."""
 
 
 def test_curvilinear_east_north_current(tmp_path, rng) -> None:
