@@ -243,6 +243,7 @@ def default_config(scenario: str, preset: str | None = None) -> dict:
         "run": {"scenario": scenario, **({"preset": preset} if preset else {})},
         "time": {"days": spec.days, "time_step": "auto"},
         **{name: physics[name] for name in PHYSICS_SECTIONS},
+        "thermodynamics": ThermodynamicsSettings(**spec.thermodynamics(preset)).model_dump(),
         "forcing": spec.forcing().model_dump(),
         "domain": domain.model_dump(),
         "output": {"path": f"{scenario}.nc", "interval_hours": spec.interval_hours},

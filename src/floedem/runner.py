@@ -166,7 +166,7 @@ def _build(
         batch_steps=config.time.batch_steps,
         wall_time_limit=None if wall is None else wall * HOUR,
     )
-    thermodynamics = config.thermodynamics.build(case.model, getattr(case, "sea", None))
+    thermodynamics = config.thermodynamics.build(case.model, case.sea, case.metadata.get("start"))
     if thermodynamics is not None:  # before the restore, which puts back its budget and slots
         thermodynamics.reserve(case.model)
         sim.add_operation(thermodynamics, TimeInterval(config.thermodynamics.interval))

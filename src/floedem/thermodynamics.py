@@ -57,6 +57,9 @@ if TYPE_CHECKING:
 DEFAULT_INTERVAL = 3600.0
 """Thermodynamic step (s): one hour, as column models forced by hourly reanalyses use."""
 
+FREEZING_TOLERANCE = 0.01
+"""A mixed layer within this (K) of its freezing point is at it (files store it in float32)."""
+
 BUDGET_TERMS = ("grown", "melted", "removed", "snow_fallen", "snow_melted", "heat_in",
                 "heat_to_ocean")  # fmt: skip
 """Per-particle sums of one step, in the order of the ``budget`` array's columns (kg, J)."""
@@ -186,7 +189,7 @@ def column(
         m1 = 0.0
     h1 = m1 / (c.ice_density * ice_area)
     n2, m2 = n, m1
-    if t_w <= t_f and n < 1.0:  # open water at freezing: freezes, or melts the floes
+    if t_w <= t_f + FREEZING_TOLERANCE and n < 1.0:  # open water at freezing: freezes or melts
         q, _ = atmosphere_flux(
             t_f, c.water_albedo, c.emissivity, shortwave[i], longwave[i], air_t[i], humidity[i],
             u, pressure[i], c.air_density, c.sensible, c.latent, c.air_heat_capacity,
@@ -365,7 +368,7 @@ def freezing(air) -> np.ndarray:
 
     water = air.water_temperature
     limit = np.array([tf(s) for s in air.salinity])
-    return np.isnan(water) | (water <= limit)
+    return np.isnan(water) | (water <= limit + FREEZING_TOLERANCE)
 
 
 # ----------------------------------------------------------------------- the operation --
@@ -600,6 +603,26 @@ class ThermodynamicsSettings(ThermodynamicsParameters):
         None, description="Mixed-layer temperature (K); unset: at its freezing point."
     )
     salinity: float = Field(32.0, ge=0, description="Mixed-layer salinity (g/kg).")
+    atmosphere_files: str | list[str] | None = Field(
+        None,
+        description="Reanalysis files (ERA5 single levels: t2m, d2m, msl, ssrd, strd, sf, ...; a "
+        "glob or a list) whose quantities replace the numbers above; unset: the numbers.",
+    )
+    ocean_files: str | list[str] | None = Field(
+        None,
+        description="Ocean files (CMEMS thetao, so) for the mixed layer; unset: the numbers.",
+    )
+    atmosphere_names: dict[str, str] | None = Field(
+        None,
+        description="Variable of each quantity where the usual names are not found, e.g. "
+        "{air_temperature = 'T2'}.",
+    )
+    accumulation_hours: float | None = Field(
+        None,
+        gt=0,
+        description="Accumulation period of accumulated fields (J m-2, m of water equivalent); "
+        "unset: the records' spacing (ERA5 hourly: 1 h).",
+    )
     freeze_up_spacing: float | None = Field(
         None,
         gt=0,
@@ -615,7 +638,7 @@ class ThermodynamicsSettings(ThermodynamicsParameters):
 
     @model_validator(mode="after")
     def _atmosphere_is_whole(self) -> ThermodynamicsSettings:
-        if self.enabled:
+        if self.enabled and self.atmosphere_files is None and self.ocean_files is None:
             try:
                 self.atmosphere()
             except InputError as exc:
@@ -627,22 +650,37 @@ class ThermodynamicsSettings(ThermodynamicsParameters):
         names = ThermodynamicsParameters.model_fields
         return ThermodynamicsParameters(**{k: getattr(self, k) for k in names})
 
-    def atmosphere(self) -> Atmosphere:
-        """The uniform atmosphere of this section."""
+    def atmosphere(self, projection=None, origin=None) -> Atmosphere:
+        """The atmosphere of this section: its files' quantities where it names files (they
+        need the model's ``projection`` and the date of model time 0, ``origin``), else its
+        numbers."""
+        if self.atmosphere_files is not None or self.ocean_files is not None:
+            from floedem.forcing.atmosphere import atmosphere_from_files
+
+            return atmosphere_from_files(
+                self.atmosphere_files, self.ocean_files, projection=projection, origin=origin,
+                defaults=self._numbers(), names=self.atmosphere_names,
+                accumulation_hours=self.accumulation_hours,
+            )  # fmt: skip
+        return Atmosphere(**self._numbers())
+
+    def _numbers(self) -> dict:
+        """The section's numbers as Atmosphere arguments (one humidity)."""
         humidity = (
             {"specific_humidity": self.specific_humidity}
             if self.specific_humidity is not None
             else {"dew_point": self.dew_point}
         )
-        return Atmosphere(
+        return dict(
             air_temperature=self.air_temperature, shortwave=self.shortwave,
             longwave=self.longwave, pressure=self.pressure, snowfall=self.snowfall,
             water_temperature=self.water_temperature, salinity=self.salinity, **humidity,
         )  # fmt: skip
 
-    def build(self, model: Model | None = None, sea=None) -> Thermodynamics | None:
+    def build(self, model: Model | None = None, sea=None, origin=None) -> Thermodynamics | None:
         """The operation this section describes (None when it is off); freeze-up needs the
-        ``sea`` (a polygon, m), or walls that enclose the ``model``'s ice."""
+        ``sea`` (a polygon, m), or walls that enclose the ``model``'s ice; files need the
+        date of model time 0, ``origin`` (default their first record)."""
         if not self.enabled:
             return None
         freeze_up = None
@@ -653,7 +691,9 @@ class ThermodynamicsSettings(ThermodynamicsParameters):
                 sea, self.freeze_up_spacing, self.freeze_up_concentration,
                 self.freeze_up_capacity,
             )  # fmt: skip
-        return Thermodynamics(self.atmosphere(), self.column_parameters(), freeze_up)
+        projection = getattr(model, "projection", None)
+        atmosphere = self.atmosphere(projection, origin)
+        return Thermodynamics(atmosphere, self.column_parameters(), freeze_up)
 
     @property
     def interval(self) -> float:

@@ -150,3 +150,152 @@ def _check_range(name: str, values: np.ndarray, t: float | None) -> None:
             f"atmosphere.{name}: {value if math.isfinite(value) else 'NaN'}{where}; expected "
             f"{lo:g} to {hi:g} {UNITS[name]}{hint}"
         )
+
+
+# ------------------------------------------------------------------------- from files --
+QUANTITY_OF = {
+    "air_temperature": "temperature",
+    "dew_point": "temperature",
+    "specific_humidity": "fraction",
+    "pressure": "pressure",
+    "shortwave": "flux",
+    "longwave": "flux",
+    "snowfall": "mass_flux",
+    "water_temperature": "temperature",
+    "salinity": "salinity",
+}
+"""What each quantity is, as :data:`floedem.forcing.file_units.SI_UNITS` names it."""
+ACCUMULATED_AS = {"flux": "energy_per_area", "mass_flux": "length"}
+"""What an accumulated flux is written as: energy (J m-2, ERA5 ssrd/strd) or a depth of water
+(m of water equivalent, ERA5 sf), over each record's accumulation period."""
+FRESH_WATER_DENSITY = 1000.0
+"""Density (kg/m^3) by which a depth of water equivalent is a mass per area."""
+
+
+class GriddedValue:
+    """One quantity read from NetCDF files, a function f(x, y, t) of the particles (and the
+    freeze-up cells) for :class:`Atmosphere`; NaN or a point outside the grid is an InputError
+    naming the file, the time and the place."""
+
+    def __init__(self, field, quantity: str, accumulated: bool) -> None:
+        self.field = field
+        self.quantity = quantity
+        self.accumulated = accumulated
+        self.__name__ = f"{field.variables[0]} in {field.file_summary()}" + (
+            " (accumulated)" if accumulated else ""
+        )
+
+    def __call__(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        values, status = self.field.sample_with_status(x, y, t)
+        bad = np.flatnonzero(status)
+        if len(bad):
+            i = int(bad[0])
+            raise InputError(
+                self.field.problem_message(int(status[i]), t, float(x[i]), float(y[i]), len(bad))
+            )
+        return values[:, 0]
+
+
+def gridded_value(
+    paths, quantity: str, variable: str, projection, origin, land_fill: int,
+    accumulation_hours: float | None = None,
+) -> GriddedValue:  # fmt: skip
+    """A :class:`GriddedValue` of ``variable`` in ``paths`` for ``quantity`` (a key of
+    QUANTITY_OF). A flux written as an accumulation (J m-2, m of water equivalent) is divided by
+    its accumulation period (``accumulation_hours``; default the records' spacing, ERA5's hour)
+    and taken at the middle of that period."""
+    import xarray as xr
+
+    from floedem.forcing.file_units import SI_UNITS, parse_units, written_units
+    from floedem.forcing.gridded import GriddedField, expand_paths, to_datetime64
+
+    kind = QUANTITY_OF[quantity]
+    files = expand_paths(paths, quantity)
+    with xr.open_dataset(files[0]) as ds:
+        written = written_units(ds[variable].attrs)
+    accumulated = False
+    if kind in ACCUMULATED_AS and written is not None:
+        from cf_units import Unit
+
+        unit = parse_units(written, f"{files[0]}, variable {variable!r}")
+        accumulated = unit.is_convertible(Unit(SI_UNITS[ACCUMULATED_AS[kind]]))
+    options = {"names": {"value": variable}, "projection": projection, "land_fill": land_fill}
+    if not accumulated:
+        return GriddedValue(
+            GriddedField.from_files(files, "scalar", origin=origin, quantity=kind, **options),
+            quantity,
+            False,
+        )
+    accumulation = ACCUMULATED_AS[kind]
+    probe = GriddedField.from_files(
+        files, "scalar", origin=origin, quantity=accumulation, **options
+    )
+    period = (
+        3600.0 * accumulation_hours
+        if accumulation_hours is not None
+        else float(np.median(np.diff(probe.times)))
+    )
+    start = probe.origin if origin is None else to_datetime64(origin, "origin")
+    probe.close()
+    scale = (1.0 if kind == "flux" else FRESH_WATER_DENSITY) / period
+    shifted = start + np.timedelta64(round(500.0 * period), "ms")
+    field = GriddedField.from_files(
+        files, "scalar", origin=shifted, quantity=accumulation, scale=scale, **options
+    )
+    return GriddedValue(field, quantity, True)
+
+
+def atmosphere_from_files(
+    air_files=None,
+    ocean_files=None,
+    *,
+    projection,
+    origin,
+    defaults: dict | None = None,
+    names: dict | None = None,
+    land_fill: int = 2,
+    accumulation_hours: float | None = None,
+) -> Atmosphere:
+    """An :class:`Atmosphere` whose quantities come from reanalysis (``air_files``: ERA5 t2m,
+    d2m, msl, ssrd, strd, sf, ...) and ocean files (``ocean_files``: CMEMS thetao, so), found
+    by their usual and CF standard names (or ``names``, quantity -> variable), the others from
+    ``defaults`` (numbers). The humidity is the dew point where the files have one, else the
+    specific humidity, else the defaults'. Times are model seconds after ``origin``."""
+    import xarray as xr
+
+    from floedem.forcing.gridded import expand_paths
+    from floedem.forcing.names import ATMOSPHERE_NAMES, OCEAN_NAMES, find_variable
+
+    values: dict = dict(defaults or {})
+    names = dict(names or {})
+    unknown = sorted(set(names) - set(QUANTITY_OF))
+    if unknown:
+        raise InputError(
+            f"atmosphere names: unknown quantities {unknown}; allowed {list(QUANTITY_OF)}"
+        )
+    for paths, table in ((air_files, ATMOSPHERE_NAMES), (ocean_files, OCEAN_NAMES)):
+        if paths is None:
+            continue
+        files = expand_paths(paths, "atmosphere" if table is ATMOSPHERE_NAMES else "ocean")
+        with xr.open_dataset(files[0]) as ds:
+            found = {}
+            for quantity, (usual, standard) in table.items():
+                try:
+                    found[quantity] = find_variable(
+                        ds, usual, standard, quantity, str(files[0]), given=names.get(quantity)
+                    )
+                except InputError:
+                    if quantity in names:
+                        raise
+        for quantity, variable in found.items():
+            values[quantity] = gridded_value(
+                files, quantity, variable, projection, origin, land_fill, accumulation_hours
+            )
+    if isinstance(values.get("dew_point"), GriddedValue):
+        values.pop("specific_humidity", None)
+    elif isinstance(values.get("specific_humidity"), GriddedValue):
+        values.pop("dew_point", None)
+    elif values.get("dew_point") is not None:
+        values.pop("specific_humidity", None)
+    return Atmosphere(**{k: v for k, v in values.items() if v is not None})

@@ -18,8 +18,18 @@ from cf_units import Unit
 
 from floedem.errors import InputError
 
-SI_UNITS = {"velocity": "m s-1", "length": "m", "fraction": "1"}
-"""The SI unit each kind of quantity is converted to."""
+SI_UNITS = {
+    "velocity": "m s-1",
+    "length": "m",
+    "fraction": "1",
+    "temperature": "K",
+    "pressure": "Pa",
+    "flux": "W m-2",
+    "energy_per_area": "J m-2",
+    "mass_flux": "kg m-2 s-1",
+    "salinity": "1e-3",
+}
+"""The SI unit each kind of quantity is converted to (salinity in g/kg, as 1e-3)."""
 
 ALIASES = {
     "fraction": "1",
@@ -29,6 +39,11 @@ ALIASES = {
     "0-1": "1",
     "percentage": "%",
     "(0 - 100)": "%",
+    "m of water equivalent": "m",
+    "psu": "1e-3",
+    "pss-78": "1e-3",
+    "degrees_c": "degC",
+    "degree_c": "degC",
 }
 """Units seen in sea-ice files that UDUNITS does not parse, and what they mean."""
 

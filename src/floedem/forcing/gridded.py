@@ -120,7 +120,13 @@ from floedem.forcing.fields import (
     gridded_pair,
     no_lookup,
 )
-from floedem.forcing.file_units import UnitConversion, is_length, si_units, written_units
+from floedem.forcing.file_units import (
+    SI_UNITS,
+    UnitConversion,
+    is_length,
+    si_units,
+    written_units,
+)
 from floedem.forcing.grids import (
     check_against_lonlat,
     components_frame,
@@ -143,14 +149,24 @@ if TYPE_CHECKING:
 Locate = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, ...]]
 """Lookup channels (fi, fj, e1x, e1y, e2x, e2y) at plane points (x, y) (m)."""
 
-KINDS = ("wind", "current", "ssh")
-"""What a gridded file can give: wind (u, v), ocean current (u, v), sea-surface height."""
+KINDS = ("wind", "current", "ssh", "scalar")
+"""What a gridded file can give: wind (u, v), ocean current (u, v), sea-surface height, or one
+scalar (the thermodynamics' air temperature, radiation, ...: ``names={"value": ...}`` and its
+``quantity``)."""
+SCALAR_KINDS = ("ssh", "scalar")
+"""Kinds of one variable, never rotated."""
+
+
+def components_of(kind: str) -> tuple[str, ...]:
+    """The ``names``/``units`` keys of the variables a ``kind`` of field reads."""
+    return {"ssh": ("ssh",), "scalar": ("value",)}.get(kind, ("u", "v"))
+
 
 LONGITUDE_UNITS = ("degrees_east", "degree_east", "degrees_e", "degree_e", "degreese", "degreee")
 LATITUDE_UNITS = ("degrees_north", "degree_north", "degrees_n", "degree_n", "degreesn", "degreen")
 DEPTH_NAMES = ("depth", "deptht", "depthu", "depthv", "lev", "level", "z", "height")
 
-NAME_KEYS = ("u", "v", "ssh", "time", "x", "y", "depth")
+NAME_KEYS = ("u", "v", "ssh", "value", "time", "x", "y", "depth")
 """Keys of ``names``: variables u, v, ssh and coordinates time, x (or longitude), y (or
 latitude), depth."""
 QUANTITY = {"u": "velocity", "v": "velocity", "ssh": "length", "x": "length", "y": "length"}
@@ -234,7 +250,7 @@ def forcing_variable(
     ds: xr.Dataset, kind: str, component: str, given: str | None, path: Path
 ) -> str:
     """Name of the data variable giving ``component`` of a ``kind`` field in ``ds``."""
-    names, standard = VARIABLE_NAMES[kind][component]
+    names, standard = VARIABLE_NAMES.get(kind, {}).get(component, ((), ()))
     return find_variable(
         ds,
         names,
@@ -407,7 +423,7 @@ def _check_options(
     """InputError naming the first bad argument of :meth:`GriddedField.from_files`."""
     if kind not in KINDS:
         raise InputError(f"gridded field kind: {kind!r}; allowed {', '.join(KINDS)}")
-    components = ("ssh",) if kind == "ssh" else ("u", "v")
+    components = components_of(kind)
     unit_keys = (*components, "x", "y")
     for given, allowed, label in ((names, NAME_KEYS, "names"), (units, unit_keys, "units")):
         unknown = sorted(set(given) - set(allowed))
@@ -457,8 +473,10 @@ class GriddedField(Field):
         land_fill: int = 0,
         units: Mapping[str, str] | None = None,
         max_gap: float | None = None,
+        quantity: str = "",
     ) -> None:
         self.field_kind = field_kind
+        self.quantity = quantity
         self.land_fill = int(land_fill)
         self.files = files
         self.variables = variables
@@ -492,6 +510,7 @@ class GriddedField(Field):
         land_fill: int = 0,
         units: Mapping[str, str] | None = None,
         max_gap: float | None = None,
+        quantity: str = "",
     ) -> GriddedField:
         """Index NetCDF forcing files (nothing but coordinates, times and units is read yet).
 
@@ -521,10 +540,18 @@ class GriddedField(Field):
                 y. Files that do say their units are read by them.
             max_gap: longest time (s) allowed between consecutive records; default three
                 times their median spacing. Longer gaps are refused, not interpolated across.
+            quantity: for kind "scalar", what the variable is (a key of
+                :data:`floedem.forcing.file_units.SI_UNITS`: "temperature", "flux", ...); its
+                values are converted to that quantity's SI unit.
         """
         names, units = dict(names or {}), dict(units or {})
         _check_options(kind, names, units, scale, vectors, land_fill, lookup_refinement, max_gap)
-        components = ("ssh",) if kind == "ssh" else ("u", "v")
+        components = components_of(kind)
+        if kind == "scalar" and ("value" not in names or quantity not in SI_UNITS):
+            raise InputError(
+                "scalar files: give the variable (names={'value': ...}) and its quantity "
+                f"(one of {', '.join(SI_UNITS)})"
+            )
         files = expand_paths(paths, kind)
         ds = open_file(files[0], kind)
         try:
@@ -549,6 +576,7 @@ class GriddedField(Field):
             int(land_fill),
             units,
             max_gap,
+            quantity,
         )
 
     @staticmethod
@@ -633,13 +661,13 @@ class GriddedField(Field):
             self.lookup, (x0, y0, h) = self._lookup_table(node_x, node_y, refinement, locate)
             p[GRID_X0], p[GRID_INV_DX], p[GRID_Y0], p[GRID_INV_DY] = x0, 1.0 / h, y0, 1.0 / h
             p[GRID_LOOKUP] = 1.0
-            p[GRID_ROTATE] = 0.0 if self.field_kind == "ssh" else 1.0
+            p[GRID_ROTATE] = 0.0 if self.field_kind in SCALAR_KINDS else 1.0
         self.p = p
         self.index_gradient = index_jacobian(node_x, node_y)
 
     def _vector_frame(self, ds: xr.Dataset) -> str:
         """The directions of the file's two components: "east_north" or "grid"."""
-        if self.field_kind == "ssh":
+        if self.field_kind in SCALAR_KINDS:
             return "grid"
         if self.vectors != "auto":
             return self.vectors
@@ -838,10 +866,9 @@ class GriddedField(Field):
 
     def _file_units(self, f: int, ds: xr.Dataset) -> dict[str, UnitConversion]:
         """The conversion to SI of each variable of file f, from its units attribute."""
-        components = ("ssh",) if self.field_kind == "ssh" else ("u", "v")
         out = {}
-        for component, v in zip(components, self.variables, strict=True):
-            quantity = QUANTITY[component]
+        for component, v in zip(components_of(self.field_kind), self.variables, strict=True):
+            quantity = self.quantity if component == "value" else QUANTITY[component]
             example = "m s-1" if quantity == "velocity" else "m"
             out[v] = si_units(
                 written_units(ds[v].attrs),
@@ -951,6 +978,10 @@ class GriddedField(Field):
             dxi_dj = np.gradient(xi, axis=0)
             out[..., 0] = dxi_di * di_dx + dxi_dj * dj_dx
             out[..., 1] = dxi_di * di_dy + dxi_dj * dj_dy
+            return out
+        if self.field_kind == "scalar":
+            out[..., 0] = self.scale * self._read(self.variables[0], k)
+            out[..., 1] = 0.0
             return out
         u = self.scale * self._read(self.variables[0], k)
         v = self.scale * self._read(self.variables[1], k)
@@ -1081,7 +1112,7 @@ class GriddedField(Field):
             "variables": list(self.variables),
             "grid": self.grid,
             "grid_mapping": self.mapping,
-            "vectors": None if self.field_kind == "ssh" else self.frame,
+            "vectors": None if self.field_kind in SCALAR_KINDS else self.frame,
             "origin": str(np.datetime_as_string(self.origin, unit="s")),
             "scale": self.scale,
             "units": {v: self.conversions[0][v].text for v in self.variables},

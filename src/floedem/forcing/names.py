@@ -64,6 +64,42 @@ VARIABLE_NAMES: dict[str, dict[str, tuple[tuple[str, ...], tuple[str, ...]]]] = 
     },
 }
 
+ATMOSPHERE_NAMES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    # quantity of floedem.forcing.atmosphere: (usual names: ERA5, CMIP, ...; CF standard names)
+    "air_temperature": (("t2m", "2t", "tas", "t2"), ("air_temperature",)),
+    "dew_point": (("d2m", "2d", "td2m"), ("dew_point_temperature",)),
+    "specific_humidity": (("huss", "q2m", "q2"), ("specific_humidity",)),
+    "pressure": (("msl", "psl", "slp", "mslp"), ("air_pressure_at_mean_sea_level",)),
+    "shortwave": (
+        ("ssrd", "rsds", "avg_sdswrf", "msdwswrf", "swdown"),
+        (
+            "surface_downwelling_shortwave_flux_in_air",
+            "integral_wrt_time_of_surface_downwelling_shortwave_flux_in_air",
+        ),
+    ),
+    "longwave": (
+        ("strd", "rlds", "avg_sdlwrf", "msdwlwrf", "lwdown"),
+        (
+            "surface_downwelling_longwave_flux_in_air",
+            "integral_wrt_time_of_surface_downwelling_longwave_flux_in_air",
+        ),
+    ),
+    "snowfall": (
+        ("sf", "prsn", "avg_tsrwe", "msr", "snowfall"),
+        ("snowfall_flux", "lwe_thickness_of_snowfall_amount", "snowfall_amount"),
+    ),
+}
+"""Names of the air's quantities in reanalysis files (ERA5 first)."""
+
+OCEAN_NAMES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "water_temperature": (
+        ("thetao", "sst", "analysed_sst", "tos", "votemper", "temp"),
+        ("sea_water_potential_temperature", "sea_surface_temperature", "sea_water_temperature"),
+    ),
+    "salinity": (("so", "sos", "vosaline", "salt"), ("sea_water_salinity",)),
+}
+"""Names of the mixed layer's quantities in ocean files (CMEMS first)."""
+
 THICKNESS_KINDS = ("thickness", "volume_per_area")
 """What an ice-thickness variable holds: the floes' own thickness (ice volume per ice area, as
 SIMIP ``sithick``) or ice volume per cell area (the grid-cell mean, CICE ``hi``, SIMIP

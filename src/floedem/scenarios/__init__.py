@@ -7,6 +7,8 @@ scenario is a new file here and one entry below.
 
 from floedem.scenarios.bohai import SPEC as BOHAI
 from floedem.scenarios.bohai import bohai
+from floedem.scenarios.bohai_winter import SPEC as BOHAI_WINTER
+from floedem.scenarios.bohai_winter import bohai_winter
 from floedem.scenarios.channel import SPEC as CHANNEL
 from floedem.scenarios.channel import channel
 from floedem.scenarios.common import Scenario, ScenarioSpec
@@ -15,7 +17,18 @@ from floedem.scenarios.jam import jam
 from floedem.scenarios.vortex import SPEC as VORTEX
 from floedem.scenarios.vortex import vortex
 
-SCENARIOS: dict[str, ScenarioSpec] = {spec.name: spec for spec in (CHANNEL, VORTEX, JAM, BOHAI)}
+SCENARIOS: dict[str, ScenarioSpec] = {
+    spec.name: spec for spec in (CHANNEL, VORTEX, JAM, BOHAI, BOHAI_WINTER)
+}
 """The scenarios by name, in the order ``floedem scenarios`` lists them."""
 
-__all__ = ["SCENARIOS", "Scenario", "ScenarioSpec", "bohai", "channel", "jam", "vortex"]
+__all__ = [
+    "SCENARIOS",
+    "Scenario",
+    "ScenarioSpec",
+    "bohai",
+    "bohai_winter",
+    "channel",
+    "jam",
+    "vortex",
+]

@@ -52,6 +52,10 @@ def _no_checks(forcing: Settings, parameters: ModelParameters) -> list[str]:
     return []
 
 
+def _no_thermodynamics(preset: str | None) -> dict:
+    return {}
+
+
 @dataclass(frozen=True)
 class ScenarioSpec:
     """What the configuration and the command line know of a scenario, declared in its file.
@@ -63,6 +67,8 @@ class ScenarioSpec:
     ``domain_defaults(preset)`` give their physical parameters and domain values.
     ``from_paper``: whether the paper gives a time step for it (``time_step = "paper"``).
     ``check(forcing, parameters)`` returns problems of a combination, one line each.
+    ``thermodynamics(preset)`` gives the ``[thermodynamics]`` values that differ from its
+    defaults (off).
     """
 
     name: str
@@ -77,6 +83,7 @@ class ScenarioSpec:
     parameters: Callable[[str | None], ModelParameters] = _table1
     domain_defaults: Callable[[str | None], dict] = _no_domain_defaults
     check: Callable[[Settings, ModelParameters], list[str]] = _no_checks
+    thermodynamics: Callable[[str | None], dict] = _no_thermodynamics
 
     def preset_or_default(self, preset: str | None) -> str | None:
         """The preset to use, or raise InputError naming the allowed ones."""
