@@ -136,7 +136,7 @@ def write_era5(times: pd.DatetimeIndex) -> None:
 def write_sst() -> None:
     lon = np.round(np.arange(119.1, 122.71, 0.1), 2)
     lat = np.round(np.arange(38.5, 41.21, 0.1), 2)
-    times = pd.date_range(START + pd.Timedelta(hours=12), periods=DAYS + 1, freq="1D")
+    times = pd.date_range(START, periods=DAYS + 1, freq="1D")  # daily, from the first hour
     lon2, lat2 = np.meshgrid(lon, lat)
     land = shapely.contains_xy(Polygon(LAND), lon2, lat2)
     salinity = 31.0

@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import matplotlib
@@ -602,6 +603,84 @@ def ridging_section() -> list[str]:
     return lines
 
 
+# ------------------------------------------------------------------------ a winter --
+LEVEL_ICE_RANGE = (0.1, 0.4)
+"""Level ice thickness (m) reported for Liaodong Bay winters (about 0.1-0.4 m)."""
+LEBEDEV = (1.33, 0.58)
+"""Lebedev's law h = 1.33 theta^0.58 (cm), theta the freezing degree-days (C days)."""
+
+
+def freezing_degree_days(ds: xr.Dataset, lon: np.ndarray, lat: np.ndarray, days: float):
+    """Freezing degree-days (C days, below 0 C) of the run's air temperature file at the given
+    places, over the first ``days`` (hourly records)."""
+    config = ds.attrs.get("config", "")
+    files = tomllib.loads(config)["thermodynamics"]["atmosphere_files"]
+    with xr.open_dataset(files) as air:
+        t = air.t2m.isel(valid_time=slice(0, round(days * 24) + 1)).load()
+        lons = xr.DataArray(lon, dims="p")
+        lats = xr.DataArray(lat, dims="p")
+        celsius = t.interp(longitude=lons, latitude=lats) - 273.15
+        hours = np.diff(t.valid_time.values).astype("timedelta64[s]").astype(float) / 3600.0
+        cold = np.maximum(-celsius.values[1:], 0.0)
+        return (cold * hours[:, None]).sum(axis=0) / 24.0
+
+
+def winter_section(ds: xr.Dataset | None, run: dict | None) -> list[str]:
+    """The bohai-winter season: level ice against the published range and Lebedev's law, the
+    ice extent, the budgets and the wall time."""
+    lines = ["## A winter: bohai-winter (thermodynamics)", ""]
+    if ds is None:
+        return [*lines, "Not run.", ""]
+    days = float(elapsed_seconds(ds.isel(time=-1)) / DAY)
+    last = ds.isel(time=-1)
+    active = np.isfinite(last.mass.values)
+    undeformed = np.nanmax(ds.diameter.values[0])  # every particle starts or forms at this D
+    level = active & np.isclose(last.diameter.values, undeformed, rtol=1e-9)
+    h = last.thickness.values[level]
+    in_range = np.mean((h >= LEVEL_ICE_RANGE[0]) & (h <= LEVEL_ICE_RANGE[1]))
+    theta = freezing_degree_days(ds, last.lon.values[level], last.lat.values[level], days)
+    lebedev = LEBEDEV[0] * theta ** LEBEDEV[1] / 100.0
+    area = np.nansum(ds.concentration.values * np.pi / 4 * ds.diameter.values**2, axis=1) / 1e6
+    counts = np.isfinite(ds.mass.values).sum(axis=1)
+    mass = np.nansum(ds.mass.values, axis=1) + ds.mass_left.values
+    grown = ds.ice_grown.values
+    heat_scale = 3.34e5 * max(float(grown[-1]), 1.0)
+    mass_error = np.abs(ds.mass_budget_error.values).max() / mass[0]
+    heat_error = np.abs(ds.heat_budget_error.values).max() / heat_scale
+    lines += [
+        f"`floedem run bohai-winter` ({days:.1f} days from 2026-01-01, the shipped synthetic "
+        "ERA5/CMEMS-style files of `tools/make_bohai_winter.py`, thermodynamics hourly, "
+        "freeze-up on a 3 km grid). Level ice: particles never ridged (D unchanged).",
+        "",
+        "| quantity | floedem | reference |",
+        "|---|---|---|",
+        f"| level ice thickness, median (5-95%) | {np.median(h):.2f} m "
+        f"({np.percentile(h, 5):.2f}-{np.percentile(h, 95):.2f}) | 0.1-0.4 m (Liaodong Bay) |",
+        f"| level ice within 0.1-0.4 m | {100 * in_range:.0f}% of {level.sum():,} | - |",
+        f"| freezing degree-days at the level ice, median | {np.median(theta):.0f} C days | - |",
+        f"| Lebedev h = 1.33 theta^0.58, median | {np.median(lebedev):.2f} m | same places |",
+        f"| floedem / Lebedev, median over the level ice | {np.median(h / lebedev):.2f} | 1 |",
+        f"| ice area at 0, 10, 20, {days:.0f} d | "
+        + ", ".join(f"{area[np.argmin(np.abs(ds_days(ds) - d))]:,.0f}" for d in (0, 10, 20, days))
+        + " km^2 | - |",
+        f"| particles at 0 and {days:.0f} d | {counts[0]:,}, {counts[-1]:,} | - |",
+        f"| ice grown, melted, removed | {grown[-1] / 1e12:.2f}, "
+        f"{ds.ice_melted.values[-1] / 1e12:.2f}, {ds.ice_removed.values[-1] / 1e12:.3f} Gt | - |",
+        f"| mass budget, largest error / mass | {mass_error:.1e} | 1e-12 |",
+        f"| heat budget, largest error / (L grown) | {heat_error:.1e} | 1e-9 |",
+    ]
+    if run is not None:
+        lines.append(
+            f"| wall time, threads | {run['wall_seconds'] / 60:.1f} min, {run['threads']} | - |"
+        )
+    lines.append("")
+    return lines
+
+
+def ds_days(ds: xr.Dataset) -> np.ndarray:
+    return np.asarray(elapsed_seconds(ds), dtype=float) / DAY
+
+
 # ------------------------------------------------------------------ against the previous --
 def previous_section(summaries: dict, edge_errors: dict | None) -> list[str]:
     """Front times and the vortex edge error against the report before the default changed."""
@@ -685,6 +764,12 @@ def main() -> None:
         jams[key] = xr.open_dataset(p).load() if p.exists() else None
     lines += jam_section(jams["jam-frictionless"], jams["jam-friction"])
     lines += ridging_section()
+    winter = OUTPUT / "bohai-winter.nc"
+    if winter.exists():
+        with xr.open_dataset(winter) as ds:
+            lines += winter_section(ds.load(), runs.get("bohai-winter"))
+    else:
+        lines += winter_section(None, None)
     (HERE / "REPORT.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

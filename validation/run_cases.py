@@ -63,6 +63,7 @@ CASES: dict[str, tuple[str, list[str]]] = {
         f"jam-frictionless{suffix}": ("jam", [*JAM_FRICTIONLESS, *_settings(plasticity)])
         for suffix, plasticity in READINGS.items()
     },
+    "bohai-winter": ("bohai-winter", ["output.interval_hours=6.0"]),
     "jam-friction": (
         "jam",
         [
