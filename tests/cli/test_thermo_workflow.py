@@ -87,3 +87,22 @@ def test_freeze_up_needs_a_closed_sea(tmp_path) -> None:
     result = invoke("run", path, "--quiet")
     assert result.exit_code != 0
     assert "walls do not close a sea around the ice" in result.output
+
+
+def test_the_grid_file_has_snow_and_surface_temperature(tmp_path) -> None:
+    path = cold(tmp_path, "grid", days=0.05)
+    text = open(path).read().replace("checkpoint_interval_hours = 1.0", "grid_spacing = 1500.0")
+    open(path, "w").write(text)
+    assert invoke("run", path, "--quiet").exit_code == 0
+    with (
+        xr.open_dataset(tmp_path / "grid.nc") as p,
+        xr.open_dataset(tmp_path / "grid_grid.nc") as g,
+    ):
+        assert g.sisnthick.attrs["standard_name"] == "surface_snow_thickness"
+        snow = p.snow_depth.values[-1]
+        inner = g.sisnthick.values[-1][np.isfinite(g.sisnthick.values[-1])]
+        assert inner.size and np.nanmin(snow) - 1e-12 <= inner.min()
+        assert inner.max() <= np.nanmax(snow) + 1e-12  # a weighted mean of the particles'
+        t_s, grid_t = p.surface_temperature.values[-1], g.sitemptop.values[-1]
+        grid_t = grid_t[np.isfinite(grid_t)]
+        assert np.nanmin(t_s) - 1e-9 <= grid_t.min() and grid_t.max() <= np.nanmax(t_s) + 1e-9

@@ -92,7 +92,7 @@ def test_missing_quantities_come_from_the_defaults(tmp_path) -> None:
     )  # fmt: skip
     s = air.sample(np.zeros(1), np.zeros(1), 3600.0)
     assert s.longwave[0] == 210.0 and np.isnan(s.water_temperature[0])
-    with pytest.raises(InputError, match="dew_point.*or as specific_humidity"):
+    with pytest.raises(InputError, match=r"dew_point.*or as specific_humidity"):
         atmosphere_from_files(path, projection=PROJECTION, origin="2026-01-01T00:00",
                               defaults={"shortwave": 0.0, "longwave": 210.0})  # fmt: skip
 
@@ -105,3 +105,15 @@ def test_nan_ocean_under_the_ice_names_the_file_and_place(tmp_path) -> None:
     x, y = PROJECTION.to_plane(np.array([120.0, 121.0]), np.array([39.5, 39.5]))
     with pytest.raises(InputError, match=r"NaN forcing under the ice at .*cmems\.nc"):
         air.sample(x, y, 3600.0)
+
+
+def test_total_precipitation_falls_as_snow_below_freezing(tmp_path) -> None:
+    ds = xr.load_dataset(era5(tmp_path / "era5.nc")).rename({"sf": "tp"})
+    ds["t2m"] = ds.t2m + 10.0 * (ds.longitude - 120.0)  # warm in the east, cold in the west
+    ds.to_netcdf(tmp_path / "tp.nc")
+    air = atmosphere_from_files(tmp_path / "tp.nc", projection=PROJECTION,
+                                origin="2026-01-01T00:00")  # fmt: skip
+    x, y = PROJECTION.to_plane(np.array([119.5, 121.5]), np.array([39.5, 39.5]))
+    s = air.sample(x, y, 3600.0)
+    assert s.air_temperature[0] < 273.15 < s.air_temperature[1]
+    np.testing.assert_allclose(s.snowfall, [1e-4, 0.0], rtol=1e-9)

@@ -422,6 +422,24 @@ def ice_area_fraction(
     return _deposit_per_area(a["x"], a["y"], a["diameter"], area, grid)
 
 
+def ice_area_mean(
+    x: np.ndarray,
+    y: np.ndarray,
+    diameter: np.ndarray,
+    concentration: np.ndarray,
+    values: np.ndarray,
+    grid: RegularGrid,
+) -> np.ndarray:
+    """The mean of a per-particle quantity over the ice area of each cell (shape (ny, nx)):
+    each particle's ``values`` weighted by its ice area N pi D^2/4 spread as in
+    :func:`ice_area_fraction`; NaN where a cell has no ice (SIMIP's "where sea_ice" means,
+    as sisnthick and sitemptop)."""
+    weighted = ice_volume_per_area(x, y, diameter, concentration, values, grid)
+    area = ice_area_fraction(x, y, diameter, concentration, grid)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(area > 0, weighted / area, np.nan)
+
+
 def _reach(kernel_radius: float | None, diameter: np.ndarray, grid: RegularGrid) -> float:
     if kernel_radius is not None:
         return _positive("kernel_radius", kernel_radius)

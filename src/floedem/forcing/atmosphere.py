@@ -161,6 +161,7 @@ QUANTITY_OF = {
     "shortwave": "flux",
     "longwave": "flux",
     "snowfall": "mass_flux",
+    "precipitation": "mass_flux",
     "water_temperature": "temperature",
     "salinity": "salinity",
 }
@@ -195,6 +196,25 @@ class GriddedValue:
                 self.field.problem_message(int(status[i]), t, float(x[i]), float(y[i]), len(bad))
             )
         return values[:, 0]
+
+
+class SnowFromPrecipitation:
+    """Snowfall from a total precipitation (ERA5 ``tp``) where the files have no snowfall:
+    all of it where the 2 m air is below 0 C, none above (docs/model.md, Sec. 12)."""
+
+    def __init__(self, precipitation: GriddedValue, air_temperature) -> None:
+        self.precipitation = precipitation
+        self.air_temperature = air_temperature
+        self.__name__ = f"{precipitation.__name__} where the air is below 0 C"
+
+    def __call__(self, x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
+        air = self.air_temperature
+        t_air = air(x, y, t) if callable(air) else np.full(len(x), float(air))
+        return np.where(t_air < MELTING_POINT, self.precipitation(x, y, t), 0.0)
+
+
+MELTING_POINT = 273.15
+"""0 C in kelvin: precipitation in colder air falls as snow."""
 
 
 def gridded_value(
@@ -292,6 +312,11 @@ def atmosphere_from_files(
             values[quantity] = gridded_value(
                 files, quantity, variable, projection, origin, land_fill, accumulation_hours
             )
+    precipitation = values.pop("precipitation", None)
+    if isinstance(precipitation, GriddedValue) and not isinstance(
+        values.get("snowfall"), GriddedValue
+    ):
+        values["snowfall"] = SnowFromPrecipitation(precipitation, values["air_temperature"])
     if isinstance(values.get("dew_point"), GriddedValue):
         values.pop("specific_humidity", None)
     elif isinstance(values.get("specific_humidity"), GriddedValue):

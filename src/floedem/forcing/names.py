@@ -88,6 +88,10 @@ ATMOSPHERE_NAMES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
         ("sf", "prsn", "avg_tsrwe", "msr", "snowfall"),
         ("snowfall_flux", "lwe_thickness_of_snowfall_amount", "snowfall_amount"),
     ),
+    "precipitation": (
+        ("tp", "pr", "avg_tprate", "mtpr", "precip"),
+        ("precipitation_flux", "lwe_thickness_of_precipitation_amount", "precipitation_amount"),
+    ),
 }
 """Names of the air's quantities in reanalysis files (ERA5 first)."""
 

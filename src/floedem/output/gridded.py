@@ -18,7 +18,12 @@ from typing import TYPE_CHECKING
 import netCDF4
 import numpy as np
 
-from floedem.analysis.gridding import RegularGrid, contact_stress_fields, grid_snapshot
+from floedem.analysis.gridding import (
+    RegularGrid,
+    contact_stress_fields,
+    grid_snapshot,
+    ice_area_mean,
+)
 from floedem.output.netcdf import (
     DTYPES,
     GRID_MAPPING,
@@ -31,6 +36,7 @@ from floedem.output.netcdf import (
     write_provenance,
 )
 from floedem.output.schema import GRID_VARIABLES, STRESS_FIELDS
+from floedem.thermodynamics import thermodynamics_of
 from floedem.timeaxis import run_origin, write_time_variable
 
 if TYPE_CHECKING:
@@ -139,6 +145,15 @@ class GriddedWriter(RecordCount):
         if any(name in wanted for name in STRESS_FIELDS):
             for name, values in contact_stress_fields(model, self.grid).items():
                 gridded[name] = (("y", "x"), values, GRID_VARIABLES[name])
+        if thermodynamics_of(simulation) is not None:
+            s = model.state
+            for name, values in (("sisnthick", s.snow_depth), ("sitemptop", s.surface_temperature)):
+                a = s.active & np.isfinite(values)  # a particle just formed has no T_s yet
+                field = ice_area_mean(
+                    s.position[a, 0], s.position[a, 1], s.diameter[a], s.concentration[a],
+                    values[a], self.grid,
+                )  # fmt: skip
+                gridded[name] = (("y", "x"), field, GRID_VARIABLES[name])
         return simulation.clock.time, gridded
 
     def _append(self, record) -> None:

@@ -41,6 +41,9 @@ RUN_VARIABLES: dict[str, tuple[str, str]] = {
     "kinetic_energy": ("kinetic energy of the ice", "J"),
 }
 
+THERMO_GRID_FIELDS = ("sisnthick", "sitemptop")
+"""Gridded fields written when the thermodynamics runs."""
+
 THERMO_PARTICLE_VARIABLES: dict[str, tuple[str, str, str | None]] = {
     "snow_depth": ("snow depth on the floes", "m", "surface_snow_thickness"),
     "surface_temperature": (
@@ -87,6 +90,23 @@ GRID_VARIABLES: dict[str, dict[str, str]] = {
             "SIMIP siconc, CICE aice (as a fraction, not %): ice area N pi D^2/4 of the "
             "particles spread over the cells by area of overlap, divided by the cell area"
         ),
+    },
+    "sisnthick": {
+        "long_name": "snow thickness (mean over the ice-covered part of the cell)",
+        "standard_name": "surface_snow_thickness",
+        "units": "m",
+        "cell_methods": "area: mean where sea_ice",
+        "comment": "SIMIP sisnthick: the particles' snow volume h_s N pi D^2/4 spread over the "
+        "cells by area of overlap, over their ice area; NaN where there is no ice "
+        "(thermodynamic runs)",
+    },
+    "sitemptop": {
+        "long_name": "surface temperature of sea ice (mean over the ice-covered part)",
+        "standard_name": "sea_ice_surface_temperature",
+        "units": "K",
+        "cell_methods": "area: mean where sea_ice",
+        "comment": "SIMIP sitemptop: the floes' top temperature weighted by their ice area "
+        "(thermodynamic runs)",
     },
     "sithick": {
         "long_name": "sea-ice thickness (mean over the ice-covered part of the cell)",
