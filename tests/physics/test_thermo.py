@@ -313,3 +313,60 @@ def test_freeze_up_in_an_empty_box_forms_ice_of_the_heat_lost() -> None:
     from floedem.safety import check_initial_overlaps
 
     check_initial_overlaps(model)
+
+
+# ------------------------------------------------------------- Thorndike's toy model --
+YEAR = 365.25 * DAY
+
+
+def thorndike_equilibrium(a, b, f_winter, f_summer, k=P.ice_conductivity, lf=3.34e5):
+    """Thorndike (1992): outgoing longwave A + B T (T in C), six months of winter with absorbed
+    flux F_w and T < 0 (growth rho L dh/dt = k (A - F_w) / (k + B h)), six months of summer at
+    0 C (top melt rho L dh/dt = -(F_s - A_0)). The periodic cycle melts M = (F_s - A_0) tau /
+    (rho L) each summer and grows it back each winter: rho L M (k + B h_mean) = k (A - F_w) tau,
+    h_mean = (h_min + h_max)/2. Returns (h_mean, M)."""
+    tau = YEAR / 2
+    a0 = P.emissivity * SIGMA * T0**4  # at 0 C the surface emits exactly this
+    melt = (f_summer - a0) * tau / (RHO_I * lf)
+    h_mean = (k * (a - f_winter) * tau / (RHO_I * lf * melt) - k) / b
+    return h_mean, melt
+
+
+def test_the_annual_cycle_matches_thorndikes_toy_model() -> None:
+    """The zero-layer column under a two-season forcing (no sensible or latent heat, no ocean
+    heat, fresh water at 0 C, full ice cover) settles to the cycle of Thorndike's toy model;
+    its A + B T is the tangent of eps sigma T^4 at the mean winter surface temperature of that
+    cycle (found by iterating the analytic solution), so that both describe the same balance."""
+    eps, lw_winter, lw_summer, sw_summer = P.emissivity, 260.0, 300.0, 68.6
+    f_w = eps * lw_winter
+    f_s = (1 - P.ice_albedo) * sw_summer + eps * lw_summer
+    t_ref = -10.0
+    for _ in range(20):  # the tangent at the cycle's mean winter surface temperature
+        b = 4 * eps * SIGMA * (T0 + t_ref) ** 3
+        a = eps * SIGMA * (T0 + t_ref) ** 4 - b * t_ref
+        h_mean, melt = thorndike_equilibrium(a, b, f_w, f_s)
+        t_ref = (f_w - a) / (b + P.ice_conductivity / h_mean)
+
+    def season(t):
+        return (t % YEAR) >= YEAR / 2  # winter first, then summer
+
+    atmosphere = Atmosphere(
+        air_temperature=260.0, specific_humidity=0.001, salinity=0.0,
+        shortwave=lambda x, y, t: np.where(season(t), sw_summer, 0.0),
+        longwave=lambda x, y, t: np.where(season(t), lw_summer, lw_winter),
+    )  # fmt: skip
+    prm = ThermodynamicsParameters(sensible_coefficient=0.0, latent_coefficient=0.0)
+    model = one_particle(h=1.0, n=1.0)
+    thermo = Thermodynamics(atmosphere, prm)
+    thermo.start_budget(model)
+    dt = DAY  # the cycle takes decades to settle from 1 m: 30 years of daily steps
+    steps = round(YEAR / dt)
+    thickness = []
+    for k in range(30 * steps):
+        thermo.step(model, k * dt, dt)
+        thickness.append(model.state.thickness[0])
+    last = np.array(thickness[-steps:])
+    simulated_mean = 0.5 * (last.min() + last.max())
+    assert simulated_mean == pytest.approx(h_mean, rel=0.02)  # 2.246 m against 2.244 m
+    assert last.max() - last.min() == pytest.approx(melt, rel=0.02)
+    assert abs(thermo.heat_error()) < 1e-9 * P.latent_heat_fusion * thermo.budget.as_dict()["grown"]
