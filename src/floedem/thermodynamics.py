@@ -247,6 +247,15 @@ def open_water_heat(air_t, humidity, shortwave, longwave, pressure, wind, salini
         out[i] = q
 
 
+SWEEP_REACH = 2.0
+"""Ice pending in a cell without a free slot joins the nearest particle within this many cell
+spacings of its edge."""
+
+
+SWEEP_CANDIDATES = 8
+"""Particles nearest a cell's centre among which the one with the nearest edge is chosen."""
+
+
 class FreezeUp:
     """Ice forming in open water outside every particle, on a grid of ``spacing`` (m).
 
@@ -257,6 +266,8 @@ class FreezeUp:
     a particle of diameter ``spacing``, concentration ``concentration`` and the collection
     thickness h_0; the particle then forms there, in one of the slots the model reserved
     (:meth:`floedem.model.Model.reserve`). Heat gained melts the cell's pending ice first.
+    Ice pending in a cell that a particle has drifted over, or for which no slot is left,
+    joins the nearest particle (:meth:`_sweep`), so that no ice is stranded.
     """
 
     def __init__(
@@ -286,6 +297,7 @@ class FreezeUp:
         self.slots = np.zeros(0, dtype=np.int64)  # reserved slots, in the order they fill
         self.used = 0
         self.refused = 0  # particles that could not form for want of a slot
+        self.swept = 0.0  # pending ice given to particles (kg)
 
     def open_cells(self, state) -> np.ndarray:
         """Cells where a particle of diameter ``spacing`` would touch no active particle."""
@@ -309,7 +321,9 @@ class FreezeUp:
         """Freeze the open cells for ``dt`` and form particles; returns the budget terms
         (BUDGET_TERMS) of the cells, summed."""
         terms = np.zeros(len(BUDGET_TERMS))
-        cells = np.flatnonzero(self.open_cells(model.state) & freezing(air))
+        open_now = self.open_cells(model.state)
+        self._sweep(model, np.flatnonzero(~open_now & (self.pending > 0.0)), c, math.inf)
+        cells = np.flatnonzero(open_now & freezing(air))
         if not len(cells):
             return terms
         q = np.empty(len(cells))
@@ -355,6 +369,39 @@ class FreezeUp:
             formed = True
         if formed:
             model.rebuild()
+        unplaced = ready[self.pending[ready] >= mass]  # no slot was left for them
+        self._sweep(model, unplaced, c, SWEEP_REACH * d)
+
+    def _sweep(self, model: Model, cells: np.ndarray, c: ThermoConstants, reach: float) -> None:
+        """Give the ice pending in ``cells`` to the nearest particle (within ``reach`` of its
+        edge, m): ice covered by a particle that drifted over it, or for which no slot was
+        left. It joins the particle as new ice at the collection thickness (N up to N_max,
+        the rest thickening the floes), mass kept."""
+        s = model.state
+        a = np.flatnonzero(s.active)
+        if not len(cells) or not len(a):
+            return
+        from scipy.spatial import cKDTree
+
+        count = min(SWEEP_CANDIDATES, len(a))
+        distance, nearest = cKDTree(s.position[a]).query(self.centres[cells], k=count)
+        distance, nearest = distance.reshape(len(cells), count), nearest.reshape(len(cells), count)
+        edge = distance - 0.5 * s.diameter[a][nearest]  # the nearest edge, not centre
+        best = np.argmin(edge, axis=1)
+        rows = np.arange(len(cells))
+        for k, gap, j in zip(cells, edge[rows, best], a[nearest[rows, best]], strict=True):
+            if gap > reach:
+                continue
+            added, self.pending[k] = self.pending[k], 0.0
+            area = 0.25 * math.pi * s.diameter[j] ** 2
+            n = s.concentration[j]
+            s.concentration[j] = min(
+                n + added / (c.ice_density * c.collection_thickness * area), c.max_concentration
+            )
+            s.mass[j] += added
+            s.thickness[j] = s.mass[j] / (c.ice_density * s.concentration[j] * area)
+            s.snow_depth[j] *= n / s.concentration[j]  # the snow spreads over the new ice
+            self.swept += added
 
     def pending_mass(self) -> float:
         """Ice frozen in open cells, not yet in a particle (kg)."""
@@ -547,7 +594,7 @@ class Thermodynamics:
         if self.freeze_up is not None:
             f = self.freeze_up
             kept |= {"pending": f.pending.copy(), "slots": f.slots.copy(),
-                     "used": np.array([f.used, f.refused])}  # fmt: skip
+                     "used": np.array([f.used, f.refused]), "swept": np.array(f.swept)}  # fmt: skip
         return kept
 
     def restore_arrays(self, data: dict[str, np.ndarray]) -> None:
@@ -566,6 +613,7 @@ class Thermodynamics:
             f.pending = np.array(data["pending"], dtype=np.float64)
             f.slots = np.array(data["slots"], dtype=np.int64)
             f.used, f.refused = (int(v) for v in data["used"])
+            f.swept = float(data["swept"])
 
     def describe(self) -> dict:
         """JSON-serialisable description, for output metadata."""

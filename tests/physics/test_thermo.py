@@ -370,3 +370,42 @@ def test_the_annual_cycle_matches_thorndikes_toy_model() -> None:
     assert simulated_mean == pytest.approx(h_mean, rel=0.02)  # 2.246 m against 2.244 m
     assert last.max() - last.min() == pytest.approx(melt, rel=0.02)
     assert abs(thermo.heat_error()) < 1e-9 * P.latent_heat_fusion * thermo.budget.as_dict()["grown"]
+
+
+def test_freeze_up_without_free_slots_gives_its_ice_to_the_nearest_particles() -> None:
+    """Five slots for 100 cells: once they are used, the ice of the cells near a particle joins
+    it (its N rises, mass kept) instead of piling up, while far cells keep theirs pending; the
+    budget still closes."""
+    from shapely.geometry import box
+
+    from floedem.boundaries import Walls
+    from floedem.thermodynamics import FreezeUp
+
+    atmosphere = Atmosphere(air_temperature=243.15, shortwave=0.0, longwave=160.0,
+                            specific_humidity=0.0003)  # fmt: skip
+    model = one_particle(h=0.3, n=0.6, d=500.0, walls=Walls.box(0, 0, 20e3, 20e3),
+                         wind=UniformField(10.0, 0.0))  # fmt: skip
+    model.state.position[0] = (600.0, 600.0)
+    model.rebuild()
+    freeze = FreezeUp(box(0, 0, 20e3, 20e3), 2000.0, concentration=0.5, capacity=5)
+    thermo = Thermodynamics(atmosphere, freeze_up=freeze)
+    thermo.reserve(model)
+    thermo.start_budget(model)
+    stepped(thermo, model, 72)
+    formation = RHO_I * 0.1 * 0.5 * math.pi / 4 * 2000.0**2
+    assert model.state.active.sum() == 6 and freeze.refused > 0 and freeze.swept > 0
+    from floedem.thermodynamics import SWEEP_REACH
+
+    s = model.state
+    a = s.active
+    gap = np.hypot(*(freeze.centres[:, None, :] - s.position[a][None]).transpose(2, 0, 1))
+    near = (gap - 0.5 * s.diameter[a][None]).min(axis=1) <= SWEEP_REACH * 2000.0
+    assert near.any() and (~near).any()
+    assert freeze.pending[near].max() < 2 * formation  # nothing piles up near the ice
+    assert freeze.pending[~near].min() > 2 * formation  # far off, the ice waits
+    assert abs(thermo.mass_error(model)) < 1e-12 * model.total_mass()
+    area = math.pi / 4 * s.diameter[s.active] ** 2
+    np.testing.assert_allclose(
+        s.mass[s.active], RHO_I * s.thickness[s.active] * s.concentration[s.active] * area,
+        rtol=1e-12,
+    )

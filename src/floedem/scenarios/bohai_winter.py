@@ -5,7 +5,8 @@ thermodynamics (:mod:`floedem.thermodynamics`) on from the start: hourly ERA5-st
 temperature, dew point, pressure, radiation and snowfall, and the 10 m wind of the same file;
 a CMEMS-style daily mixed layer (at its freezing point in the bay, warmer towards the open sea);
 the ocean at rest otherwise; a thin first cover at the head of the bay. Open water between the
-particles freezes into new particles on a grid of the particle diameter.
+particles freezes into new particles on a grid of the particle diameter. The air drag is
+C_a = 0.0015 (free drift at about 2% of the wind), not Table 1's 0.015.
 
 The shipped files are synthetic (written by ``tools/make_bohai_winter.py``): a January
 climatology of the bay with four cold-air outbreaks. For a real winter, point
@@ -20,6 +21,7 @@ from importlib.resources import files
 from pydantic import Field
 
 from floedem.forcing.settings import CurrentFileSettings, WindFileSettings
+from floedem.parameters import DragParameters, ModelParameters
 from floedem.scenarios.bohai import BohaiDomain, BohaiForcing, bohai
 from floedem.scenarios.common import Scenario, ScenarioSpec
 
@@ -70,6 +72,16 @@ def bohai_winter(**kwargs) -> Scenario:
     return case
 
 
+WINTER_AIR_DRAG = 0.0015
+"""C_a of the winter case: free ice drifts at about 2% of the wind, as observed in the Bohai;
+Table 1's 0.015 gives 6% (docs/model.md, the C_a question)."""
+
+
+def winter_parameters(preset: str | None) -> ModelParameters:
+    """The paper's parameters with C_a = 0.0015."""
+    return ModelParameters(drag=DragParameters(air_drag_coefficient=WINTER_AIR_DRAG))
+
+
 def winter_thermodynamics(preset: str | None) -> dict:
     """The ``[thermodynamics]`` defaults: on, from the shipped files, with freeze-up."""
     return {
@@ -92,5 +104,6 @@ SPEC = ScenarioSpec(
     days=WINTER_DAYS,
     interval_hours=6.0,
     from_paper=False,
+    parameters=winter_parameters,
     thermodynamics=winter_thermodynamics,
 )
