@@ -252,9 +252,10 @@ def main() -> None:
 @main.command("list")
 def list_scenarios() -> None:
     """List the ready-made scenarios."""
+    width = max(map(len, SCENARIOS))
     for name, spec in SCENARIOS.items():
         presets = f" (presets: {', '.join(spec.presets)})" if spec.presets else ""
-        click.echo(f"{name:10s} {spec.description}{presets}")
+        click.echo(f"{name:{width}s}  {spec.description}{presets}")
 
 
 _preset_option = click.option(
