@@ -406,6 +406,31 @@ def test_freeze_up_without_free_slots_gives_its_ice_to_the_nearest_particles() -
     assert abs(thermo.mass_error(model)) < 1e-12 * model.total_mass()
     area = math.pi / 4 * s.diameter[s.active] ** 2
     np.testing.assert_allclose(
-        s.mass[s.active], RHO_I * s.thickness[s.active] * s.concentration[s.active] * area,
+        s.mass[s.active],
+        RHO_I * s.thickness[s.active] * s.concentration[s.active] * area,
         rtol=1e-12,
     )
+
+
+@pytest.mark.parametrize("plastic", [False, True], ids=["elastic", "plastic"])
+def test_the_dynamics_sees_the_new_ice(plastic: bool) -> None:
+    """Two touching particles; open water freezing raises N (and h), and the automatic time
+    step T_bc/20 ~ sqrt(m / K_n) follows, m = rho h N A: elastic, K_n = E h (N/N_max)^j, so
+    dt ~ N^((1 - j)/2); plastic, the bound is taken at N_max (K_n = E h), so dt ~ sqrt(N)."""
+    from floedem.parameters import ModelParameters, PlasticityParameters
+
+    pos = np.array([[0.0, 0.0], [999.0, 0.0]])
+    state = ParticleState.from_floes(pos, 1000.0, 0.7, 0.2, RHO_I)
+    model = Model(state, ModelParameters(plasticity=PlasticityParameters(enabled=plastic)))
+    before = model.time_step_limits().automatic
+    atmosphere = Atmosphere(air_temperature=243.15, shortwave=0.0, longwave=150.0,
+                            specific_humidity=0.0003)  # fmt: skip
+    thermo = Thermodynamics(atmosphere)
+    thermo.start_budget(model)
+    stepped(thermo, model, 12)
+    n = model.state.concentration
+    assert (n > 0.75).all() and (model.state.thickness > 0.2).all()
+    after = model.time_step_limits().automatic
+    j = model.parameters.contact.stiffness_exponent
+    power = 0.5 if plastic else (1 - j) / 2
+    assert after / before == pytest.approx((n[0] / 0.7) ** power, rel=1e-6)
