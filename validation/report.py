@@ -610,19 +610,22 @@ LEBEDEV = (1.33, 0.58)
 """Lebedev's law h = 1.33 theta^0.58 (cm), theta the freezing degree-days (C days)."""
 
 
-def freezing_degree_days(ds: xr.Dataset, lon: np.ndarray, lat: np.ndarray, days: float):
+def freezing_degree_days(
+    ds: xr.Dataset, lon: np.ndarray, lat: np.ndarray, start: np.ndarray, days: float
+) -> np.ndarray:
     """Freezing degree-days (C days, below 0 C) of the run's air temperature file at the given
-    places, over the first ``days`` (hourly records)."""
-    config = ds.attrs.get("config", "")
-    files = tomllib.loads(config)["thermodynamics"]["atmosphere_files"]
+    places, from each particle's ``start`` (days: when it formed, 0 for the first cover) to
+    ``days`` (hourly records)."""
+    files = tomllib.loads(ds.attrs.get("config", ""))["thermodynamics"]["atmosphere_files"]
     with xr.open_dataset(files) as air:
         t = air.t2m.isel(valid_time=slice(0, round(days * 24) + 1)).load()
         lons = xr.DataArray(lon, dims="p")
         lats = xr.DataArray(lat, dims="p")
-        celsius = t.interp(longitude=lons, latitude=lats) - 273.15
-        hours = np.diff(t.valid_time.values).astype("timedelta64[s]").astype(float) / 3600.0
-        cold = np.maximum(-celsius.values[1:], 0.0)
-        return (cold * hours[:, None]).sum(axis=0) / 24.0
+        celsius = (t.interp(longitude=lons, latitude=lats) - 273.15).values
+        hours = (t.valid_time.values - t.valid_time.values[0]) / np.timedelta64(1, "h")
+        cold = np.maximum(-celsius[1:], 0.0) * np.diff(hours)[:, None]
+        formed = hours[1:, None] > 24.0 * np.asarray(start)[None, :]
+        return (cold * formed).sum(axis=0) / 24.0
 
 
 def winter_section(ds: xr.Dataset | None, run: dict | None) -> list[str]:
@@ -638,7 +641,9 @@ def winter_section(ds: xr.Dataset | None, run: dict | None) -> list[str]:
     level = active & np.isclose(last.diameter.values, undeformed, rtol=1e-9)
     h = last.thickness.values[level]
     in_range = np.mean((h >= LEVEL_ICE_RANGE[0]) & (h <= LEVEL_ICE_RANGE[1]))
-    theta = freezing_degree_days(ds, last.lon.values[level], last.lat.values[level], days)
+    first = np.argmax(np.isfinite(ds.mass.values), axis=0)  # the record each particle formed at
+    formed = ds_days(ds)[first[level]]
+    theta = freezing_degree_days(ds, last.lon.values[level], last.lat.values[level], formed, days)
     lebedev = LEBEDEV[0] * theta ** LEBEDEV[1] / 100.0
     area = np.nansum(ds.concentration.values * np.pi / 4 * ds.diameter.values**2, axis=1) / 1e6
     counts = np.isfinite(ds.mass.values).sum(axis=1)
@@ -657,15 +662,18 @@ def winter_section(ds: xr.Dataset | None, run: dict | None) -> list[str]:
         f"| level ice thickness, median (5-95%) | {np.median(h):.2f} m "
         f"({np.percentile(h, 5):.2f}-{np.percentile(h, 95):.2f}) | 0.1-0.4 m (Liaodong Bay) |",
         f"| level ice within 0.1-0.4 m | {100 * in_range:.0f}% of {level.sum():,} | - |",
-        f"| freezing degree-days at the level ice, median | {np.median(theta):.0f} C days | - |",
+        f"| level ice formed (first cover, freeze-up) on day, median | {np.median(formed):.1f} "
+        "| - |",
+        f"| freezing degree-days since it formed, median | {np.median(theta):.0f} C days | - |",
         f"| Lebedev h = 1.33 theta^0.58, median | {np.median(lebedev):.2f} m | same places |",
         f"| floedem / Lebedev, median over the level ice | {np.median(h / lebedev):.2f} | 1 |",
         f"| ice area at 0, 10, 20, {days:.0f} d | "
         + ", ".join(f"{area[np.argmin(np.abs(ds_days(ds) - d))]:,.0f}" for d in (0, 10, 20, days))
         + " km^2 | - |",
         f"| particles at 0 and {days:.0f} d | {counts[0]:,}, {counts[-1]:,} | - |",
-        f"| ice grown, melted, removed | {grown[-1] / 1e12:.2f}, "
-        f"{ds.ice_melted.values[-1] / 1e12:.2f}, {ds.ice_removed.values[-1] / 1e12:.3f} Gt | - |",
+        f"| ice grown, melted, removed, left | {grown[-1] / 1e12:.2f}, "
+        f"{ds.ice_melted.values[-1] / 1e12:.2f}, {ds.ice_removed.values[-1] / 1e12:.3f}, "
+        f"{ds.mass_left.values[-1] / 1e12:.2f} Gt | - |",
         f"| mass budget, largest error / mass | {mass_error:.1e} | 1e-12 |",
         f"| heat budget, largest error / (L grown) | {heat_error:.1e} | 1e-9 |",
     ]
@@ -673,7 +681,18 @@ def winter_section(ds: xr.Dataset | None, run: dict | None) -> list[str]:
         lines.append(
             f"| wall time, threads | {run['wall_seconds'] / 60:.1f} min, {run['threads']} | - |"
         )
-    lines.append("")
+    lines += [
+        "",
+        f"The level ice left at the end is young (formed on day {np.median(formed):.1f}, "
+        "median): the outbreaks ridged most of the earlier cover, whose particles shrank. New "
+        "ice forms at the collection thickness h_0 = 0.1 m, so it starts thicker than "
+        "Lebedev's law gives for the few freezing degree-days since, which sets the ratio "
+        "above 1; the thickness range itself lies mostly in the published 0.1-0.4 m. The ice "
+        "area falls after day 20 as ridging turns area into thickness, ice leaves through the "
+        "open sea and the sun melts it at the leads. The files are synthetic: this checks "
+        "that the model behaves as a winter should, not a hindcast.",
+        "",
+    ]
     return lines
 
 
