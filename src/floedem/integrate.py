@@ -32,10 +32,13 @@ import numpy as np
 from floedem._jit import inline_kernel, kernel, parallel_kernel
 from floedem.forcing.fields import (
     FIELD_GRIDDED,
+    GRID_SHARED,
     STATUS_OK,
     TILT_SSH,
     field_velocity,
+    grid_position,
     gridded_pair,
+    gridded_pair_at,
     record_forcing_problem,
     tilt_acceleration,
 )
@@ -286,11 +289,15 @@ def forcing_at(
         wu, wv, wind_status = gridded_pair(wind_p, wind_g, wind_l, x, y, time)
     else:
         wu, wv = field_velocity(wind_kind, wind_p, wind_s, i, x, y)
+    cur_where = (0.0, 0.0, False, 0, 0, 0.0, 0.0)  # the particle on the current's grid
     if cur_kind == FIELD_GRIDDED:
-        cu, cv, cur_status = gridded_pair(cur_p, cur_g, cur_l, x, y, time)
+        cur_where = grid_position(cur_p, cur_l, cur_g.shape[2], cur_g.shape[1], x, y)
+        cu, cv, cur_status = gridded_pair_at(cur_p, cur_g, cur_l, cur_where, time)
     else:
         cu, cv = field_velocity(cur_kind, cur_p, cur_s, i, x, y)
-    if tilt_kind == TILT_SSH:
+    if tilt_kind == TILT_SSH and cur_kind == FIELD_GRIDDED and tilt_p[GRID_SHARED] != 0.0:
+        gx, gy, tilt_status = gridded_pair_at(tilt_p, tilt_g, tilt_l, cur_where, time)
+    elif tilt_kind == TILT_SSH:
         gx, gy, tilt_status = gridded_pair(tilt_p, tilt_g, tilt_l, x, y, time)
     else:
         gx, gy = tilt_acceleration(tilt_kind, tilt_p, coriolis[i], cu, cv)

@@ -99,3 +99,22 @@ def test_a_wrong_number_of_coriolis_values_is_named() -> None:
     state = ParticleState.from_floes([[0.0, 0.0], [2000.0, 0.0], [4000.0, 0.0]], 1000.0, 0.9, 0.5)
     with pytest.raises(InputError, match="coriolis: 2 values for 3 particles"):
         Model(state, coriolis=np.array([1e-4, 1e-4]))
+
+
+def test_current_and_ssh_on_one_grid_are_mapped_once_and_give_the_same_bits() -> None:
+    """bohai-example's current and SSH come from one CMEMS file: the step maps each particle
+    onto that grid once for both; the result is bitwise that of mapping it twice."""
+    from floedem.config import load_config
+    from floedem.forcing.fields import GRID_SHARED
+
+    runs = []
+    for shared in (True, False):
+        model = load_config({"run": {"scenario": "bohai-example"}}).build().model
+        assert model.forcing.windows["tilt"].p[GRID_SHARED] == 1.0
+        if not shared:
+            model.forcing.windows["tilt"].p[GRID_SHARED] = 0.0
+        model.step(200, 1.0, 0.0)
+        runs.append(model.state)
+    for name in ("position", "velocity", "angular_velocity", "diameter", "thickness"):
+        assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name)), name
+    assert np.abs(runs[0].velocity).max() > 0

@@ -20,10 +20,14 @@ import numpy as np
 
 from floedem.errors import InputError
 from floedem.forcing.fields import (
+    FIELD_GRIDDED,
+    GRID_MAP_SLOTS,
+    GRID_SHARED,
     PROBLEM_CODE_BASE,
     PROBLEM_CURRENT,
     PROBLEM_TILT,
     PROBLEM_WIND,
+    TILT_SSH,
     Field,
     SurfaceTilt,
     Tilt,
@@ -103,6 +107,7 @@ class ExternalForcing:
             "current": self.current.window(),
             "tilt": self.tilt.window(self.gravity),
         }
+        _share_grid(self.windows["current"], self.windows["tilt"])
         # per-particle samples only for fields sampled from Python (one row for the others),
         # per-particle problems only for gridded fields (the only ones that have any)
         self.samples = {
@@ -283,3 +288,16 @@ def _coriolis_array(
     if not np.isfinite(out).all():
         raise InputError("coriolis: must be finite (1/s)")
     return out
+
+
+def _share_grid(current, tilt) -> None:
+    """Mark the SSH tilt's window when it lies on the current's grid (the same mapping of the
+    plane onto the same grid), so that the step maps each particle once for both; the values
+    are the same bits either way."""
+    if tilt.kind != TILT_SSH or current.kind != FIELD_GRIDDED:
+        return
+    same = current.records.shape == tilt.records.shape and all(
+        current.p[k] == tilt.p[k] for k in GRID_MAP_SLOTS
+    )
+    if same and (current.lookup is tilt.lookup or np.array_equal(current.lookup, tilt.lookup)):
+        tilt.p[GRID_SHARED] = 1.0

@@ -97,6 +97,12 @@ GRID_ROTATE = 8
 vectors e1, e2 of the file's components (east and north, or the file grid's axes) stored in the
 lookup, else 0."""
 
+GRID_SHARED = 9
+"""1 on the SSH tilt's window when its grid is the current's (one CMEMS file gives both): the
+step then maps each particle onto that grid once for both (:func:`gridded_pair_at`)."""
+GRID_MAP_SLOTS = (GRID_X0, GRID_INV_DX, GRID_Y0, GRID_INV_DY, GRID_LOOKUP)
+"""The slots that say how a plane point maps onto a grid."""
+
 LOOKUP_CHANNELS = 6
 """A lookup node holds fi, fj (fractional source indices), then the plane unit vectors of the
 file's first component (e1x, e1y) and second (e2x, e2y): east and north, or its grid's axes."""
@@ -248,9 +254,19 @@ def gridded_pair(
     axes are then turned to the plane's x/y (p[GRID_ROTATE]). Outside the grid, outside the
     records' times or on NaN data the value is 0 and the status says why.
     """
+    where = grid_position(p, lookup, records.shape[2], records.shape[1], x, y)
+    return gridded_pair_at(p, records, lookup, where, t)
+
+
+@kernel
+def gridded_pair_at(
+    p: np.ndarray, records: np.ndarray, lookup: np.ndarray, where: tuple, t: float
+) -> tuple[float, float, int]:
+    """:func:`gridded_pair` at a point already mapped onto the grid (``where``, from
+    :func:`grid_position`), so that two fields on one grid map it once."""
     ny = records.shape[1]
     nx = records.shape[2]
-    fi, fj, inside, li, lj, lsx, lsy = grid_position(p, lookup, nx, ny, x, y)
+    fi, fj, inside, li, lj, lsx, lsy = where
     if not inside:
         return 0.0, 0.0, STATUS_OUTSIDE
     status = STATUS_OK
