@@ -4,6 +4,7 @@ new fields, and a resumed run equal to an uninterrupted one bit for bit."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import xarray as xr
 from click.testing import CliRunner
 
@@ -106,3 +107,12 @@ def test_the_grid_file_has_snow_and_surface_temperature(tmp_path) -> None:
         t_s, grid_t = p.surface_temperature.values[-1], g.sitemptop.values[-1]
         grid_t = grid_t[np.isfinite(grid_t)]
         assert np.nanmin(t_s) - 1e-9 <= grid_t.min() and grid_t.max() <= np.nanmax(t_s) + 1e-9
+        # mass tendencies: signs as SIMIP's, and the cells hold the particles' total
+        assert (g.sidmassgrowthbot.values >= 0).all() and (g.sidmassmelttop.values <= 0).all()
+        assert (g.sidmassmeltbot.values <= 0).all() and g.sidmassgrowthbot.values[-1].max() > 0
+        cell = float(g.x[1] - g.x[0]) * float(g.y[1] - g.y[0])
+        n, d = p.concentration.values[-1], p.diameter.values[-1]
+        floes = 917.0 * p.basal_growth_rate.values[-1] * n * np.pi / 4 * d**2
+        assert np.nansum(g.sidmassgrowthbot.values[-1] + g.sidmassmeltbot.values[-1]) * cell == (
+            pytest.approx(np.nansum(floes), rel=1e-9)
+        )

@@ -23,6 +23,7 @@ from floedem.analysis.gridding import (
     contact_stress_fields,
     grid_snapshot,
     ice_area_mean,
+    ice_volume_per_area,
 )
 from floedem.output.netcdf import (
     DTYPES,
@@ -145,15 +146,10 @@ class GriddedWriter(RecordCount):
         if any(name in wanted for name in STRESS_FIELDS):
             for name, values in contact_stress_fields(model, self.grid).items():
                 gridded[name] = (("y", "x"), values, GRID_VARIABLES[name])
-        if thermodynamics_of(simulation) is not None:
-            s = model.state
-            for name, values in (("sisnthick", s.snow_depth), ("sitemptop", s.surface_temperature)):
-                a = s.active & np.isfinite(values)  # a particle just formed has no T_s yet
-                field = ice_area_mean(
-                    s.position[a, 0], s.position[a, 1], s.diameter[a], s.concentration[a],
-                    values[a], self.grid,
-                )  # fmt: skip
-                gridded[name] = (("y", "x"), field, GRID_VARIABLES[name])
+        thermo = thermodynamics_of(simulation)
+        if thermo is not None:
+            for name, values in thermo_grid_fields(model, thermo, self.grid).items():
+                gridded[name] = (("y", "x"), values, GRID_VARIABLES[name])
         return simulation.clock.time, gridded
 
     def _append(self, record) -> None:
@@ -248,3 +244,30 @@ def _previous_grid(path: Path) -> tuple[RegularGrid, float] | None:
     dx = float(x[1] - x[0]) if len(x) > 1 else spacing
     dy = float(y[1] - y[0]) if len(y) > 1 else spacing
     return RegularGrid(float(x[0]), float(y[0]), dx, dy, len(x), len(y)), radius
+
+
+def thermo_grid_fields(model, thermo, grid: RegularGrid) -> dict[str, np.ndarray]:
+    """The thermodynamics' gridded fields: means over the ice area (sisnthick, sitemptop) and
+    the last step's mass tendencies per cell area (sidmass*, kg m-2 s-1)."""
+    s = model.state
+    out = {}
+    for name, values in (("sisnthick", s.snow_depth), ("sitemptop", s.surface_temperature)):
+        a = s.active & np.isfinite(values)  # a particle just formed has no T_s yet
+        out[name] = ice_area_mean(
+            s.position[a, 0], s.position[a, 1], s.diameter[a], s.concentration[a], values[a],
+            grid,
+        )  # fmt: skip
+    a = s.active
+    rho = model.parameters.ice.ice_density
+    rates = thermo.rates if thermo.rates is not None else np.zeros((s.size, 3))
+    x, y, d, n = s.position[a, 0], s.position[a, 1], s.diameter[a], s.concentration[a]
+    basal, top = rates[a, 0], rates[a, 1]
+    for name, rate in (
+        ("sidmassgrowthbot", np.maximum(basal, 0.0)),
+        ("sidmassmeltbot", np.minimum(basal, 0.0)),
+        ("sidmassmelttop", -top),
+    ):
+        out[name] = rho * ice_volume_per_area(x, y, d, n, rate, grid)  # m/s over the floes
+    per_disk = rates[a, 2] / (0.25 * np.pi * d * d)  # kg s-1 over each disk's area
+    out["sidmassgrowthwat"] = ice_volume_per_area(x, y, d, np.ones_like(d), per_disk, grid)
+    return out

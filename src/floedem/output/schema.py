@@ -41,7 +41,10 @@ RUN_VARIABLES: dict[str, tuple[str, str]] = {
     "kinetic_energy": ("kinetic energy of the ice", "J"),
 }
 
-THERMO_GRID_FIELDS = ("sisnthick", "sitemptop")
+THERMO_GRID_FIELDS = (
+    "sisnthick", "sitemptop", "sidmassgrowthbot", "sidmassmeltbot", "sidmassmelttop",
+    "sidmassgrowthwat",
+)  # fmt: skip
 """Gridded fields written when the thermodynamics runs."""
 
 THERMO_PARTICLE_VARIABLES: dict[str, tuple[str, str, str | None]] = {
@@ -107,6 +110,35 @@ GRID_VARIABLES: dict[str, dict[str, str]] = {
         "cell_methods": "area: mean where sea_ice",
         "comment": "SIMIP sitemptop: the floes' top temperature weighted by their ice area "
         "(thermodynamic runs)",
+    },
+    "sidmassgrowthbot": {
+        "long_name": "sea-ice mass change from basal growth",
+        "standard_name": "tendency_of_sea_ice_amount_due_to_congelation_ice_accumulation",
+        "units": "kg m-2 s-1",
+        "cell_methods": "area: mean",
+        "comment": "SIMIP sidmassgrowthbot: the particles' basal growth in the last "
+        "thermodynamic step, rho_i dh/dt N pi D^2/4 spread over the cells, per cell area",
+    },
+    "sidmassmeltbot": {
+        "long_name": "sea-ice mass change from bottom melt",
+        "standard_name": "tendency_of_sea_ice_amount_due_to_basal_melting",
+        "units": "kg m-2 s-1",
+        "cell_methods": "area: mean",
+        "comment": "SIMIP sidmassmeltbot: as sidmassgrowthbot, for basal melt (<= 0)",
+    },
+    "sidmassmelttop": {
+        "long_name": "sea-ice mass change from surface melt",
+        "standard_name": "tendency_of_sea_ice_amount_due_to_surface_melting",
+        "units": "kg m-2 s-1",
+        "cell_methods": "area: mean",
+        "comment": "SIMIP sidmassmelttop: the particles' top melt (<= 0)",
+    },
+    "sidmassgrowthwat": {
+        "long_name": "sea-ice mass change from growth in open water (< 0: lateral melt)",
+        "units": "kg m-2 s-1",
+        "cell_methods": "area: mean",
+        "comment": "SIMIP sidmassgrowthwat with floedem's lateral melt where negative: the "
+        "open water of each particle's disk freezing (or melting its floes)",
     },
     "sithick": {
         "long_name": "sea-ice thickness (mean over the ice-covered part of the cell)",
