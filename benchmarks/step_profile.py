@@ -1,7 +1,7 @@
 """Where a time step's time goes: each pass of ``integrate.run_steps`` timed apart, per case.
 
     python benchmarks/step_profile.py                     # pack 5k, channel, bohai-example
-    python benchmarks/step_profile.py --threads 1 --steps 2000
+    python benchmarks/step_profile.py --threads 1 --steps 2000 --repeat 5
     python benchmarks/step_profile.py --crossover         # 1 against 2 threads, 250-20k particles
 
 The passes are called from Python one by one, in the order ``run_steps`` calls them, on the
@@ -58,6 +58,7 @@ def profile(model, dt: float, t0: float, steps: int) -> dict[str, float]:
 
     c = model.contacts
     state = model.state_arrays()
+    model.forcing.prepare(t0, model.state.position)  # the records of this window's time
     forcing = tuple(model.forcing.arrays())
     force, torque, shrink, crush, _ = model._work
     times = dict.fromkeys(("contacts", "advance", "merge", "rebuild"), 0.0)
@@ -113,10 +114,22 @@ def one(args) -> None:
     import numba
 
     numba.set_num_threads(args.threads)
+    import numpy as np
+
     model, dt, t0 = build_case(args.case, args.warm_days)
     profile(model, dt, t0, 5)  # compile
-    times = profile(model, dt, t0 + 5 * dt, args.steps)
-    print(report(f"{args.case}, {args.threads} thr", times, args.steps), flush=True)
+    t = t0 + 5 * dt
+    windows = []
+    for _ in range(args.repeat):  # consecutive windows of the same run
+        windows.append(profile(model, dt, t, args.steps))
+        t += 2 * args.steps * dt  # the passes, then run_steps, each advanced the run
+    label = f"{args.case}, {args.threads} thr"
+    if args.repeat > 1:
+        label += f", median of {args.repeat}"
+    median = {k: float(np.median([w[k] for w in windows])) for k in windows[0]}
+    median["rebuilds"] = int(median["rebuilds"])
+    median["particles"] = int(median["particles"])
+    print(report(label, median, args.steps), flush=True)
 
 
 def crossover(args) -> None:
@@ -151,6 +164,13 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--warm-days", type=float, default=1.0)
     parser.add_argument("--crossover", action="store_true")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="median of this many consecutive windows (the VM "
+        "varies by tens of percent from one minute to the next)",
+    )
     parser.add_argument("--rows", type=int, nargs="*", default=[6, 12, 23, 46, 115, 460])
     args = parser.parse_args()
     if args.crossover:
@@ -166,7 +186,8 @@ def main() -> None:
         for case in CASES:
             env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
             command = [sys.executable, __file__, "--case", case, "--threads", str(threads),
-                       "--steps", str(args.steps), "--warm-days", str(args.warm_days)]  # fmt: skip
+                       "--steps", str(args.steps), "--warm-days", str(args.warm_days),
+                       "--repeat", str(args.repeat)]  # fmt: skip
             subprocess.run(command, env=env, check=True)
 
 
