@@ -145,6 +145,7 @@ def crossover(args) -> None:
         for threads in (1, 2):
             numba.set_num_threads(threads)
             model = build(rows)
+            model.single_thread_below = 0  # the raw cost of the threads asked for
             model.step(10, TIME_STEP, 0.0)  # compile
             model.step(1500, TIME_STEP, 0.0)  # into contact
             start = time.perf_counter()

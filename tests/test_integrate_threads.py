@@ -21,6 +21,7 @@ def _run(threads: int, plastic: bool) -> Model:
             walls=Walls.box(-10.0, -10.0, 25e3, 10e3),
             wind=UniformField(10.0, 1.0),
         )
+        model.single_thread_below = 0  # 200 particles: on the threads asked for, not on one
         model.step(3000, model.time_step_limits().automatic)
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
@@ -72,3 +73,21 @@ def test_thermodynamics_bitwise_identical_on_one_and_two_threads() -> None:
     for name in ("mass", "concentration", "thickness", "snow_depth", "surface_temperature"):
         assert np.array_equal(getattr(one.state, name), getattr(two.state, name)), name
     assert (one.state.concentration > np.linspace(0.5, 1.0, one.state.size) - 1e-15).all()
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads")
+def test_a_small_model_steps_on_one_thread_and_gets_the_same_bits() -> None:
+    """Below single_thread_below active particles the step runs on one thread (the measured
+    crossover); the result is bitwise that of two threads, and the thread count is restored."""
+    numba.set_num_threads(2)
+    runs = []
+    for below in (0, 10_000):
+        pos = lattice_positions(0, 10e3, 0, 5e3, 1000.0, jitter=20.0, seed=5)
+        model = Model(ParticleState.from_floes(pos, 1000.0, 0.9, 0.3), wind=UniformField(9.0, 2.0),
+                      walls=Walls.box(-10.0, -10.0, 12e3, 5e3))  # fmt: skip
+        model.single_thread_below = below
+        model.step(1500, model.time_step_limits().automatic)
+        assert numba.get_num_threads() == 2
+        runs.append(model.state)
+    for name in ("position", "velocity", "angular_velocity", "diameter"):
+        assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name)), name

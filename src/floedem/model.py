@@ -11,6 +11,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from pydantic import ValidationError
 
@@ -60,6 +61,12 @@ class TimeStepLimits:
     """A step at or above this makes a single contact unstable; it is refused."""
     close_packed: float
     """Stability limit of the fastest mode of a close-packed pack."""
+
+
+SINGLE_THREAD_BELOW = 400
+"""Models of fewer active particles step on one thread: two threads were slower at 261
+particles (54.5 against 50.0 ns per particle-step) and faster from 522 on
+(benchmarks/RESULTS.md, the crossover table)."""
 
 
 def _padded(coriolis: np.ndarray, count: int) -> np.ndarray:
@@ -143,6 +150,8 @@ class Model:
         if not (math.isfinite(skin) and skin > 0):
             raise InputError(f"skin: {skin!r}; must be a finite length > 0 m")
         self.contacts = ContactLists(state.size, skin, search)
+        self.single_thread_below = SINGLE_THREAD_BELOW
+        """Fewer active particles than this step on one thread (0: always all threads)."""
         self._work = work_arrays(state.size)
         # per-particle stiffest candidate rate and threshold thickness (physics.stability)
         self._rates = np.zeros(state.size)
@@ -326,7 +335,21 @@ class Model:
         self._run_steps(0, 1.0, tuple(self.forcing.arrays()), 0.0, math.inf)
 
     def _run_steps(self, nsteps: int, dt: float, forcing: tuple, time: float, limit: float):
-        """:func:`floedem.integrate.run_steps` on this model's arrays, in the kernel's order."""
+        """:func:`floedem.integrate.run_steps` on this model's arrays, in the kernel's order; a
+        model of fewer than ``single_thread_below`` active particles runs on one thread (faster
+        there, and the same bits: every loop is a gather)."""
+        threads = numba.get_num_threads()
+        active = int(np.count_nonzero(self.state.active))
+        small = threads > 1 and active < self.single_thread_below
+        if small:
+            numba.set_num_threads(1)
+        try:
+            return self._run_steps_now(nsteps, dt, forcing, time, limit)
+        finally:
+            if small:
+                numba.set_num_threads(threads)
+
+    def _run_steps_now(self, nsteps: int, dt: float, forcing: tuple, time: float, limit: float):
         c = self.contacts
         return run_steps(
             nsteps,

@@ -336,6 +336,7 @@ def test_gridded_forcing_bitwise_identical_on_one_and_two_threads(tmp_path) -> N
             coriolis="latitude",
             projection=PROJECTION,
         )
+        model.single_thread_below = 0  # a small model: on the threads asked for, not on one
         Simulation(model, stop_time=0.5 * HOUR, batch_steps=200).run(handle_interrupt=False)
         results.append(state)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
