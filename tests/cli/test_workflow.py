@@ -54,6 +54,7 @@ def invoke(*args: str):
         ("vortex", None),
         ("jam", None),
         ("bohai-example", None),
+        ("bohai-winter", None),
     ],
 )
 def test_show_config_round_trip(tmp_path, scenario: str, preset: str | None) -> None:
