@@ -240,7 +240,7 @@ class ThermodynamicsParameters(Settings):
         0.005,
         ge=0,
         description="A particle whose ice per disk area N h falls below this (m) "
-        "has melted: it is removed and its remaining ice booked as melted.",
+        "has melted: it is removed, its remaining ice booked as removed (ice_removed).",
     )
     minimum_wind_speed: float = Field(
         0.5,
