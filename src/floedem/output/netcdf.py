@@ -249,22 +249,33 @@ RECORD_VARIABLES = (
 
 def _define_thermo_variables(ds: netCDF4.Dataset, n: int, projection, dtype) -> None:
     """The thermodynamics' (time, particle) fields and (time,) budget series."""
-    for name, (long_name, units, standard) in THERMO_PARTICLE_VARIABLES.items():
-        var = ds.createVariable(
-            name, dtype, ("time", "particle"), zlib=True, complevel=1, fill_value=np.nan,
-            chunksizes=(1, n),
-        )  # fmt: skip
-        var.long_name = long_name
-        var.units = units
-        if standard:
-            var.standard_name = standard
-        var.coordinates = coordinates_of(name, projection)
-        if projection is not None:
-            var.grid_mapping = GRID_MAPPING
-    for name, (long_name, units) in THERMO_RUN_VARIABLES.items():
-        var = ds.createVariable(name, "f8", ("time",))
-        var.long_name = long_name
-        var.units = units
+    for name, attrs in THERMO_PARTICLE_VARIABLES.items():
+        _particle_variable(ds, name, attrs, dtype, n, projection)
+    for name, attrs in THERMO_RUN_VARIABLES.items():
+        _run_variable(ds, name, attrs, "f8")
+
+
+def _particle_variable(ds: netCDF4.Dataset, name: str, attrs, dtype, n: int, projection) -> None:
+    """One (time, particle) variable with its CF attributes (``attrs``: long name, units,
+    standard name or None); projected ones (all but lon/lat) name the grid mapping."""
+    long_name, units, standard = attrs
+    var = ds.createVariable(
+        name, dtype, ("time", "particle"), zlib=True, complevel=1, fill_value=np.nan,
+        chunksizes=(1, n),
+    )  # fmt: skip
+    var.long_name = long_name
+    var.units = units
+    if standard:
+        var.standard_name = standard
+    var.coordinates = coordinates_of(name, projection)
+    if projection is not None and name not in LONLAT_VARIABLES:
+        var.grid_mapping = GRID_MAPPING
+
+
+def _run_variable(ds: netCDF4.Dataset, name: str, attrs, dtype) -> None:
+    """One (time,) variable of the particle file (``attrs``: long name, units)."""
+    var = ds.createVariable(name, dtype, ("time",))
+    var.long_name, var.units = attrs
 
 
 def check_variables(variables: Sequence[str] | None, known: Sequence[str], who: str):
@@ -317,22 +328,10 @@ def _define_particle_variables(
         write_grid_mapping(ds, projection)
     if wanted is not None:
         variables = {k: v for k, v in variables.items() if k in wanted}
-    for name, (long_name, units, standard) in variables.items():
-        var = ds.createVariable(
-            name, dtype, ("time", "particle"), zlib=True, complevel=1, fill_value=np.nan,
-            chunksizes=(1, n),
-        )  # fmt: skip
-        var.long_name = long_name
-        var.units = units
-        if standard:
-            var.standard_name = standard
-        var.coordinates = coordinates_of(name, projection)
-        if projection is not None and name not in LONLAT_VARIABLES:
-            var.grid_mapping = GRID_MAPPING
-    for name, (long_name, units) in RUN_VARIABLES.items():
-        var = ds.createVariable(name, "i8" if name == "step" else "f8", ("time",))
-        var.long_name = long_name
-        var.units = units
+    for name, attrs in variables.items():
+        _particle_variable(ds, name, attrs, dtype, n, projection)
+    for name, attrs in RUN_VARIABLES.items():
+        _run_variable(ds, name, attrs, "i8" if name == "step" else "f8")
     return tuple(variables)
 
 
