@@ -149,13 +149,18 @@ class Model:
             raise InputError(f"search: {search!r}; allowed 'cells' or 'direct'")
         if not (math.isfinite(skin) and skin > 0):
             raise InputError(f"skin: {skin!r}; must be a finite length > 0 m")
-        self.contacts = ContactLists(state.size, skin, search)
         self.single_thread_below = SINGLE_THREAD_BELOW
         """Fewer active particles than this step on one thread (0: always all threads)."""
-        self._work = work_arrays(state.size)
+        self._allocate(skin, search)
+
+    def _allocate(self, skin: float, search: str) -> None:
+        """Neighbour rows and per-particle scratch for the state's size, rows built."""
+        n = self.state.size
+        self.contacts = ContactLists(n, skin, search)
+        self._work = work_arrays(n)
         # per-particle stiffest candidate rate and threshold thickness (physics.stability)
-        self._rates = np.zeros(state.size)
-        self._thresholds = np.full(state.size, np.inf)
+        self._rates = np.zeros(n)
+        self._thresholds = np.full(n, np.inf)
         self.rebuild()
 
     # ------------------------------------------------------------------ kernels' arguments --
@@ -253,11 +258,7 @@ class Model:
             f.wind, f.current, f.tilt, coriolis, position=self.state.position,
             active=self.state.active, gravity=f.gravity, projection=f.projection,
         )  # fmt: skip
-        self.contacts = ContactLists(self.state.size, self.contacts.skin, self.contacts.method)
-        self._work = work_arrays(self.state.size)
-        self._rates = np.zeros(self.state.size)
-        self._thresholds = np.full(self.state.size, np.inf)
-        self.rebuild()
+        self._allocate(self.contacts.skin, self.contacts.method)
         return np.arange(n, n + count)
 
     # ----------------------------------------------------------------------- operations --
