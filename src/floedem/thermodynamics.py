@@ -411,10 +411,8 @@ class FreezeUp:
 def freezing(air) -> np.ndarray:
     """Where the mixed layer is at its freezing point (no temperature given there, or one at
     or below freezing)."""
-    from floedem.physics.thermo import freezing_point as tf
-
     water = air.water_temperature
-    limit = np.array([tf(s) for s in air.salinity])
+    limit = np.array([freezing_point(s) for s in air.salinity])
     return np.isnan(water) | (water <= limit + FREEZING_TOLERANCE)
 
 
@@ -519,19 +517,19 @@ class Thermodynamics:
         budget = np.zeros((s.size, len(BUDGET_TERMS)))
         if self.rates is None or len(self.rates) != s.size:
             self.rates = np.zeros((s.size, 3))
+        constants = thermo_constants(self.parameters, model)
         column_step(
             s.mass, s.diameter, s.concentration, s.thickness, s.active, s.snow_depth,
             s.surface_temperature, air.air_temperature, air.humidity, air.shortwave,
             air.longwave, air.pressure, air.snowfall, air.water_temperature, air.salinity,
             wind, np.ascontiguousarray(relative[:, 0]), np.ascontiguousarray(relative[:, 1]),
-            float(dt), thermo_constants(self.parameters, model), budget, self.rates,
+            float(dt), constants, budget, self.rates,
         )  # fmt: skip
         self.budget.totals += budget.sum(axis=0)
         if self.freeze_up is not None:
             cells = self.freeze_up.centres
             air_cells = self.atmosphere.sample(cells[:, 0], cells[:, 1], mid)
             wind_cells = np.hypot(*model.forcing.velocity("wind", cells, mid).T)
-            constants = thermo_constants(self.parameters, model)
             self.budget.totals += self.freeze_up.step(model, air_cells, wind_cells, constants, dt)
         return budget
 
