@@ -6,31 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import xarray as xr
-from click.testing import CliRunner
 
-from floedem.cli import main
+from .conftest import invoke, tiny
 
-COLD = """
-[run]
-scenario = "jam"
-[time]
-days = {days}
-[domain]
-width = 3000.0
-loose_length = 12000.0
-[forcing]
-current_speed = 0.3
-[thermodynamics]
+THERMO = """[thermodynamics]
 enabled = true
 interval_hours = 0.4
 air_temperature = 250.0
 dew_point = 247.0
 longwave = 180.0
 snowfall = 2e-5
-[output]
-path = "{out}"
-interval_hours = 0.5
-checkpoint_interval_hours = 1.0
 """
 
 FIELDS = ("x", "y", "u", "v", "thickness", "concentration", "mass", "snow_depth",
@@ -38,13 +23,7 @@ FIELDS = ("x", "y", "u", "v", "thickness", "concentration", "mass", "snow_depth"
 
 
 def cold(tmp_path, name: str, days: float = 0.1) -> str:
-    path = tmp_path / f"{name}.toml"
-    path.write_text(COLD.format(days=days, out=tmp_path / f"{name}.nc"))
-    return str(path)
-
-
-def invoke(*args: str):
-    return CliRunner().invoke(main, list(args))
+    return tiny(tmp_path, name, days, sections=THERMO)
 
 
 def test_a_cold_run_grows_ice_and_closes_its_budget(tmp_path) -> None:
@@ -91,9 +70,7 @@ def test_freeze_up_needs_a_closed_sea(tmp_path) -> None:
 
 
 def test_the_grid_file_has_snow_and_surface_temperature(tmp_path) -> None:
-    path = cold(tmp_path, "grid", days=0.05)
-    text = open(path).read().replace("checkpoint_interval_hours = 1.0", "grid_spacing = 1500.0")
-    open(path, "w").write(text)
+    path = cold(tmp_path, "grid", days=0.05)  # with the tiny run's grid output
     assert invoke("run", path, "--quiet").exit_code == 0
     with (
         xr.open_dataset(tmp_path / "grid.nc") as p,

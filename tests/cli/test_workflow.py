@@ -12,38 +12,11 @@ import tomllib
 import numpy as np
 import pytest
 import xarray as xr
-from click.testing import CliRunner
 
-from floedem.cli import main
 from floedem.config import ConfigError, default_config, load_config
 from floedem.timeaxis import elapsed_seconds
 
-TINY = """
-[run]
-scenario = "jam"
-[time]
-days = {days}
-[domain]
-width = 3000.0
-loose_length = 12000.0
-[forcing]
-current_speed = 0.3
-[output]
-path = "{out}"
-interval_hours = 0.5
-checkpoint_interval_hours = 1.0
-grid_spacing = 1000.0
-"""
-
-
-def tiny(tmp_path, name="tiny", days=0.1) -> str:
-    path = tmp_path / f"{name}.toml"
-    path.write_text(TINY.format(days=days, out=tmp_path / f"{name}.nc"))
-    return str(path)
-
-
-def invoke(*args: str):
-    return CliRunner().invoke(main, list(args))
+from .conftest import invoke, tiny
 
 
 @pytest.mark.parametrize(
