@@ -335,6 +335,14 @@ def test_a_long_channel_is_split_into_stacked_panels(ds) -> None:
     assert [ax.get_legend() is not None for ax in maps] == [True, False, False]
 
 
+def run_to_file(model: Model, path, stop_time: float):
+    """Run ``model`` to ``stop_time`` (s) with particle output every 300 s; the file's path."""
+    sim = Simulation(model, stop_time=stop_time)
+    sim.add_writer(NetCDFWriter(path), TimeInterval(300.0))
+    sim.run()
+    return path
+
+
 def test_land_of_a_coastline_is_stored_and_shaded(tmp_path) -> None:
     """A run whose walls carry land (a coastline) stores the land's rings, and maps shade it."""
     from matplotlib.collections import PolyCollection
@@ -347,11 +355,8 @@ def test_land_of_a_coastline_is_stored_and_shaded(tmp_path) -> None:
     walls = CoastWalls(land=island)
     walls.add_polygon(list(island.exterior.coords))
     pos = np.array([[1e3, 1e3], [9e3, 3e3]])
-    model = Model(ParticleState.from_floes(pos, 1000.0, 0.8, 0.2), walls=walls)
-    path = tmp_path / "island.nc"
-    sim = Simulation(model, stop_time=600.0)
-    sim.add_writer(NetCDFWriter(path), TimeInterval(300.0))
-    sim.run()
+    path = run_to_file(Model(ParticleState.from_floes(pos, 1000.0, 0.8, 0.2), walls=walls),
+                       tmp_path / "island.nc", 600.0)  # fmt: skip
     with xr.open_dataset(path) as ds:
         ring = np.column_stack([ds.land_x.values, ds.land_y.values])
         fig = snapshot_figure(ds.load(), "10min")
@@ -381,11 +386,8 @@ def test_an_island_drawn_as_a_bare_wall_ring_is_stored_as_land(tmp_path) -> None
     assert not shapely.contains_xy(Polygon(island), pos[:, 0], pos[:, 1]).any()  # none on it
     land = walls.islands(pos)
     assert len(land.geoms) == 1 and land.geoms[0].equals(Polygon(island))
-    model = Model(ParticleState.from_floes(pos, 1000.0, 0.8, 0.2), walls=walls)
-    path = tmp_path / "ring.nc"
-    sim = Simulation(model, stop_time=300.0)
-    sim.add_writer(NetCDFWriter(path), TimeInterval(300.0))
-    sim.run()
+    path = run_to_file(Model(ParticleState.from_floes(pos, 1000.0, 0.8, 0.2), walls=walls),
+                       tmp_path / "ring.nc", 300.0)  # fmt: skip
     with xr.open_dataset(path) as ds:
         ring = np.column_stack([ds.land_x.values, ds.land_y.values])
     assert Polygon(ring[:-1]).equals(Polygon(island))
