@@ -395,8 +395,8 @@ class FreezeUp:
             added, self.pending[k] = self.pending[k], 0.0
             area = 0.25 * math.pi * s.diameter[j] ** 2
             n = s.concentration[j]
-            s.concentration[j] = min(
-                n + added / (c.ice_density * c.collection_thickness * area), c.max_concentration
+            s.concentration[j] = new_ice_concentration(
+                n, added / c.ice_density, c.collection_thickness, area, c.max_concentration
             )
             s.mass[j] += added
             s.thickness[j] = s.mass[j] / (c.ice_density * s.concentration[j] * area)
