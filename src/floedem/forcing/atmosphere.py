@@ -18,6 +18,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from floedem.errors import InputError
+from floedem.forcing.settings import DEFAULT_LAND_FILL
 
 Value = float | Callable[[np.ndarray, np.ndarray, float], np.ndarray | float]
 
@@ -274,7 +275,7 @@ def atmosphere_from_files(
     origin,
     defaults: dict | None = None,
     names: dict | None = None,
-    land_fill: int = 2,
+    land_fill: int = DEFAULT_LAND_FILL,
     accumulation_hours: float | None = None,
 ) -> Atmosphere:
     """An :class:`Atmosphere` whose quantities come from reanalysis (``air_files``: ERA5 t2m,
