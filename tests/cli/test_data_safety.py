@@ -19,7 +19,7 @@ import xarray as xr
 from floedem.output.checkpoint import read_checkpoint
 from floedem.timeaxis import elapsed_seconds
 
-from .test_workflow import invoke, tiny
+from .conftest import invoke, tiny
 
 DAY = 86400.0
 
@@ -333,3 +333,31 @@ def test_a_checkpoint_in_an_unwritable_folder_is_found_before_the_run(tmp_path) 
         locked.chmod(0o700)
     assert r.exit_code == 2 and "no permission to write in the folder" in r.output
     assert not (tmp_path / "tiny.nc").exists()
+
+
+def test_a_start_up_signal_lost_in_a_finaliser_still_stops_the_run(tmp_path, monkeypatch) -> None:
+    """A stop signal whose exception lands in a ``__del__`` (numba's compiler frees LLVM objects
+    there) is printed and dropped by Python; the start-up remembers it and stops before the
+    run begins: exit 130, nothing written, the output free for another run."""
+    import floedem.runner
+    from floedem.cli import commands
+
+    build = floedem.runner.build_simulation
+
+    class Finaliser:
+        def __del__(self) -> None:
+            commands._stop_during_startup(signal.SIGINT, None)
+
+    def build_and_lose_a_signal(*args, **kwargs):
+        built = build(*args, **kwargs)
+        Finaliser()  # collected at once: its exception is only printed
+        return built
+
+    monkeypatch.setattr(floedem.runner, "build_simulation", build_and_lose_a_signal)
+    cfg = tiny(tmp_path, "lost", days=0.05)
+    result = invoke("run", cfg, "--quiet")
+    assert result.exit_code == 130, result.output
+    assert "stopped by SIGINT before the run started" in result.output
+    assert not (tmp_path / "lost.nc").exists()
+    monkeypatch.setattr(floedem.runner, "build_simulation", build)
+    assert invoke("run", cfg, "--quiet").exit_code == 0  # the locks were released

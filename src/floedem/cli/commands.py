@@ -64,8 +64,24 @@ class _StartupStop(KeyboardInterrupt):
         self.signum = signum
 
 
+_startup_signals: list[int] = []
+"""Stop signals that came during start-up. The handler's exception can be lost when the signal
+lands in a finaliser (numba's compiler frees LLVM objects in ``__del__``, where Python only
+prints an exception), so the start-up also checks this before the run begins."""
+
+
 def _stop_during_startup(signum: int, frame: object) -> None:
+    _startup_signals.append(signum)
     raise _StartupStop(signum)
+
+
+def _stop_if_signalled(sim) -> None:
+    """Raise the start-up stop whose exception a finaliser swallowed (files released first)."""
+    if _startup_signals:
+        from floedem.runner import release_files
+
+        release_files(sim)
+        raise _StartupStop(_startup_signals[-1])
 
 
 @contextlib.contextmanager
@@ -73,6 +89,7 @@ def _errors_reported() -> Iterator[None]:
     """Errors the user can fix become red lines naming the problem and exit status EXIT_INPUT;
     a stop signal (Ctrl-C, SIGTERM, SIGHUP) before the run starts ends it without a traceback
     (the run's own stops are handled by the simulation: checkpoint, then exit)."""
+    _startup_signals.clear()
     previous = {s: signal.signal(s, _stop_during_startup) for s in STOP_SIGNALS}
     try:
         yield
@@ -194,6 +211,7 @@ def _execute(
         )
     out = config.output.path
     interactive = console.is_terminal and not quiet
+    _stop_if_signalled(sim)
     try:
         with ProgressBar(case.stop_time, sim.clock.time, interactive, console) as bar:
             stats = sim.run(progress=bar)
