@@ -321,7 +321,7 @@ def test_info_and_plot_read_the_gridded_output(tmp_path) -> None:
     """floedem's own _grid.nc is summarised, drawn and animated, not refused."""
     from floedem.cli import main as cli
 
-    from .test_workflow import tiny
+    from .conftest import tiny
 
     runner = CliRunner()
     assert runner.invoke(cli, ["run", tiny(tmp_path, days=0.05), "--quiet"]).exit_code == 0
