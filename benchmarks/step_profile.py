@@ -6,7 +6,11 @@
 
 The passes are called from Python one by one, in the order ``run_steps`` calls them, on the
 same arrays: contacts (pair and wall forces, facets where used), advance (forcing, momentum,
-plasticity, open boundaries), merge (crushed particles) and rebuild (neighbour and wall rows).
+plasticity, open boundaries), merge (crushed particles) and rebuild (neighbour and wall rows,
+numbering their pairs). Each step the contacts are also computed from both sides of every pair
+(``accumulate_contact_forces_by_rows``, the kernel the pair pass replaced) on copies of the
+same arrays, timed apart and checked to give the same bits, so that the two are compared
+step by step on the same VM minute.
 The Python call between passes adds a few microseconds each, so the sum slightly exceeds a
 ``run_steps`` batch, which the last column gives for comparison. Cases start from a state the
 run has reached (``--warm-days`` of simulated time), so that the pack is in contact.
@@ -53,15 +57,23 @@ def profile(model, dt: float, t0: float, steps: int) -> dict[str, float]:
 
     import numpy as np
 
-    from floedem.integrate import advance_particles, contact_forces, merge_crushed, run_steps
-    from floedem.neighbours import rebuild_lists
+    from floedem.integrate import (
+        accumulate_contact_forces_by_rows,
+        advance_particles,
+        contact_facets,
+        contact_forces,
+        merge_crushed,
+        run_steps,
+    )
+    from floedem.neighbours import index_pairs, rebuild_lists
 
     c = model.contacts
     state = model.state_arrays()
     model.forcing.prepare(t0, model.state.position)  # the records of this window's time
     forcing = tuple(model.forcing.arrays())
     force, torque, shrink, crush, _ = model._work
-    times = dict.fromkeys(("contacts", "advance", "merge", "rebuild"), 0.0)
+    times = dict.fromkeys(("contacts", "advance", "merge", "rebuild", "by_rows"), 0.0)
+    c.index()
     rebuilds = 0
     moved = 0
     for step in range(steps):
@@ -69,12 +81,24 @@ def profile(model, dt: float, t0: float, steps: int) -> dict[str, float]:
             start = time.perf_counter()
             rebuild_lists(c.method_code, state[0], state[4], state[7], c.skin, model.segments,
                           model.vertices, c.lists, c.scratch, c.reference)  # fmt: skip
+            index_pairs(c.lists[0], c.lists[1], c.pair_ids, c.pairs[2])
             times["rebuild"] += time.perf_counter() - start
+            c.index()  # the buffer grows where needed (outside the timing)
             rebuilds += 1
+        rows = tuple(a.copy() for a in c.lists)
+        work = tuple(a.copy() for a in model._work)
         start = time.perf_counter()
-        crushing = contact_forces(state, c.lists, model.segments, model.vertices,
-                                  model.constants, dt, model._work)  # fmt: skip
+        contact_facets(state, rows, model.segments, model.vertices, model.constants, work[4])
+        accumulate_contact_forces_by_rows(*state, *rows, model.segments, model.vertices,
+                                          model.constants, dt, *work)  # fmt: skip
+        times["by_rows"] += time.perf_counter() - start
+        start = time.perf_counter()
+        crushing = contact_forces(state, c.lists, c.pairs, model.segments, model.vertices,
+                                  model.constants, dt, model._work, True)  # fmt: skip
         times["contacts"] += time.perf_counter() - start
+        same = all(np.array_equal(a, b) for a, b in zip(work[:4], model._work[:4], strict=True))
+        if not (same and np.array_equal(rows[2], c.lists[2])):
+            raise SystemExit(f"step {step}: the pair pass and the rows differ")
         start = time.perf_counter()
         moved = advance_particles(
             *state, *forcing, model.constants, force, torque, shrink, model.open_boundary_rows,
@@ -86,13 +110,17 @@ def profile(model, dt: float, t0: float, steps: int) -> dict[str, float]:
             merge_crushed(*state[1:8], crush, model.constants)
             times["merge"] += time.perf_counter() - start
     start = time.perf_counter()
+    c.index()
+    by_pairs = model.pair_pass()
     run_steps(
-        steps, dt, state, forcing, model.constants, c.lists, c.scratch, c.reference,
+        steps, dt, state, forcing, model.constants, c.lists, c.scratch, c.pairs, by_pairs,
+        c.reference,
         c.method_code, c.skin, model.segments, model.vertices, model.open_boundary_rows,
         model._work, t0 + steps * dt, math.inf, model._rates, model._thresholds,
     )  # fmt: skip
     times["run_steps"] = time.perf_counter() - start
     times["rebuilds"] = rebuilds
+    times["by_pairs"] = float(by_pairs)
     times["particles"] = int(np.count_nonzero(model.state.active))
     times["contacts_per_particle"] = float(model.contact_count()) / max(times["particles"], 1)
     return times
@@ -102,11 +130,12 @@ def report(name: str, times: dict, steps: int) -> str:
     n = times["particles"]
     per = {k: 1e9 * times[k] / (steps * n) for k in ("contacts", "advance", "merge", "rebuild")}
     total = sum(per.values())
+    by_rows = 1e9 * times["by_rows"] / (steps * n)
     batch = 1e9 * times["run_steps"] / (steps * n)
     shares = " | ".join(f"{per[k]:.1f} ({100 * per[k] / total:.0f}%)" for k in per)
     return (
         f"| {name} | {n:,} | {times['contacts_per_particle']:.2f} | {shares} | {total:.1f} | "
-        f"{batch:.1f} | {times['rebuilds']} |"
+        f"{batch:.1f} | {times['rebuilds']} | {by_rows:.1f} |"
     )
 
 
@@ -181,8 +210,9 @@ def main() -> None:
         one(args)
         return
     print("| case, threads | particles | contacts per particle | contacts ns (%) | advance ns (%) "
-          "| merge ns (%) | rebuild ns (%) | sum ns | run_steps ns | rebuilds |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| merge ns (%) | rebuild ns (%) | sum ns | run_steps ns | rebuilds "
+          "| contacts by rows ns |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for threads in (1, 2) if args.threads is None else (args.threads,):
         for case in CASES:
             env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}

@@ -1,4 +1,5 @@
-"""Results do not depend on the number of threads (every particle loop is a gather)."""
+"""Results do not depend on the number of threads (every loop writes only its own particle's
+or its own pair's values)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from floedem import Model, ModelParameters, ParticleState, PlasticityParameters,
 from floedem.setup.initial_ice import lattice_positions
 
 
-def _run(threads: int, plastic: bool) -> Model:
+def _run(threads: int, plastic: bool, pair_pass_from: float = 0.0) -> Model:
     numba.set_num_threads(threads)
     try:
         pos = lattice_positions(0, 20e3, 0, 10e3, 1000.0, "hexagonal", jitter=20.0, seed=3)
@@ -22,6 +23,7 @@ def _run(threads: int, plastic: bool) -> Model:
             wind=UniformField(10.0, 1.0),
         )
         model.single_thread_below = 0  # 200 particles: on the threads asked for, not on one
+        model.pair_pass_from = pair_pass_from  # 0: each pair once; inf: whole rows
         model.step(3000, model.time_step_limits().automatic)
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
@@ -29,9 +31,10 @@ def _run(threads: int, plastic: bool) -> Model:
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads")
+@pytest.mark.parametrize("pair_pass_from", [0.0, np.inf], ids=["pairs", "rows"])
 @pytest.mark.parametrize("plastic", [True, False], ids=["plastic", "elastic"])
-def test_bitwise_identical_on_one_and_two_threads(plastic: bool) -> None:
-    one, two = _run(1, plastic), _run(2, plastic)
+def test_bitwise_identical_on_one_and_two_threads(plastic: bool, pair_pass_from: float) -> None:
+    one, two = _run(1, plastic, pair_pass_from), _run(2, plastic, pair_pass_from)
     if plastic:  # contacts yielded: the whole law was exercised
         assert (one.state.diameter < 1000.0).any()
     else:  # a jammed pack: live tangential springs are compared below

@@ -17,8 +17,12 @@ One step of length dt advances the state from t to t + dt in this order:
    partner far larger than itself) merges into that partner, mass and momentum kept.
 5. Open boundaries: particles whose centre has crossed one leave the model.
 
-All particle loops are gathers (each particle sums over its own row), so they run in parallel
-without atomics and give the same bits whatever the number of threads.
+Step 2 computes each touching pair once, from its lower index, into a buffer numbered by the
+rows (``neighbours.index_pairs``), then each particle gathers its pairs and walls in its row's
+order; where few particles touch, each particle computes its whole row instead (both sides of
+every pair), which gives the same bits in one pass. Every loop writes only what belongs to its
+own particle or pair, so it runs in parallel without atomics and gives the same bits whatever
+the number of threads.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from floedem.forcing.fields import (
     record_forcing_problem,
     tilt_acceleration,
 )
-from floedem.neighbours import rebuild_lists
+from floedem.neighbours import PAIR_VALUE_NAMES, index_pairs, rebuild_lists
 from floedem.parameters import LENGTH_FACET
 from floedem.physics.contact import (
     facet_length,
@@ -50,6 +54,7 @@ from floedem.physics.contact import (
 )
 from floedem.physics.momentum import drag_area, drag_rate, momentum_update
 from floedem.physics.pairs import (
+    NO_CONTACT,
     own_strength,
     pair_contact,
     pair_kinematics,
@@ -58,6 +63,13 @@ from floedem.physics.pairs import (
 )
 from floedem.physics.plasticity import deformed_floes, shrunk_diameter
 from floedem.physics.stability import rates_exceed, thickened_past
+
+PAIR_FX, PAIR_FY, PAIR_FT, PAIR_YIELDED, PAIR_SPRING = (
+    PAIR_VALUE_NAMES.index(name)
+    for name in ("force_x", "force_y", "tangential_force", "plastic_overlap", "spring")
+)
+NOT_TOUCHING = -1.0
+"""The plastic overlap :func:`pair_forces` stores for a pair that does not touch."""
 
 
 @parallel_kernel
@@ -202,6 +214,203 @@ def forces_from_walls(
 
 
 @parallel_kernel
+def pair_forces(
+    position,
+    velocity,
+    spin,
+    mass,
+    diameter,
+    concentration,
+    thickness,
+    active,
+    width,
+    partners,
+    counts,
+    springs,
+    features,
+    wall_counts,
+    segments,
+    vertices,
+    c,
+    dt,
+    facet,
+    pair_ids,
+    values,
+):
+    """Every pair of the rows once, from its lower index i: the force on i (x, y), the
+    tangential force, the plastic overlap (:data:`NOT_TOUCHING` for a pair apart) and the new
+    tangential spring into ``values`` (laid out as ``neighbours.PAIR_VALUE_NAMES``), Eqs.
+    (2)-(9); advances the spring in i's row. The partner's side is the same contact seen from
+    j (``pair_contact`` gives j the same bits with n reversed), gathered by
+    :func:`forces_from_pairs`."""
+    for i in numba.prange(len(mass)):
+        me = np.int64(i)
+        live = active[i]
+        for a in range(counts[i]):
+            if np.int64(partners[i, a]) <= me:
+                continue
+            p = pair_ids[i, a]
+            touching, nx, ny, f_n, f_t, spring, yielded = NO_CONTACT
+            if live:
+                touching, nx, ny, f_n, f_t, spring, yielded = pair_contact(
+                    c, i, a, position, velocity, spin, mass, diameter, concentration, thickness,
+                    active, width, partners, counts, springs, features, wall_counts, segments,
+                    vertices, facet, dt,
+                )  # fmt: skip
+            if not touching:
+                values[p, PAIR_YIELDED] = NOT_TOUCHING
+                values[p, PAIR_SPRING] = 0.0
+                if live and springs[i, a] != 0.0:  # a contact that ended
+                    springs[i, a] = 0.0
+                continue
+            springs[i, a] = spring
+            values[p, PAIR_FX] = -f_n * nx - f_t * ny
+            values[p, PAIR_FY] = -f_n * ny + f_t * nx
+            values[p, PAIR_FT] = f_t
+            values[p, PAIR_YIELDED] = yielded
+            values[p, PAIR_SPRING] = spring
+
+
+@inline_kernel
+def forces_from_pairs(
+    c,
+    i,
+    position,
+    velocity,
+    spin,
+    mass,
+    diameter,
+    concentration,
+    thickness,
+    active,
+    width,
+    partners,
+    counts,
+    springs,
+    features,
+    wall_counts,
+    wall_springs,
+    segments,
+    vertices,
+    facet,
+    dt,
+    pair_ids,
+    values,
+):
+    """Force (x, y), torque, plastic radius demand on particle i from the pairs of its row as
+    :func:`pair_forces` stored them, in the row's order (so the sums are those of
+    :func:`forces_from_partners`), and the partner it is to be crushed into (-1: none); i's
+    copy of the spring of a pair whose lower index is the partner follows that pair's."""
+    fx = fy = tq = demand = 0.0
+    target = -1
+    ri = 0.5 * diameter[i]
+    me = np.int64(i)
+    for a in range(counts[i]):
+        j = np.int64(partners[i, a])
+        p = pair_ids[i, a]
+        if p < 0:  # the partner's row lacks i: the contact from this side alone
+            touching, nx, ny, f_n, f_t, spring, yielded = pair_contact(
+                c, i, a, position, velocity, spin, mass, diameter, concentration, thickness,
+                active, width, partners, counts, springs, features, wall_counts, segments,
+                vertices, facet, dt,
+            )  # fmt: skip
+            if not touching:
+                if springs[i, a] != 0.0:
+                    springs[i, a] = 0.0
+                continue
+            springs[i, a] = spring
+            gx = -f_n * nx - f_t * ny
+            gy = -f_n * ny + f_t * nx
+        else:
+            yielded = values[p, PAIR_YIELDED]
+            if j < me:  # stored for j: i's side is the opposite force
+                if yielded >= 0.0:
+                    springs[i, a] = values[p, PAIR_SPRING]
+                elif springs[i, a] != 0.0:
+                    springs[i, a] = 0.0
+            if yielded < 0.0:
+                continue
+            gx = values[p, PAIR_FX]
+            gy = values[p, PAIR_FY]
+            if j < me:
+                gx = -gx
+                gy = -gy
+            f_t = values[p, PAIR_FT]
+        fx += gx
+        fy += gy
+        tq += ri * f_t
+        if yielded > 0.0:
+            share = overlap_share(
+                c.split_by_strength,
+                own_strength(c, thickness[i], concentration[i]),
+                own_strength(c, thickness[j], concentration[j]),
+            )
+            demand = max(demand, share * yielded)
+            if diameter[i] < c.merge_ratio * diameter[j] and (
+                target < 0 or diameter[j] > diameter[target]
+            ):  # crushed between a far larger partner and whatever holds it
+                target = j
+    return fx, fy, tq, demand, target
+
+
+@parallel_kernel
+def gather_contact_forces(
+    position,
+    velocity,
+    spin,
+    mass,
+    diameter,
+    concentration,
+    thickness,
+    active,
+    width,
+    partners,
+    counts,
+    springs,
+    features,
+    wall_counts,
+    wall_springs,
+    segments,
+    vertices,
+    c,
+    dt,
+    force,
+    torque,
+    shrink,
+    crush,
+    facet,
+    pair_ids,
+    values,
+):
+    """Each particle's sums over the pairs of its row (:func:`forces_from_pairs`) and its
+    walls (:func:`forces_from_walls`) into force, torque, shrink and crush; returns how many
+    particles are to be crushed."""
+    crushed = 0
+    for i in numba.prange(len(mass)):
+        fx = fy = tq = demand = 0.0
+        target = -1
+        if active[i]:
+            fx, fy, tq, demand, target = forces_from_pairs(
+                c, i, position, velocity, spin, mass, diameter, concentration, thickness, active,
+                width, partners, counts, springs, features, wall_counts, wall_springs, segments,
+                vertices, facet, dt, pair_ids, values,
+            )  # fmt: skip
+            fx, fy, tq, demand = forces_from_walls(
+                c, i, position, velocity, spin, mass, diameter, concentration, thickness, active,
+                width, partners, counts, springs, features, wall_counts, wall_springs, segments,
+                vertices, facet, dt, fx, fy, tq, demand,
+            )  # fmt: skip
+        force[i, 0] = fx
+        force[i, 1] = fy
+        torque[i] = tq
+        shrink[i] = demand
+        crush[i] = target
+        if target >= 0:
+            crushed += 1
+    return crushed
+
+
+@kernel
 def accumulate_contact_forces(
     position,
     velocity,
@@ -227,13 +436,62 @@ def accumulate_contact_forces(
     shrink,
     crush,
     facet,
+    pair_ids,
+    values,
 ):
-    """Contact force, torque and plastic radius demand on every particle (overwrites outputs).
+    """Contact force, torque and plastic radius demand on every particle (overwrites outputs):
+    each pair computed once (:func:`pair_forces`), then gathered by each particle in its row's
+    order with its walls (:func:`gather_contact_forces`), so the bits do not depend on the
+    thread count. ``pair_ids`` numbers the rows' pairs (``neighbours.index_pairs``) and
+    ``values`` holds them.
 
     ``crush[i]`` is the partner particle i is to be crushed into (-1: none), see
     :func:`merge_crushed`; returns how many particles are to be. Arrays are separate arguments,
     not tuples: numba's parallel loops lose writes to arrays unpacked from a tuple argument.
     """
+    pair_forces(
+        position, velocity, spin, mass, diameter, concentration, thickness, active, width,
+        partners, counts, springs, features, wall_counts, segments, vertices, c, dt, facet,
+        pair_ids, values,
+    )  # fmt: skip
+    return gather_contact_forces(
+        position, velocity, spin, mass, diameter, concentration, thickness, active, width,
+        partners, counts, springs, features, wall_counts, wall_springs, segments, vertices, c,
+        dt, force, torque, shrink, crush, facet, pair_ids, values,
+    )  # fmt: skip
+
+
+@parallel_kernel
+def accumulate_contact_forces_by_rows(
+    position,
+    velocity,
+    spin,
+    mass,
+    diameter,
+    concentration,
+    thickness,
+    active,
+    width,
+    partners,
+    counts,
+    springs,
+    features,
+    wall_counts,
+    wall_springs,
+    segments,
+    vertices,
+    c,
+    dt,
+    force,
+    torque,
+    shrink,
+    crush,
+    facet,
+):
+    """As :func:`accumulate_contact_forces` in one pass, each pair computed from both of its
+    sides (each particle over its whole row): the same bits at twice the work per touching
+    pair, but one pass over the rows instead of one and a half, which is faster where few
+    particles touch (``Model.pair_pass_from``; benchmarks/RESULTS.md)."""
     crushed = 0
     for i in numba.prange(len(mass)):
         fx = fy = tq = demand = 0.0
@@ -464,14 +722,37 @@ def contact_facets(state, lists, segments, vertices, c, facet):
 
 
 @kernel
-def contact_forces(state, lists, segments, vertices, c, dt, work):
-    """Step 2 for every particle: :func:`accumulate_contact_forces` on the model's tuples;
-    returns how many particles are marked to be crushed."""
+def contact_forces(state, lists, pairs, segments, vertices, c, dt, work, by_pairs):
+    """Step 2 for every particle on the model's tuples: each pair once
+    (:func:`accumulate_contact_forces`; ``pairs``: the rows' pair numbers and the pair buffer)
+    or, with ``by_pairs`` False, each pair from both sides
+    (:func:`accumulate_contact_forces_by_rows`, faster where few particles touch); the same
+    bits either way. Returns how many particles are marked to be crushed."""
     force, torque, shrink, crush, facet = work
     contact_facets(state, lists, segments, vertices, c, facet)
-    return accumulate_contact_forces(
+    if by_pairs:
+        return accumulate_contact_forces(
+            *state, *lists, segments, vertices, c, dt, force, torque, shrink, crush, facet,
+            pairs[0], pairs[1],
+        )  # fmt: skip
+    return accumulate_contact_forces_by_rows(
         *state, *lists, segments, vertices, c, dt, force, torque, shrink, crush, facet
     )
+
+
+@parallel_kernel
+def touching_pairs(position, velocity, spin, diameter, active, partners, counts):
+    """Number of touching pairs of particles in the rows (each pair once)."""
+    total = 0
+    for i in numba.prange(len(diameter)):
+        me = np.int64(i)
+        if not active[i]:
+            continue
+        for a in range(counts[i]):
+            j = np.int64(partners[i, a])
+            if j > me and active[j]:
+                total += pair_kinematics(i, j, position, velocity, spin, diameter)[0]
+    return total
 
 
 class StepStatus(enum.IntEnum):
@@ -480,11 +761,13 @@ class StepStatus(enum.IntEnum):
     OK = 0
     ROW_OVERFLOW = 1  # a neighbour row outgrew its capacity: grow the rows and call again
     STALE_DT = 2  # a candidate contact may be stiffer than the batch's limit: choose dt again
+    PAIR_OVERFLOW = 3  # the rebuilt rows hold more pairs than the buffer: index, call again
 
 
 REBUILD_OK = int(StepStatus.OK)
 REBUILD_OVERFLOW = int(StepStatus.ROW_OVERFLOW)
 STEP_STALE_DT = int(StepStatus.STALE_DT)
+PAIR_OVERFLOW = int(StepStatus.PAIR_OVERFLOW)
 
 
 @kernel
@@ -496,6 +779,8 @@ def run_steps(
     c,
     lists,
     scratch,
+    pairs,
+    by_pairs,
     reference,
     method,
     skin,
@@ -512,11 +797,15 @@ def run_steps(
 
     Returns (steps done, status, rebuilds, longest partner row, longest wall row); status is
     REBUILD_OVERFLOW when a row outgrew its capacity, after which the caller grows the rows and
-    calls again for the remaining steps. With a finite ``stiffness_limit`` (K_n/m*, 1/s^2) the
-    batch stops early with STEP_STALE_DT when a candidate contact may exceed it: after a
-    rebuild whose rows hold a stiffer pair (before that step's forces), or after a step in which
-    a particle thickened past its threshold in ``thresholds`` (see
-    :mod:`floedem.physics.stability`; ``rates`` is scratch); the caller then picks a new dt.
+    calls again for the remaining steps; PAIR_OVERFLOW when the rebuilt rows hold more pairs
+    than ``pairs`` has room for (``ContactLists.index`` grows it). With ``by_pairs`` each pair
+    is computed once (:func:`contact_forces`): ``pairs`` must then number the rows' pairs on
+    entry (``ContactLists.index``), and each rebuild numbers them anew. With a finite
+    ``stiffness_limit`` (K_n/m*, 1/s^2) the batch stops early with STEP_STALE_DT when a
+    candidate contact may exceed it: after a rebuild whose rows hold a stiffer pair (before
+    that step's forces), or after a step in which a particle thickened past its threshold in
+    ``thresholds`` (see :mod:`floedem.physics.stability`; ``rates`` is scratch); the caller
+    then picks a new dt.
     """
     force, torque, shrink, crush, _ = work
     position, diameter, active = state[0], state[4], state[7]
@@ -534,13 +823,15 @@ def run_steps(
             if not done:
                 return step, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
             rebuilds += 1
+            if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[2]) > len(pairs[1]):
+                return step, PAIR_OVERFLOW, rebuilds, 0, 0
             mass, thickness, concentration = state[3], state[6], state[5]
             if checking and rates_exceed(
                 mass, thickness, concentration, active, lists[0], lists[1], lists[4], c,
                 stiffness_limit, rates, thresholds,
             ):  # fmt: skip
                 return step, STEP_STALE_DT, rebuilds, 0, 0
-        crushing = contact_forces(state, lists, segments, vertices, c, dt, work)
+        crushing = contact_forces(state, lists, pairs, segments, vertices, c, dt, work, by_pairs)
         moved = advance_particles(
             *state, *forcing, c, force, torque, shrink, open_boundaries, reference, skin, dt,
             time + step * dt,
@@ -558,6 +849,8 @@ def run_steps(
         if not done:
             return count, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
         rebuilds += 1
+        if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[2]) > len(pairs[1]):
+            return count, PAIR_OVERFLOW, rebuilds, 0, 0
     return count, status, rebuilds, 0, 0
 
 

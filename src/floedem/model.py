@@ -24,6 +24,7 @@ from floedem.integrate import (
     STEP_STALE_DT,
     contact_forces,
     run_steps,
+    touching_pairs,
     work_arrays,
 )
 from floedem.neighbours import ContactLists, rebuild_lists
@@ -67,6 +68,12 @@ SINGLE_THREAD_BELOW = 400
 """Models of fewer active particles step on one thread: two threads were slower at 261
 particles (54.5 against 50.0 ns per particle-step) and faster from 522 on
 (benchmarks/RESULTS.md, the crossover table)."""
+
+PAIR_PASS_FROM = 0.3
+"""Touching pairs per active particle from which a batch computes each pair once (a pair pass
+and a gather) rather than each particle its whole row: on the pack at 0.14 the rows were
+8-20% faster, on bohai-example at 0.45 and the channel at 1.3 the pairs 8% and 21-24%
+(benchmarks/RESULTS.md). Both give the same bits."""
 
 
 def _padded(coriolis: np.ndarray, count: int) -> np.ndarray:
@@ -151,6 +158,9 @@ class Model:
             raise InputError(f"skin: {skin!r}; must be a finite length > 0 m")
         self.single_thread_below = SINGLE_THREAD_BELOW
         """Fewer active particles than this step on one thread (0: always all threads)."""
+        self.pair_pass_from = PAIR_PASS_FROM
+        """Touching pairs per active particle from which each pair is computed once (0:
+        always; ``math.inf``: never)."""
         self._allocate(skin, search)
 
     def _allocate(self, skin: float, search: str) -> None:
@@ -280,6 +290,7 @@ class Model:
             )
             if done:
                 c.rebuilds += 1
+                c.index()
                 return
             c.grow(longest + longest // 2 + 1, longest_wall + 2)
 
@@ -326,6 +337,7 @@ class Model:
                 self.rebuild()
             elif status == STEP_STALE_DT:
                 break
+            # PAIR_OVERFLOW: the next call's index grows the pair buffer
         return int(nsteps) - remaining
 
     def compile_kernels(self) -> None:
@@ -350,8 +362,25 @@ class Model:
             if small:
                 numba.set_num_threads(threads)
 
+    def pair_pass(self) -> bool:
+        """Whether the next batch computes each touching pair once (``pair_pass_from``)."""
+        if self.pair_pass_from <= 0.0:
+            return True
+        if not math.isfinite(self.pair_pass_from):
+            return False
+        s = self.state
+        c = self.contacts
+        active = int(np.count_nonzero(s.active))
+        touching = touching_pairs(
+            s.position, s.velocity, s.angular_velocity, s.diameter, s.active, c.lists[0], c.lists[1]
+        )
+        return touching >= self.pair_pass_from * max(active, 1)
+
     def _run_steps_now(self, nsteps: int, dt: float, forcing: tuple, time: float, limit: float):
         c = self.contacts
+        by_pairs = self.pair_pass()
+        if by_pairs:
+            c.index()  # rows may have been replaced or grown since the last call
         return run_steps(
             nsteps,
             dt,
@@ -360,6 +389,8 @@ class Model:
             self.constants,
             c.lists,
             c.scratch,
+            c.pairs,
+            by_pairs,
             c.reference,
             c.method_code,
             c.skin,
@@ -380,9 +411,12 @@ class Model:
         """
         work = tuple(a.copy() for a in self._work)
         lists = tuple(a.copy() for a in self.contacts.lists)
+        self.contacts.index()
+        pairs = tuple(a.copy() for a in self.contacts.pairs)
         contact_forces(
-            self.state_arrays(), lists, self.segments, self.vertices, self.constants, 0.0, work
-        )
+            self.state_arrays(), lists, pairs, self.segments, self.vertices, self.constants, 0.0,
+            work, True,
+        )  # fmt: skip
         return work[0], work[1], work[2]
 
     # ---------------------------------------------------------------------- time step --

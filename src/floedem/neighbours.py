@@ -416,6 +416,51 @@ def carry_springs(old_rows, old_counts, springs, new_rows, new_counts):
             springs[i, a] = moved[a] if a < count else 0.0
 
 
+@parallel_kernel
+def index_pairs(partners, counts, pair_ids, starts):
+    """Number every pair of the rows once, from its lower index; returns how many there are.
+
+    ``pair_ids[i, a]`` becomes the number of the pair (i, partners[i, a]) in both particles'
+    rows, so that a quantity of the pair computed once (by the lower index) is found by both;
+    -1 where the partner's row lacks i (rows built by this module are symmetric). ``starts``
+    (n,) is scratch. The numbers follow the rows' order, so they do not depend on the thread
+    count.
+    """
+    n = len(counts)
+    for i in numba.prange(n):
+        me = np.int64(i)
+        upper = 0
+        for a in range(counts[i]):
+            if np.int64(partners[i, a]) > me:
+                upper += 1
+        starts[i] = upper
+    total = 0
+    for i in range(n):
+        upper = starts[i]
+        starts[i] = total
+        total += upper
+    for i in numba.prange(n):
+        me = np.int64(i)
+        p = starts[i]
+        for a in range(counts[i]):
+            if np.int64(partners[i, a]) > me:
+                pair_ids[i, a] = p
+                p += 1
+    for i in numba.prange(n):
+        me = np.int64(i)
+        for a in range(counts[i]):
+            j = np.int64(partners[i, a])
+            if j > me:
+                continue
+            found = -1
+            for b in range(counts[j]):
+                if np.int64(partners[j, b]) == me:
+                    found = pair_ids[j, b]
+                    break
+            pair_ids[i, a] = found
+    return total
+
+
 @kernel
 def rebuild_lists(
     method,
@@ -466,6 +511,14 @@ DEFAULT_CAPACITY = 8
 
 DEFAULT_WALL_CAPACITY = 3
 
+PAIR_VALUE_NAMES = ("force_x", "force_y", "tangential_force", "plastic_overlap", "spring")
+"""What the step stores per pair of the rows (``ContactLists.pair_values``): the contact force
+on the pair's lower index (N), the tangential force (N), the plastic overlap (m; negative: not
+touching) and the tangential spring (m), written by ``integrate.pair_forces``."""
+
+PAIR_HEADROOM = 0.25
+"""Spare fraction of the pair buffer when it grows, so that it seldom grows again."""
+
 
 class ContactLists:
     """Partner rows, wall rows and their tangential springs, with scratch space for rebuilds.
@@ -509,6 +562,24 @@ class ContactLists:
         wall_springs = np.zeros((self.n, wall_capacity))
         self.lists = (partners, counts, springs, features, wall_counts, wall_springs)
         self.scratch = rows(capacity) + rows(wall_capacity)
+        self.pair_ids = np.full((self.n, capacity), -1, dtype=INDEX_DTYPE)
+        self.pair_values = np.zeros((0, len(PAIR_VALUE_NAMES)))
+        self._pair_starts = np.zeros(self.n, dtype=np.int64)
+
+    def index(self) -> int:
+        """Number the pairs of the current rows (:func:`index_pairs`), growing the pair buffer
+        where they outgrew it; returns the number of pairs. The step does this itself after
+        each rebuild and reports when the buffer is too small."""
+        total = int(index_pairs(self.lists[0], self.lists[1], self.pair_ids, self._pair_starts))
+        if total > len(self.pair_values):
+            size = total + int(PAIR_HEADROOM * total) + 1
+            self.pair_values = np.zeros((size, len(PAIR_VALUE_NAMES)))
+        return total
+
+    @property
+    def pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(pair_ids, pair_values, scratch) in the order the step takes them."""
+        return self.pair_ids, self.pair_values, self._pair_starts
 
     def restore(
         self,
@@ -527,6 +598,7 @@ class ContactLists:
             strict=True,
         ):
             np.copyto(target, source, casting="same_kind")
+        self.index()
 
     def grow(self, capacity: int, wall_capacity: int) -> None:
         """Enlarge the rows (keeping contents) to hold at least the given lengths."""
@@ -539,6 +611,7 @@ class ContactLists:
             new[0][:, :width] = prev[0]
             new[1][:] = prev[1]
             new[2][:, :width] = prev[2]
+        self.index()
 
     @property
     def partners(self) -> np.ndarray:
