@@ -83,6 +83,7 @@ def model_bytes(model) -> int:
         *model.state_arrays(),
         *model.contacts.lists,
         *model.contacts.scratch,
+        *model.contacts.pairs,
         model.contacts.reference,
         *model._work,
         model.coriolis,
@@ -91,8 +92,11 @@ def model_bytes(model) -> int:
     return sum(a.nbytes for a in arrays)
 
 
-def measure(size: str, steps: int, search: str, elastic: bool = False) -> dict:
-    """Run one size in this process and return its figures."""
+def measure(
+    size: str, steps: int, search: str, elastic: bool = False, pass_from: float | None = None
+) -> dict:
+    """Run one size in this process and return its figures; ``pass_from`` overrides
+    ``Model.pair_pass_from`` (0: each pair once, inf: whole rows)."""
     import resource
 
     import numba
@@ -100,6 +104,8 @@ def measure(size: str, steps: int, search: str, elastic: bool = False) -> dict:
     build(4, search, elastic).step(10, TIME_STEP)  # compile (or load the cache) before timing
     baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     model = build(SIZES[size], search, elastic)
+    if pass_from is not None:
+        model.pair_pass_from = pass_from
     n = model.state.size
     quarters = []
     rebuilds0 = model.contacts.rebuilds
@@ -127,6 +133,7 @@ def measure(size: str, steps: int, search: str, elastic: bool = False) -> dict:
         "baseline_rss_bytes": baseline,
         "added_rss_bytes_per_particle": (peak - baseline) / n,
         "shrunk_particles": int((model.state.diameter < DIAMETER).sum()),
+        "pair_pass": model.pair_pass(),
     }
 
 
@@ -142,11 +149,19 @@ def main() -> None:
         "--elastic", action="store_true", help="plasticity off: the elastic contacts LAMMPS has"
     )
     parser.add_argument(
+        "--pass-from",
+        type=float,
+        default=None,
+        help="touching pairs per particle from which each pair is computed once "
+        "(Model.pair_pass_from; 0: always, inf: never, whole rows); default: the model's",
+    )
+    parser.add_argument(
         "--one", nargs=3, metavar=("SIZE", "STEPS", "SEARCH"), help=argparse.SUPPRESS
     )
     args = parser.parse_args()
     if args.one:
-        print(json.dumps(measure(args.one[0], int(args.one[1]), args.one[2], args.elastic)))
+        print(json.dumps(measure(args.one[0], int(args.one[1]), args.one[2], args.elastic,
+                                 args.pass_from)))  # fmt: skip
         return
     runs = [(s, t, "cells") for s in args.sizes for t in args.threads]
     if args.direct:
@@ -156,7 +171,8 @@ def main() -> None:
         env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
         out = subprocess.run(
             [sys.executable, __file__, "--one", size, str(args.steps), search]
-            + (["--elastic"] if args.elastic else []),
+            + (["--elastic"] if args.elastic else [])
+            + ([] if args.pass_from is None else ["--pass-from", str(args.pass_from)]),
             env=env,
             capture_output=True,
             text=True,
@@ -177,7 +193,7 @@ def main() -> None:
             f"peak_rss_B_per_particle={r['peak_rss_bytes_per_particle']:.0f} "
             f"(interpreter and compiled code {r['baseline_rss_bytes'] / 2**20:.0f} MiB, "
             f"added by the run {r['added_rss_bytes_per_particle']:.0f} B) "
-            f"shrunk={r['shrunk_particles']}",
+            f"shrunk={r['shrunk_particles']} pair_pass_at_end={r['pair_pass']}",
             flush=True,
         )
 

@@ -122,7 +122,7 @@ def test_a_partner_whose_row_lacks_the_particle_is_computed_from_its_side() -> N
     counts[0] = len(row)
     model.contacts.index()
     assert (model.contacts.pair_ids[1, : counts[1]] == -1).sum() == 1
-    force, torque, demand = model.contact_forces()
+    force, _, demand = model.contact_forces()
     work = tuple(a.copy() for a in model._work)
     lists = tuple(a.copy() for a in model.contacts.lists)
     contact_facets(model.state_arrays(), lists, model.segments, model.vertices,

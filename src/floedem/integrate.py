@@ -68,8 +68,6 @@ PAIR_FX, PAIR_FY, PAIR_FT, PAIR_YIELDED, PAIR_SPRING = (
     PAIR_VALUE_NAMES.index(name)
     for name in ("force_x", "force_y", "tangential_force", "plastic_overlap", "spring")
 )
-NOT_TOUCHING = -1.0
-"""The plastic overlap :func:`pair_forces` stores for a pair that does not touch."""
 
 
 @parallel_kernel
@@ -236,13 +234,14 @@ def pair_forces(
     facet,
     pair_ids,
     values,
+    touching_pair,
 ):
-    """Every pair of the rows once, from its lower index i: the force on i (x, y), the
-    tangential force, the plastic overlap (:data:`NOT_TOUCHING` for a pair apart) and the new
-    tangential spring into ``values`` (laid out as ``neighbours.PAIR_VALUE_NAMES``), Eqs.
-    (2)-(9); advances the spring in i's row. The partner's side is the same contact seen from
-    j (``pair_contact`` gives j the same bits with n reversed), gathered by
-    :func:`forces_from_pairs`."""
+    """Every pair of the rows once, from its lower index i, Eqs. (2)-(9): whether it touches
+    into ``touching_pair``; for a touching pair the force on i (x, y), the tangential force, the
+    plastic overlap and the new tangential spring into ``values`` (laid out as
+    ``neighbours.PAIR_VALUE_NAMES``); advances the spring in i's row. The partner's side is the
+    same contact seen from j (``pair_contact`` gives j the same bits with n reversed), gathered
+    by :func:`forces_from_pairs`."""
     for i in numba.prange(len(mass)):
         me = np.int64(i)
         live = active[i]
@@ -257,9 +256,8 @@ def pair_forces(
                     active, width, partners, counts, springs, features, wall_counts, segments,
                     vertices, facet, dt,
                 )  # fmt: skip
+            touching_pair[p] = touching
             if not touching:
-                values[p, PAIR_YIELDED] = NOT_TOUCHING
-                values[p, PAIR_SPRING] = 0.0
                 if live and springs[i, a] != 0.0:  # a contact that ended
                     springs[i, a] = 0.0
                 continue
@@ -296,6 +294,7 @@ def forces_from_pairs(
     dt,
     pair_ids,
     values,
+    touching_pair,
 ):
     """Force (x, y), torque, plastic radius demand on particle i from the pairs of its row as
     :func:`pair_forces` stored them, in the row's order (so the sums are those of
@@ -322,14 +321,13 @@ def forces_from_pairs(
             gx = -f_n * nx - f_t * ny
             gy = -f_n * ny + f_t * nx
         else:
+            if not touching_pair[p]:
+                if j < me and springs[i, a] != 0.0:  # i's copy of a spring that ended
+                    springs[i, a] = 0.0
+                continue
             yielded = values[p, PAIR_YIELDED]
             if j < me:  # stored for j: i's side is the opposite force
-                if yielded >= 0.0:
-                    springs[i, a] = values[p, PAIR_SPRING]
-                elif springs[i, a] != 0.0:
-                    springs[i, a] = 0.0
-            if yielded < 0.0:
-                continue
+                springs[i, a] = values[p, PAIR_SPRING]
             gx = values[p, PAIR_FX]
             gy = values[p, PAIR_FY]
             if j < me:
@@ -381,6 +379,7 @@ def gather_contact_forces(
     facet,
     pair_ids,
     values,
+    touching_pair,
 ):
     """Each particle's sums over the pairs of its row (:func:`forces_from_pairs`) and its
     walls (:func:`forces_from_walls`) into force, torque, shrink and crush; returns how many
@@ -393,7 +392,7 @@ def gather_contact_forces(
             fx, fy, tq, demand, target = forces_from_pairs(
                 c, i, position, velocity, spin, mass, diameter, concentration, thickness, active,
                 width, partners, counts, springs, features, wall_counts, wall_springs, segments,
-                vertices, facet, dt, pair_ids, values,
+                vertices, facet, dt, pair_ids, values, touching_pair,
             )  # fmt: skip
             fx, fy, tq, demand = forces_from_walls(
                 c, i, position, velocity, spin, mass, diameter, concentration, thickness, active,
@@ -438,12 +437,13 @@ def accumulate_contact_forces(
     facet,
     pair_ids,
     values,
+    touching_pair,
 ):
     """Contact force, torque and plastic radius demand on every particle (overwrites outputs):
     each pair computed once (:func:`pair_forces`), then gathered by each particle in its row's
     order with its walls (:func:`gather_contact_forces`), so the bits do not depend on the
-    thread count. ``pair_ids`` numbers the rows' pairs (``neighbours.index_pairs``) and
-    ``values`` holds them.
+    thread count. ``pair_ids`` numbers the rows' pairs (``neighbours.index_pairs``),
+    ``values`` holds them and ``touching_pair`` says which touch.
 
     ``crush[i]`` is the partner particle i is to be crushed into (-1: none), see
     :func:`merge_crushed`; returns how many particles are to be. Arrays are separate arguments,
@@ -452,12 +452,12 @@ def accumulate_contact_forces(
     pair_forces(
         position, velocity, spin, mass, diameter, concentration, thickness, active, width,
         partners, counts, springs, features, wall_counts, segments, vertices, c, dt, facet,
-        pair_ids, values,
+        pair_ids, values, touching_pair,
     )  # fmt: skip
     return gather_contact_forces(
         position, velocity, spin, mass, diameter, concentration, thickness, active, width,
         partners, counts, springs, features, wall_counts, wall_springs, segments, vertices, c,
-        dt, force, torque, shrink, crush, facet, pair_ids, values,
+        dt, force, torque, shrink, crush, facet, pair_ids, values, touching_pair,
     )  # fmt: skip
 
 
@@ -733,7 +733,7 @@ def contact_forces(state, lists, pairs, segments, vertices, c, dt, work, by_pair
     if by_pairs:
         return accumulate_contact_forces(
             *state, *lists, segments, vertices, c, dt, force, torque, shrink, crush, facet,
-            pairs[0], pairs[1],
+            pairs[0], pairs[1], pairs[2],
         )  # fmt: skip
     return accumulate_contact_forces_by_rows(
         *state, *lists, segments, vertices, c, dt, force, torque, shrink, crush, facet
@@ -823,7 +823,7 @@ def run_steps(
             if not done:
                 return step, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
             rebuilds += 1
-            if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[2]) > len(pairs[1]):
+            if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[3]) > len(pairs[1]):
                 return step, PAIR_OVERFLOW, rebuilds, 0, 0
             mass, thickness, concentration = state[3], state[6], state[5]
             if checking and rates_exceed(
@@ -849,7 +849,7 @@ def run_steps(
         if not done:
             return count, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
         rebuilds += 1
-        if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[2]) > len(pairs[1]):
+        if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[3]) > len(pairs[1]):
             return count, PAIR_OVERFLOW, rebuilds, 0, 0
     return count, status, rebuilds, 0, 0
 

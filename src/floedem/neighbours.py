@@ -512,9 +512,11 @@ DEFAULT_CAPACITY = 8
 DEFAULT_WALL_CAPACITY = 3
 
 PAIR_VALUE_NAMES = ("force_x", "force_y", "tangential_force", "plastic_overlap", "spring")
-"""What the step stores per pair of the rows (``ContactLists.pair_values``): the contact force
-on the pair's lower index (N), the tangential force (N), the plastic overlap (m; negative: not
-touching) and the tangential spring (m), written by ``integrate.pair_forces``."""
+"""What the step stores per touching pair of the rows (``ContactLists.pair_values``): the
+contact force on the pair's lower index (N), the tangential force (N), the plastic overlap (m)
+and the tangential spring (m), written by ``integrate.pair_forces``; whether the pair touches
+is kept apart (``ContactLists.pair_touching``, one byte), so that a gather over pairs apart
+reads a small array."""
 
 PAIR_HEADROOM = 0.25
 """Spare fraction of the pair buffer when it grows, so that it seldom grows again."""
@@ -564,6 +566,7 @@ class ContactLists:
         self.scratch = rows(capacity) + rows(wall_capacity)
         self.pair_ids = np.full((self.n, capacity), -1, dtype=INDEX_DTYPE)
         self.pair_values = np.zeros((0, len(PAIR_VALUE_NAMES)))
+        self.pair_touching = np.zeros(0, dtype=np.bool_)
         self._pair_starts = np.zeros(self.n, dtype=np.int64)
 
     def index(self) -> int:
@@ -574,12 +577,13 @@ class ContactLists:
         if total > len(self.pair_values):
             size = total + int(PAIR_HEADROOM * total) + 1
             self.pair_values = np.zeros((size, len(PAIR_VALUE_NAMES)))
+            self.pair_touching = np.zeros(size, dtype=np.bool_)
         return total
 
     @property
-    def pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(pair_ids, pair_values, scratch) in the order the step takes them."""
-        return self.pair_ids, self.pair_values, self._pair_starts
+    def pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(pair_ids, pair_values, pair_touching, scratch) in the order the step takes them."""
+        return self.pair_ids, self.pair_values, self.pair_touching, self._pair_starts
 
     def restore(
         self,
