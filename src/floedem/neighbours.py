@@ -146,6 +146,7 @@ def partners_by_cells(position, diameter, active, skin, partners, counts):
                             found += 1
         counts[i] = min(found, capacity)
         _sort_row(partners[i], counts[i])
+        partners[i, counts[i] :] = -1  # the same row whatever the scratch held before
         longest = max(longest, found)
     return longest
 
@@ -165,6 +166,7 @@ def partners_by_direct_search(position, diameter, active, skin, partners, counts
                         partners[i, found] = j
                     found += 1
         counts[i] = min(found, capacity)
+        partners[i, counts[i] :] = -1
         longest = max(longest, found)
     return longest
 
@@ -423,8 +425,8 @@ def index_pairs(partners, counts, pair_ids, starts):
     ``pair_ids[i, a]`` becomes the number of the pair (i, partners[i, a]) in both particles'
     rows, so that a quantity of the pair computed once (by the lower index) is found by both;
     -1 where the partner's row lacks i (rows built by this module are symmetric). ``starts``
-    (n,) is scratch. The numbers follow the rows' order, so they do not depend on the thread
-    count.
+    (n,) is scratch (integers of at least 4 bytes). The numbers follow the rows' order, so they
+    do not depend on the thread count.
     """
     n = len(counts)
     for i in numba.prange(n):
@@ -564,16 +566,22 @@ class ContactLists:
         wall_springs = np.zeros((self.n, wall_capacity))
         self.lists = (partners, counts, springs, features, wall_counts, wall_springs)
         self.scratch = rows(capacity) + rows(wall_capacity)
-        self.pair_ids = np.full((self.n, capacity), -1, dtype=INDEX_DTYPE)
         self.pair_values = np.zeros((0, len(PAIR_VALUE_NAMES)))
         self.pair_touching = np.zeros(0, dtype=np.bool_)
-        self._pair_starts = np.zeros(self.n, dtype=np.int64)
+
+    @property
+    def pair_ids(self) -> np.ndarray:
+        """The number of each row entry's pair (:func:`index_pairs`). Kept in the rebuild's
+        scratch rows, which are free between rebuilds (no memory of its own); a rebuild
+        overwrites it, and whatever rebuilds numbers the pairs again (:meth:`index`, or the
+        step after its own rebuilds)."""
+        return self.scratch[0]
 
     def index(self) -> int:
         """Number the pairs of the current rows (:func:`index_pairs`), growing the pair buffer
         where they outgrew it; returns the number of pairs. The step does this itself after
         each rebuild and reports when the buffer is too small."""
-        total = int(index_pairs(self.lists[0], self.lists[1], self.pair_ids, self._pair_starts))
+        total = int(index_pairs(self.lists[0], self.lists[1], self.scratch[0], self.scratch[1]))
         if total > len(self.pair_values):
             size = total + int(PAIR_HEADROOM * total) + 1
             self.pair_values = np.zeros((size, len(PAIR_VALUE_NAMES)))
@@ -583,7 +591,7 @@ class ContactLists:
     @property
     def pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(pair_ids, pair_values, pair_touching, scratch) in the order the step takes them."""
-        return self.pair_ids, self.pair_values, self.pair_touching, self._pair_starts
+        return self.scratch[0], self.pair_values, self.pair_touching, self.scratch[1]
 
     def restore(
         self,
