@@ -23,6 +23,7 @@ import xarray as xr
 from scipy.integrate import solve_ivp
 
 from floedem import plotting
+from floedem.analysis.channel import front_times, thickness_profile
 from floedem.forcing.fields import VortexField
 from floedem.parameters import (
     ModelParameters,
@@ -56,19 +57,6 @@ READINGS = {
 """The readings run_cases.py runs the jam and ridging checks with, by case-name suffix."""
 
 
-def crossing_time(t: np.ndarray, series: np.ndarray, level: float) -> float:
-    """First time the series reaches ``level`` (linear interpolation), NaN if never."""
-    above = np.flatnonzero(series >= level)
-    if len(above) == 0:
-        return math.nan
-    k = above[0]
-    if k == 0:
-        return float(t[0])
-    return float(
-        t[k - 1] + (level - series[k - 1]) / (series[k] - series[k - 1]) * (t[k] - t[k - 1])
-    )
-
-
 def steady_time(t: np.ndarray, energy: np.ndarray, reference: float) -> float:
     """First time after which the kinetic energy stays below STEADY_KE_FRACTION of reference."""
     above = np.flatnonzero(energy > STEADY_KE_FRACTION * reference)
@@ -96,26 +84,14 @@ def channel_section(name: str, ds: xr.Dataset) -> tuple[list[str], dict]:
     t = elapsed_seconds(ds) / DAY
     bell_end = float(ds.attrs["boom_x_m"]) - float(ds.attrs["narrow_length_m"])
     boom = float(ds.attrs["boom_x_m"])
-    lead = (ds.x + 0.5 * ds.diameter).max("particle").values
-    d0 = float(ds.diameter.isel(time=0).max())
-    t_bell = crossing_time(t, lead, bell_end)
-    t_boom = crossing_time(t, lead, boom - 0.01 * d0)
+    t_bell, t_boom = front_times(ds)
     mass_total = float(ds.mass.isel(time=0).sum())
     u_fd = float(ds.attrs["free_drift_speed_m_s"])
     ke_ref = 0.5 * mass_total * u_fd**2
     t_steady = steady_time(t, ds.kinetic_energy.values, ke_ref)
     last = ds.isel(time=-1)
-    x = last.x.values
-    ok = np.isfinite(x)
-    edge = float(np.nanmin(x))
-    bins = np.linspace(edge, boom, 11)
-    which = np.clip(np.digitize(x[ok], bins) - 1, 0, len(bins) - 2)
-    n_prof = np.bincount(which, last.concentration.values[ok], len(bins) - 1) / np.maximum(
-        np.bincount(which, minlength=len(bins) - 1), 1
-    )
-    h_prof = np.bincount(which, last.thickness.values[ok], len(bins) - 1) / np.maximum(
-        np.bincount(which, minlength=len(bins) - 1), 1
-    )
+    bins, n_prof, h_prof = thickness_profile(ds)
+    edge = float(bins[0])
     h_max = float(np.nanmax(last.thickness.values))
     theory = channel_jam_theory(ds, bell_end, boom)
     lines = [

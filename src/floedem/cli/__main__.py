@@ -2,4 +2,5 @@
 
 from floedem.cli.entry import main
 
-main()
+if __name__ == "__main__":  # not when a worker process (Dask's, multiprocessing's) imports it
+    main()
