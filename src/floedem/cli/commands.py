@@ -1,4 +1,6 @@
-"""Command line: ``floedem run | list | show-config | resume | plot | animate | info``.
+"""Command line: ``floedem run | list | show-config | resume | plot | animate | info``, and the
+ensemble commands (``ensemble | ensemble-collect | ensemble-plot | calibrate``,
+:mod:`floedem.cli.ensemble`).
 
 Mistakes in the input end with one clear message per problem and a non-zero exit status, not a
 traceback.
@@ -18,6 +20,7 @@ from rich.console import Console
 from rich.markup import escape
 
 import floedem
+from floedem.cli.ensemble import COMMANDS as ENSEMBLE_COMMANDS
 from floedem.cli.figures import animate as animate_command
 from floedem.cli.figures import info as info_command
 from floedem.cli.figures import plot as plot_command
@@ -441,6 +444,8 @@ def warmup() -> None:
 main.add_command(plot_command)
 main.add_command(animate_command)
 main.add_command(info_command)
+for _command in ENSEMBLE_COMMANDS:
+    main.add_command(_command)
 
 
 if __name__ == "__main__":  # pragma: no cover
