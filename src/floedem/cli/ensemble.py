@@ -105,10 +105,23 @@ def _base_settings(settings: tuple[str, ...], days: float | None) -> list[str]:
     show_default=True,
     help="Members per point, differing in domain.seed (the initial ice's jitter).",
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the drawn seeds and of --sample.")
-@click.option("--sample", default=None, metavar="lhs:N", help="N points of a Latin hypercube over the ranges, instead of their product.")
+@click.option(
+    "--seed",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Seed of the drawn seeds and of --sample.",
+)
+@click.option(
+    "--sample",
+    default=None,
+    metavar="lhs:N",
+    help="N points of a Latin hypercube over the ranges, instead of their product.",
+)
 @_set_option
-@click.option("--days", type=float, default=None, help="Simulated days of every member (time.days).")
+@click.option(
+    "--days", type=float, default=None, help="Simulated days of every member (time.days)."
+)
 @click.option(
     "--out",
     type=click.Path(file_okay=False, path_type=Path),
@@ -141,7 +154,8 @@ def ensemble(
     \b
     Examples:
       floedem ensemble channel --days 2 --vary drag.air_drag_coefficient=0.001:0.015:5 --out sweep
-      floedem ensemble jam --vary contact.restitution=0.2,0.5,0.8 --members 4 --set domain.jitter=50 --out e
+      floedem ensemble jam --vary contact.restitution=0.2,0.5,0.8 --members 4 \
+        --set domain.jitter=50 --out e
     """
     from floedem.ensemble import define
     from floedem.ensemble.display import MemberProgress
@@ -150,7 +164,14 @@ def ensemble(
     console = _console()
     try:
         definition = define(
-            target, out, vary, members, seed, sample, _base_settings(settings, days), _command_line()
+            target,
+            out,
+            vary,
+            members,
+            seed,
+            sample,
+            _base_settings(settings, days),
+            _command_line(),
         )
     except ConfigError as exc:
         _fail(exc.problems)
@@ -193,13 +214,21 @@ def _report(outcome, out: Path) -> None:
         highlight=False,
     )
     if outcome.failed:
-        console.print(f"rerun the same command to try the failed members again (their files are in {out})", highlight=False)
+        console.print(
+            f"rerun the same command to try the failed members again (their files are in {out})",
+            highlight=False,
+        )
         sys.exit(EXIT_MEMBERS_FAILED)
 
 
 @click.command("ensemble-collect")
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="The dataset to write [default: FOLDER/ensemble.nc].")
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="The dataset to write [default: FOLDER/ensemble.nc].",
+)
 @click.option("--overwrite", is_flag=True, help="Replace --out if it exists.")
 def ensemble_collect(folder: Path, out: Path | None, overwrite: bool) -> None:
     """Collect the finished members of the ensemble in FOLDER into one NetCDF dataset: a
@@ -226,11 +255,34 @@ def ensemble_collect(folder: Path, out: Path | None, overwrite: bool) -> None:
     help="spread: a time series of every member with the mean and 5-95% band; response: a "
     "per-member value against a varied key.",
 )
-@click.option("--diagnostic", default=None, help="What to draw [default: max_thickness, or final_max_thickness with response]; floedem ensemble-plot SOURCE --list names them.")
-@click.option("--parameter", default=None, metavar="KEY", help="The varied key of the response figure [default: the first].")
-@click.option("--mark", "marks", type=float, multiple=True, help="Draw a vertical line at this value of the key (repeatable), e.g. a published value.")
-@click.option("--list", "list_names", is_flag=True, help="List the diagnostics and varied keys, draw nothing.")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Figure file [default: beside the dataset].")
+@click.option(
+    "--diagnostic",
+    default=None,
+    help="What to draw [default: max_thickness, or final_max_thickness with response]; "
+    "--list names them.",
+)
+@click.option(
+    "--parameter",
+    default=None,
+    metavar="KEY",
+    help="The varied key of the response figure [default: the first].",
+)
+@click.option(
+    "--mark",
+    "marks",
+    type=float,
+    multiple=True,
+    help="Draw a vertical line at this value of the key (repeatable), e.g. a published value.",
+)
+@click.option(
+    "--list", "list_names", is_flag=True, help="List the diagnostics and varied keys, draw nothing."
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Figure file [default: beside the dataset].",
+)
 @click.option("--dpi", type=click.IntRange(min=10, max=1200), default=150, show_default=True)
 def ensemble_plot(
     source: Path,
@@ -258,7 +310,10 @@ def ensemble_plot(
         _fail(f"{path}: cannot be read as NetCDF ({exc})")
     with ds:
         if "member" not in ds.dims:
-            _fail(f"{path}: not an ensemble dataset (no member dimension); give the folder or ensemble.nc")
+            _fail(
+                f"{path}: not an ensemble dataset (no member dimension); give the folder or "
+                "ensemble.nc"
+            )
         if list_names:
             click.echo("time series: " + ", ".join(figures.time_series_names(ds)))
             click.echo("per member: " + ", ".join(figures.scalar_names(ds)))
@@ -288,24 +343,33 @@ def ensemble_plot(
     "--observations",
     type=click.Path(dir_okay=False, path_type=Path),
     required=True,
-    help="Buoy tracks: CSV or NetCDF with id, time (s since the start, or dates) and x, y (m) or lon, lat.",
+    help="Buoy tracks: CSV or NetCDF with id, time (s since the start, or dates) and x, y (m) "
+    "or lon, lat.",
 )
 @click.option(
     "--fit",
     "keys",
     multiple=True,
     metavar="KEY [KEY ...]",
-    help="The configuration keys to fit, e.g. --fit drag.air_drag_coefficient drag.water_drag_coefficient.",
+    help="The configuration keys to fit, e.g. --fit drag.air_drag_coefficient "
+    "drag.water_drag_coefficient.",
 )
 @_set_option
-@click.option("--days", type=float, default=None, help="Simulated days of every evaluation (time.days).")
+@click.option(
+    "--days", type=float, default=None, help="Simulated days of every evaluation (time.days)."
+)
 @click.option(
     "--out",
     type=click.Path(file_okay=False, path_type=Path),
     required=True,
     help="The calibration's folder: evaluations/ (one run each) and calibration.json.",
 )
-@click.option("--max-evaluations", type=click.IntRange(min=1), default=None, help="Most misfit evaluations (runs) [default: 60].")
+@click.option(
+    "--max-evaluations",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Most misfit evaluations (runs) [default: 60].",
+)
 @_with_cluster_options
 def calibrate(
     target: str,
@@ -338,7 +402,11 @@ def calibrate(
 
     def said(record: dict) -> None:
         values = ", ".join(f"{k} = {v:.6g}" for k, v in record["values"].items())
-        console.print(f"iteration {record['iteration']}: RMS misfit {record['rms_misfit_m']:.4g} m at {values}", highlight=False)
+        console.print(
+            f"iteration {record['iteration']}: RMS misfit {record['rms_misfit_m']:.4g} m "
+            f"at {values}",
+            highlight=False,
+        )
 
     try:
         result = fit(
@@ -348,19 +416,30 @@ def calibrate(
             command=_command_line(),
         )  # fmt: skip
     except KeyboardInterrupt:
-        console.print("[yellow]interrupted[/yellow]; rerun the same command to go on (finished evaluations are reused)")
+        console.print(
+            "[yellow]interrupted[/yellow]; rerun the same command to go on (finished "
+            "evaluations are reused)"
+        )
         sys.exit(128 + signal.SIGINT)
     except ConfigError as exc:
         _fail(exc.problems)
     except FloedemError as exc:
         _fail(str(exc))
-    console.print(f"{result.message} after {len(result.evaluations)} evaluations; {result.observations} observations", highlight=False)
+    console.print(
+        f"{result.message} after {len(result.evaluations)} evaluations; "
+        f"{result.observations} observations",
+        highlight=False,
+    )
     for key in result.keys:
         console.print(
-            f"{key} = {result.best[key]:.6g} +- {result.standard_error[key]:.2g} (start {result.start[key]:.6g})",
+            f"{key} = {result.best[key]:.6g} +- {result.standard_error[key]:.2g} "
+            f"(start {result.start[key]:.6g})",
             highlight=False,
         )
-    console.print(f"RMS misfit {result.rms_misfit:.4g} m; correlation {json.dumps(result.correlation)}", highlight=False)
+    console.print(
+        f"RMS misfit {result.rms_misfit:.4g} m; correlation {json.dumps(result.correlation)}",
+        highlight=False,
+    )
     click.echo(str(out / "calibration.json"))
 
 

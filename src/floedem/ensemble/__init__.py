@@ -69,7 +69,7 @@ def run(
 
 
 def collect(folder: str | Path, out: str | Path | None = None, overwrite: bool = False) -> Path:
-    """Write the ensemble's dataset (``FOLDER/ensemble.nc``); see :mod:`floedem.ensemble.collect`."""
+    """Write the ensemble's dataset (``FOLDER/ensemble.nc``); :mod:`floedem.ensemble.collect`."""
     from floedem.ensemble.collect import collect as _collect
 
     return _collect(folder, out, overwrite)
@@ -83,7 +83,7 @@ def open_ensemble(folder: str | Path) -> xr.Dataset:
 
 
 def calibrate(*args, **kwargs):
-    """Fit configuration keys to observed drift; see :func:`floedem.ensemble.calibrate.calibrate`."""
+    """Fit configuration keys to observed drift: :func:`floedem.ensemble.calibrate.calibrate`."""
     from floedem.ensemble.calibrate import calibrate as _calibrate
 
     return _calibrate(*args, **kwargs)

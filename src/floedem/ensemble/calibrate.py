@@ -138,7 +138,9 @@ def read_observations(path: str | Path, config: Config) -> Observations:
     times = _column(table, TIME_NAMES)
     missing = [what for what, col in (("id", ids), ("time", times)) if col is None]
     pair = next(((table[a], table[b]) for a, b in XY_NAMES if a in table and b in table), None)
-    lonlat = next(((table[a], table[b]) for a, b in LONLAT_NAMES if a in table and b in table), None)
+    lonlat = next(
+        ((table[a], table[b]) for a, b in LONLAT_NAMES if a in table and b in table), None
+    )
     if pair is None and lonlat is None:
         missing.append("x and y, or lon and lat")
     if missing:
@@ -159,7 +161,10 @@ def read_observations(path: str | Path, config: Config) -> Observations:
     seconds = _seconds(np.asarray(times), origin, path)
     bad = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(seconds))
     if bad.any():
-        raise InputError(f"--observations {path}: row {int(np.flatnonzero(bad)[0]) + 1} has no finite time or position")
+        raise InputError(
+            f"--observations {path}: row {int(np.flatnonzero(bad)[0]) + 1} has no finite time "
+            "or position"
+        )
     end = config.time.days * 86400.0
     if seconds.min() < 0 or seconds.max() > end * (1 + 1e-12):
         raise InputError(
@@ -215,7 +220,9 @@ def key_bounds(key: str, scenario: str) -> tuple[float, float]:
             if value is None:
                 continue
             if is_low:
-                low = max(low, float(value) + (abs(float(value)) * 1e-9 + 1e-300 if attr == "gt" else 0.0))
+                low = max(
+                    low, float(value) + (abs(float(value)) * 1e-9 + 1e-300 if attr == "gt" else 0.0)
+                )
             else:
                 high = min(high, float(value))
     return low, high
@@ -274,7 +281,9 @@ class _Evaluator:
         self.observations: Observations | None = None
 
     def values(self, x: np.ndarray) -> dict[str, float]:
-        return {k: float(f"{s * xi:.15g}") for k, s, xi in zip(self.keys, self.start, x, strict=True)}
+        return {
+            k: float(f"{s * xi:.15g}") for k, s, xi in zip(self.keys, self.start, x, strict=True)
+        }
 
     def _member(self, values: dict) -> Member:
         name = _evaluation_name(values)
@@ -300,7 +309,9 @@ class _Evaluator:
             if key not in self.cache and key not in todo:
                 todo[key] = self._member(self.values(np.array(key)))
         if todo:
-            batch = Ensemble(self.folder / EVALUATIONS, tuple(todo.values()), tuple(self.keys), {}, self.command)
+            batch = Ensemble(
+                self.folder / EVALUATIONS, tuple(todo.values()), tuple(self.keys), {}, self.command
+            )
             write_member_configs(batch)
             results = run_members(batch, list(todo.values()), self.cluster, self.manifest)
             for key, member in todo.items():
@@ -335,14 +346,21 @@ def _check_definition(folder: Path, definition: dict) -> None:
     if path.exists():
         old = json.loads(path.read_text())
         if old != definition:
-            changed = [k for k in sorted(set(old) | set(definition)) if old.get(k) != definition.get(k)]
+            changed = [
+                k for k in sorted(set(old) | set(definition)) if old.get(k) != definition.get(k)
+            ]
             raise ConfigError(
                 [f"{folder}: holds another calibration (its {CALIBRATION_MANIFEST} differs in "
                  f"{', '.join(changed)}); write it to a new folder with --out"]
             )  # fmt: skip
         return
     if folder.exists() and any(p.name != EVALUATIONS for p in folder.iterdir()):
-        raise ConfigError([f"--out {folder}: the folder holds other files; a calibration is written to a new or empty folder"])
+        raise ConfigError(
+            [
+                f"--out {folder}: the folder holds other files; a calibration is written to a "
+                "new or empty folder"
+            ]
+        )
     folder.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(definition, indent=1))
 
@@ -378,12 +396,19 @@ def calibrate(
     problems = [p.replace("--vary", "--fit") for p in check_keys(base.run.scenario, keys)]
     if problems:
         raise ConfigError(problems)
-    flat = {f"{s}.{k}": v for s, vals in base.as_dict().items() if isinstance(vals, dict) for k, v in vals.items()}
+    flat = {
+        f"{s}.{k}": v
+        for s, vals in base.as_dict().items()
+        if isinstance(vals, dict)
+        for k, v in vals.items()
+    }
     start = []
     for key in keys:
         value = flat.get(key)
         if isinstance(value, bool) or not isinstance(value, int | float):
-            problems.append(f"--fit {key}: its value {value!r} is not a number; only numbers are fitted")
+            problems.append(
+                f"--fit {key}: its value {value!r} is not a number; only numbers are fitted"
+            )
         elif value == 0:
             problems.append(f"--fit {key}: its start value is 0; give one with --set {key}=VALUE")
         else:
@@ -394,7 +419,10 @@ def calibrate(
         raise ConfigError(problems)
     obs = read_observations(observations, base)
     bounds = [key_bounds(k, base.run.scenario) for k in keys]
-    scaled = [(lo / s, hi / s) if s > 0 else (hi / s, lo / s) for (lo, hi), s in zip(bounds, start, strict=True)]
+    scaled = [
+        (lo / s, hi / s) if s > 0 else (hi / s, lo / s)
+        for (lo, hi), s in zip(bounds, start, strict=True)
+    ]
     lower = np.array([lo for lo, _ in scaled])
     upper = np.array([hi for _, hi in scaled])
     definition = {
@@ -419,11 +447,20 @@ def calibrate(
             for j, s in enumerate(steps):
                 s[j] += JACOBIAN_STEP if x[j] + JACOBIAN_STEP <= upper[j] else -JACOBIAN_STEP
             centre, *shifted = evaluator.run([x, *steps])
-            record = {"iteration": len(iterations), "values": evaluator.values(x), "rms_misfit_m": rms(centre)}
+            record = {
+                "iteration": len(iterations),
+                "values": evaluator.values(x),
+                "rms_misfit_m": rms(centre),
+            }
             iterations.append(record)
             if on_iteration is not None:
                 on_iteration(record)
-            return np.column_stack([(r - centre) / (s[j] - x[j]) for j, (r, s) in enumerate(zip(shifted, steps, strict=True))])
+            return np.column_stack(
+                [
+                    (r - centre) / (s[j] - x[j])
+                    for j, (r, s) in enumerate(zip(shifted, steps, strict=True))
+                ]
+            )
 
         x0 = np.ones(len(keys))
         fit = least_squares(
@@ -431,7 +468,11 @@ def calibrate(
             ftol=TOLERANCE, xtol=TOLERANCE, gtol=TOLERANCE, max_nfev=max_evaluations,
         )  # fmt: skip
         best_r = evaluator.run([fit.x])[0]
-        record = {"iteration": len(iterations), "values": evaluator.values(fit.x), "rms_misfit_m": rms(best_r)}
+        record = {
+            "iteration": len(iterations),
+            "values": evaluator.values(fit.x),
+            "rms_misfit_m": rms(best_r),
+        }
         iterations.append(record)
         if on_iteration is not None:
             on_iteration(record)

@@ -92,7 +92,9 @@ def open_client(
             raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         try:
             n = len(own.scheduler_info().get("workers", {}))
-            yield Cluster(own, threads or 1, f"scheduler {scheduler} ({n} workers)", _dashboard(own))
+            yield Cluster(
+                own, threads or 1, f"scheduler {scheduler} ({n} workers)", _dashboard(own)
+            )
         finally:
             own.close()
         return
@@ -184,5 +186,7 @@ def run_members(
         if on_progress is not None:
             for future in pending:
                 member = futures[future]
-                on_progress(member.name, _fraction(member), "running" if _fraction(member) else "waiting")
+                on_progress(
+                    member.name, _fraction(member), "running" if _fraction(member) else "waiting"
+                )
     return results

@@ -91,8 +91,12 @@ def member_diagnostics(ds: xr.Dataset) -> xr.Dataset:
 
     if channel.is_channel(ds):
         bell, boom = channel.front_times(ds)
-        out["front_bell_time"] = xr.DataArray(bell, attrs={"units": "d", "long_name": "front leaves the bell mouth"})
-        out["front_boom_time"] = xr.DataArray(boom, attrs={"units": "d", "long_name": "front reaches the boom"})
+        out["front_bell_time"] = xr.DataArray(
+            bell, attrs={"units": "d", "long_name": "front leaves the bell mouth"}
+        )
+        out["front_boom_time"] = xr.DataArray(
+            boom, attrs={"units": "d", "long_name": "front reaches the boom"}
+        )
         out["jam_thickness"] = xr.DataArray(
             channel.jam_thickness(ds),
             attrs={"units": "m", "long_name": "largest thickness of the along-channel profile"},
@@ -184,7 +188,11 @@ def summarise(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) -> xr.Da
         out[f"{name}_mean"] = values.mean("member")
         out[f"{name}_std"] = values.std("member")
         out[f"{name}_quantile"] = values.quantile(list(quantiles), dim="member")
-        for suffix, what in (("mean", "mean"), ("std", "standard deviation"), ("quantile", "quantiles")):
+        for suffix, what in (
+            ("mean", "mean"),
+            ("std", "standard deviation"),
+            ("quantile", "quantiles"),
+        ):
             out[f"{name}_{suffix}"].attrs = {**attrs, "ensemble_statistic": what}
     return out
 

@@ -153,7 +153,9 @@ def parse_variation(text: str) -> Variation:
     """``KEY=VALUES`` to a :class:`Variation`; a ConfigError names what is wrong."""
     where = f"--vary {text!r}"
     if "=" not in text:
-        raise ConfigError([f"{where}: expected KEY=VALUES, e.g. drag.air_drag_coefficient=0.001,0.002"])
+        raise ConfigError(
+            [f"{where}: expected KEY=VALUES, e.g. drag.air_drag_coefficient=0.001,0.002"]
+        )
     key, raw = (part.strip() for part in text.split("=", 1))
     path = key.split(".")
     if len(path) < 2 or not all(path):
@@ -259,7 +261,10 @@ def _points(variations: Sequence[Variation], lhs: int | None, seed: int) -> list
                      "--sample lhs:N to sample start:stop)"]
                 )  # fmt: skip
         keys = [v.key for v in variations]
-        return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(v.values for v in variations))]
+        return [
+            dict(zip(keys, combo, strict=True))
+            for combo in itertools.product(*(v.values for v in variations))
+        ]
     if not variations:
         raise ConfigError([f"--sample lhs:{lhs}: needs at least one --vary KEY=start:stop"])
     problems = [
@@ -280,9 +285,7 @@ def _points(variations: Sequence[Variation], lhs: int | None, seed: int) -> list
     low = np.array([v.bounds[0] for v in variations])
     high = np.array([v.bounds[1] for v in variations])
     sample = low + unit * (high - low)
-    return [
-        {v.key: _rounded(float(row[j])) for j, v in enumerate(variations)} for row in sample
-    ]
+    return [{v.key: _rounded(float(row[j])) for j, v in enumerate(variations)} for row in sample]
 
 
 def random_seeds(members: int, seed: int) -> list[int]:
@@ -314,7 +317,11 @@ def definition_of(config: Config) -> dict:
 
 def _member_overrides(folder: Path, name: str) -> list[str]:
     path = (folder / name / MEMBER_OUTPUT).resolve()
-    return [f"output.path={toml_string(path)}", 'output.checkpoint_path="none"', "output.overwrite=false"]
+    return [
+        f"output.path={toml_string(path)}",
+        'output.checkpoint_path="none"',
+        "output.overwrite=false",
+    ]
 
 
 def _validate(
@@ -374,7 +381,9 @@ def define(
             problems += exc.problems
     keys = [v.key for v in variations]
     repeated = sorted({k for k in keys if keys.count(k) > 1})
-    problems += [f"--vary {k}: given more than once; list all its values in one --vary" for k in repeated]
+    problems += [
+        f"--vary {k}: given more than once; list all its values in one --vary" for k in repeated
+    ]
     base = load_config(source, list(settings))
     scenario = base.run.scenario
     problems += check_keys(scenario, keys)
@@ -416,7 +425,9 @@ def define(
         },
         "members": [{"name": m.name, "values": m.values} for m in validated],
     }
-    return Ensemble(folder, tuple(validated), parameters, json.loads(json.dumps(definition)), command)
+    return Ensemble(
+        folder, tuple(validated), parameters, json.loads(json.dumps(definition)), command
+    )
 
 
 def from_configs(configs: Sequence[Config | dict | str | Path], folder: str | Path) -> Ensemble:
@@ -457,8 +468,7 @@ def from_configs(configs: Sequence[Config | dict | str | Path], folder: str | Pa
         "parameters": keys,
         "how": {"configurations": len(members)},
         "members": [
-            {"name": m.name, "values": m.values, "config": definition_of(m.config)}
-            for m in members
+            {"name": m.name, "values": m.values, "config": definition_of(m.config)} for m in members
         ],
     }
     return Ensemble(folder, tuple(members), tuple(keys), json.loads(json.dumps(definition)))

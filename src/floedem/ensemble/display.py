@@ -21,7 +21,9 @@ class MemberProgress:
     """Context manager: ``start`` and ``update`` are the callbacks of
     :func:`floedem.ensemble.driver.execute`."""
 
-    def __init__(self, ensemble: Ensemble, console: Console | None = None, live: bool = True) -> None:
+    def __init__(
+        self, ensemble: Ensemble, console: Console | None = None, live: bool = True
+    ) -> None:
         self.ensemble = ensemble
         self.console = console or Console(stderr=True, soft_wrap=True)
         self.live = live and (self.console.is_terminal or self.console.is_jupyter)
@@ -67,7 +69,9 @@ class MemberProgress:
             )
         else:
             for m in pending:
-                self.tasks[m.name] = self.progress.add_task(m.name, total=BAR_STEPS, state="waiting")
+                self.tasks[m.name] = self.progress.add_task(
+                    m.name, total=BAR_STEPS, state="waiting"
+                )
 
     def update(self, name: str, fraction: float, state: str) -> None:
         """A member's fraction of its simulated time done, and its state in words."""

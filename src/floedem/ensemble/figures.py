@@ -25,7 +25,9 @@ FIGURE_SIZE = (7.0, 4.2)
 def time_series_names(ds: xr.Dataset) -> list[str]:
     """Diagnostics with a time series per member (the spread figure draws one)."""
     return sorted(
-        str(n) for n, v in ds.data_vars.items() if v.dims == ("member", "time") and not str(n).startswith("grid_")
+        str(n)
+        for n, v in ds.data_vars.items()
+        if v.dims == ("member", "time") and not str(n).startswith("grid_")
     )
 
 
@@ -48,7 +50,10 @@ def spread_figure(ds: xr.Dataset, diagnostic: str) -> Figure:
     """Every member's ``diagnostic`` against time, the ensemble mean and its 5-95% band."""
     names = time_series_names(ds)
     if diagnostic not in names:
-        raise InputError(f"--diagnostic {diagnostic}: not a time series of the ensemble; it has {', '.join(names)}")
+        raise InputError(
+            f"--diagnostic {diagnostic}: not a time series of the ensemble; it has "
+            f"{', '.join(names)}"
+        )
     var = ds[diagnostic].load()
     t = elapsed_seconds(ds) / DAY
     fig = Figure(figsize=FIGURE_SIZE, layout="constrained")
@@ -66,6 +71,10 @@ def spread_figure(ds: xr.Dataset, diagnostic: str) -> Figure:
     return fig
 
 
+def _shown(value: object) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
 def response_figure(
     ds: xr.Dataset,
     diagnostic: str,
@@ -80,13 +89,18 @@ def response_figure(
 
     scalars = scalar_names(ds)
     if diagnostic not in scalars:
-        raise InputError(f"--diagnostic {diagnostic}: not a per-member value of the ensemble; it has {', '.join(scalars)}")
+        raise InputError(
+            f"--diagnostic {diagnostic}: not a per-member value of the ensemble; it has "
+            f"{', '.join(scalars)}"
+        )
     keys = parameter_names(ds)
     if not keys:
         raise InputError("the ensemble varies no key; a response figure needs one")
     parameter = parameter or keys[0]
     if parameter not in keys:
-        raise InputError(f"--parameter {parameter}: not varied in this ensemble; it varies {', '.join(keys)}")
+        raise InputError(
+            f"--parameter {parameter}: not varied in this ensemble; it varies {', '.join(keys)}"
+        )
     x = np.asarray(ds[coordinate_name(parameter)].values)
     y = np.asarray(ds[diagnostic].values, dtype=float)
     from floedem.ensemble.definition import SEED_KEY
@@ -99,9 +113,9 @@ def response_figure(
     fig = Figure(figsize=FIGURE_SIZE, layout="constrained")
     ax = fig.add_subplot()
     for label, rows in groups.items():
-        rows = sorted(rows, key=lambda k: x[k])
-        text = ", ".join(f"{o.split('.')[-1]} = {v:g}" if isinstance(v, float) else f"{o.split('.')[-1]} = {v}"
-                         for o, v in zip(others, label, strict=True))  # fmt: skip
+        text = ", ".join(
+            f"{o.split('.')[-1]} = {_shown(v)}" for o, v in zip(others, label, strict=True)
+        )
         xs = np.unique(x[rows])
         means = [np.nanmean([y[k] for k in rows if x[k] == v]) for v in xs]
         line = ax.plot(xs, means, "-", label=text or None)[0]

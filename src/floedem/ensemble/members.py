@@ -81,7 +81,9 @@ def is_finished(folder: str | Path) -> bool:
     from floedem.ensemble.definition import MEMBER_OUTPUT
 
     result = read_result(folder)
-    return bool(result and result.get("status") == FINISHED and (Path(folder) / MEMBER_OUTPUT).exists())
+    return bool(
+        result and result.get("status") == FINISHED and (Path(folder) / MEMBER_OUTPUT).exists()
+    )
 
 
 def _worker_name() -> str:
