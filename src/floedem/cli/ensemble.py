@@ -299,7 +299,7 @@ def ensemble_plot(
     import xarray as xr
 
     from floedem.ensemble import figures
-    from floedem.ensemble.collect import COLLECTED
+    from floedem.ensemble.collection import COLLECTED
 
     path = source / COLLECTED if source.is_dir() else source
     if not path.exists():
@@ -392,8 +392,8 @@ def calibrate(
     Prints the misfit per iteration, the best values and their standard errors; writes
     OUT/calibration.json.
     """
-    from floedem.ensemble.calibrate import MAX_EVALUATIONS
-    from floedem.ensemble.calibrate import calibrate as fit
+    from floedem.ensemble.calibration import MAX_EVALUATIONS
+    from floedem.ensemble.calibration import calibrate as fit
 
     console = _console()
     if more_keys and not keys:

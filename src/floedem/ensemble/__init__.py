@@ -6,11 +6,11 @@
 - :func:`run`: run them on a Dask cluster (a notebook's :class:`distributed.Client`, a
   scheduler's address, or a local cluster), each an ordinary run in ``FOLDER/member-XXX/``
   (:mod:`floedem.ensemble.members`, :mod:`floedem.ensemble.cluster`), and return the
-  collected dataset (:mod:`floedem.ensemble.collect`);
+  collected dataset (:mod:`floedem.ensemble.collection`);
 - :func:`collect`, :func:`open_ensemble`: the members along a ``member`` dimension, with
   summaries;
 - :func:`calibrate`: fit configuration keys to observed drift, each evaluation an ensemble
-  member (:mod:`floedem.ensemble.calibrate`).
+  member (:mod:`floedem.ensemble.calibration`).
 """
 
 from __future__ import annotations
@@ -69,22 +69,22 @@ def run(
 
 
 def collect(folder: str | Path, out: str | Path | None = None, overwrite: bool = False) -> Path:
-    """Write the ensemble's dataset (``FOLDER/ensemble.nc``); :mod:`floedem.ensemble.collect`."""
-    from floedem.ensemble.collect import collect as _collect
+    """Write the ensemble's dataset (``FOLDER/ensemble.nc``); :mod:`floedem.ensemble.collection`."""
+    from floedem.ensemble.collection import collect as _collect
 
     return _collect(folder, out, overwrite)
 
 
 def open_ensemble(folder: str | Path) -> xr.Dataset:
     """The finished members of an ensemble, lazily, along ``member`` (no summaries)."""
-    from floedem.ensemble.collect import open_ensemble as _open
+    from floedem.ensemble.collection import open_ensemble as _open
 
     return _open(folder)
 
 
 def calibrate(*args, **kwargs):
-    """Fit configuration keys to observed drift: :func:`floedem.ensemble.calibrate.calibrate`."""
-    from floedem.ensemble.calibrate import calibrate as _calibrate
+    """Fit configuration keys to observed drift: :func:`floedem.ensemble.calibration.calibrate`."""
+    from floedem.ensemble.calibration import calibrate as _calibrate
 
     return _calibrate(*args, **kwargs)
 

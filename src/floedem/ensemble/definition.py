@@ -307,6 +307,17 @@ def _target_source(target: str | Path | dict) -> str | Path | dict:
     return path
 
 
+def _scenario_of(source: str | Path | dict, settings: Sequence[str], error: ConfigError) -> str:
+    """The scenario a configuration names, even when it is not valid (else ``error``)."""
+    from floedem.config import _apply_overrides, _read_source
+
+    run = _apply_overrides(_read_source(source), [s for s in settings if s.startswith("run.")])
+    scenario = run.get("run", {}).get("scenario") if isinstance(run.get("run"), dict) else None
+    if scenario not in SCENARIOS:
+        raise error
+    return scenario
+
+
 def definition_of(config: Config) -> dict:
     """A member's configuration as the manifest compares it: every key, less the files the
     ensemble chooses per member (JSON-ready)."""
@@ -384,15 +395,20 @@ def define(
     problems += [
         f"--vary {k}: given more than once; list all its values in one --vary" for k in repeated
     ]
-    base = load_config(source, list(settings))
-    scenario = base.run.scenario
+    try:
+        base: Config | None = load_config(source, list(settings))
+        scenario = base.run.scenario
+    except ConfigError as exc:  # the members may mend it (a varied key); they are checked below
+        base, scenario = None, _scenario_of(source, settings, exc)
     problems += check_keys(scenario, keys)
     if members > 1:
         if SEED_KEY in keys:
             problems.append(f"--members {members} draws {SEED_KEY} itself; do not --vary it too")
         elif "seed" not in section_models(scenario)["domain"].model_fields:
             problems.append(f"--members {members}: the {scenario} scenario has no {SEED_KEY}")
-        elif getattr(base.domain, "jitter", 1.0) == 0.0 and "domain.jitter" not in keys:
+        elif base is not None and getattr(base.domain, "jitter", 1.0) == 0.0 and (
+            "domain.jitter" not in keys
+        ):
             problems.append(
                 f"--members {members}: the members would differ only in {SEED_KEY}, which moves "
                 "the initial ice only when domain.jitter > 0, and it is 0; give e.g. "
@@ -414,7 +430,7 @@ def define(
     validated = _validate(source, settings, planned, folder)
     parameters = (*keys, *((SEED_KEY,) if members > 1 else ()))
     definition = {
-        "base": definition_of(load_config(source, [*settings, *_member_overrides(folder, "base")])),
+        "base": definition_of(validated[0].config),
         "parameters": list(parameters),
         "how": {
             "vary": [v.text for v in variations],

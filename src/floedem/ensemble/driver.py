@@ -16,7 +16,7 @@ from pathlib import Path
 from filelock import FileLock, Timeout
 
 from floedem.ensemble.cluster import ProgressCallback, open_client, run_members
-from floedem.ensemble.collect import collect
+from floedem.ensemble.collection import collect
 from floedem.ensemble.definition import Ensemble, check_manifest, write_member_configs
 from floedem.ensemble.members import FAILED, FINISHED, is_finished
 from floedem.errors import InputError

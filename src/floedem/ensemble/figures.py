@@ -1,7 +1,7 @@
 """Figures of an ensemble: the members' spread over time and the response to a parameter.
 
 Drawn with matplotlib's object-oriented API (no ``pyplot``), as :mod:`floedem.plotting` does,
-from the dataset of :mod:`floedem.ensemble.collect`.
+from the dataset of :mod:`floedem.ensemble.collection`.
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ def response_figure(
     per member, a line through the means over the random members (``domain.seed``), one line
     per value of the other varied keys; ``marks``: parameter values drawn as vertical lines
     (e.g. published values)."""
-    from floedem.ensemble.collect import coordinate_name
+    from floedem.ensemble.collection import coordinate_name
 
     scalars = scalar_names(ds)
     if diagnostic not in scalars:

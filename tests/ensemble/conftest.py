@@ -1,0 +1,25 @@
+"""What the ensemble tests share: short members and a Dask cluster that is always closed."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.cli.conftest import invoke, tiny
+
+__all__ = ["invoke", "tiny"]
+
+
+@pytest.fixture
+def client():
+    """A Dask client of one in-process worker (one thread), closed after the test."""
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    )
+    c = Client(cluster)
+    try:
+        yield c
+    finally:
+        c.close()
+        cluster.close()
