@@ -60,12 +60,18 @@ def test_product_of_values_and_random_members(tmp_path) -> None:
     )
     assert len(e.members) == 2 * 3 * 2
     assert e.parameters == ("drag.water_drag_coefficient", "contact.restitution", "domain.seed")
-    points = {(m.values["drag.water_drag_coefficient"], m.values["contact.restitution"]) for m in e.members}
+    points = {
+        (m.values["drag.water_drag_coefficient"], m.values["contact.restitution"])
+        for m in e.members
+    }
     assert points == {(a, b) for a in (0.003, 0.006) for b in (0.2, 0.4, 0.6)}
     seeds = {m.values["domain.seed"] for m in e.members}
     assert len(seeds) == 2  # the same two seeds at every point
     for m in e.members:  # each member's configuration holds its values and its own folder
-        assert m.config.parameters.drag.water_drag_coefficient == m.values["drag.water_drag_coefficient"]
+        assert (
+            m.config.parameters.drag.water_drag_coefficient
+            == m.values["drag.water_drag_coefficient"]
+        )
         assert m.config.parameters.contact.restitution == m.values["contact.restitution"]
         assert m.config.domain.seed == m.values["domain.seed"]
         assert m.config.domain.jitter == 20.0
@@ -83,17 +89,28 @@ def test_latin_hypercube(tmp_path) -> None:
         seed=3,
     )
     assert len(e.members) == n
-    for key, (low, high) in (("drag.water_drag_coefficient", (0.002, 0.006)), ("contact.restitution", (0.1, 0.9))):
+    for key, (low, high) in (
+        ("drag.water_drag_coefficient", (0.002, 0.006)),
+        ("contact.restitution", (0.1, 0.9)),
+    ):
         values = np.array([m.values[key] for m in e.members])
         assert np.all((values >= low) & (values <= high))
         strata = np.floor((values - low) / (high - low) * n).astype(int)
         assert sorted(strata) == list(range(n))  # one point in each of the n strata
-    again = define(tiny(tmp_path), tmp_path / "e", vary=["drag.water_drag_coefficient=0.002:0.006", "contact.restitution=0.1:0.9"], sample=f"lhs:{n}", seed=3)
+    again = define(
+        tiny(tmp_path),
+        tmp_path / "e",
+        vary=["drag.water_drag_coefficient=0.002:0.006", "contact.restitution=0.1:0.9"],
+        sample=f"lhs:{n}",
+        seed=3,
+    )
     assert [m.values for m in again.members] == [m.values for m in e.members]  # seeded
     with pytest.raises(ConfigError, match="with --sample lhs:N every --vary is a range"):
         define(tiny(tmp_path), tmp_path / "e", vary=["contact.restitution=0.1,0.9"], sample="lhs:4")
     with pytest.raises(ConfigError, match="expected lhs:N"):
-        define(tiny(tmp_path), tmp_path / "e", vary=["contact.restitution=0.1:0.9"], sample="sobol:4")
+        define(
+            tiny(tmp_path), tmp_path / "e", vary=["contact.restitution=0.1:0.9"], sample="sobol:4"
+        )
 
 
 def test_every_bad_member_is_named_at_once(tmp_path) -> None:
@@ -105,28 +122,56 @@ def test_every_bad_member_is_named_at_once(tmp_path) -> None:
         )
     lines = info.value.problems
     # member-000 (0.5, -1), member-002 (1.5, -1) and member-003 (1.5, 0.004) are bad; 001 is fine
-    assert any(line.startswith("member-000") and "drag.water_drag_coefficient = -1" in line for line in lines)
-    assert any(line.startswith("member-002") and "contact.restitution = 1.5" in line for line in lines)
-    assert any(line.startswith("member-003") and "less than or equal to 1" in line for line in lines)
+    assert any(
+        line.startswith("member-000") and "drag.water_drag_coefficient = -1" in line
+        for line in lines
+    )
+    assert any(
+        line.startswith("member-002") and "contact.restitution = 1.5" in line for line in lines
+    )
+    assert any(
+        line.startswith("member-003") and "less than or equal to 1" in line for line in lines
+    )
     assert not any(line.startswith("member-001") for line in lines)
-    with pytest.raises(ConfigError, match="every member: time.days"):
-        define(tiny(tmp_path), tmp_path / "e", vary=["contact.restitution=0.2,0.5"], settings=["time.days=-1"])
+    with pytest.raises(ConfigError, match=r"every member: time\.days"):
+        define(
+            tiny(tmp_path),
+            tmp_path / "e",
+            vary=["contact.restitution=0.2,0.5"],
+            settings=["time.days=-1"],
+        )
 
 
 def test_unknown_key_names_close_matches(tmp_path) -> None:
-    r = invoke("ensemble", tiny(tmp_path), "--vary", "drag.air_drag_coeficient=0.001,0.002", "--out", str(tmp_path / "e"))
+    r = invoke(
+        "ensemble",
+        tiny(tmp_path),
+        "--vary",
+        "drag.air_drag_coeficient=0.001,0.002",
+        "--out",
+        str(tmp_path / "e"),
+    )
     assert r.exit_code == 2
-    assert "drag.air_drag_coeficient" in r.output and "did you mean drag.air_drag_coefficient" in r.output
+    assert (
+        "drag.air_drag_coeficient" in r.output
+        and "did you mean drag.air_drag_coefficient" in r.output
+    )
     r = invoke("ensemble", tiny(tmp_path), "--vary", "drags.x=1,2", "--out", str(tmp_path / "e"))
     assert r.exit_code == 2 and "unknown section 'drags'" in r.output
     assert not (tmp_path / "e").exists()  # nothing was written
 
 
 def test_random_members_need_jitter(tmp_path) -> None:
-    with pytest.raises(ConfigError, match="domain.jitter > 0"):
+    with pytest.raises(ConfigError, match=r"domain\.jitter > 0"):
         define(tiny(tmp_path), tmp_path / "e", members=3)
     with pytest.raises(ConfigError, match="do not --vary it too"):
-        define(tiny(tmp_path), tmp_path / "e", vary=["domain.seed=1,2"], members=3, settings=["domain.jitter=20"])
+        define(
+            tiny(tmp_path),
+            tmp_path / "e",
+            vary=["domain.seed=1,2"],
+            members=3,
+            settings=["domain.jitter=20"],
+        )
 
 
 def test_manifest_guards_the_folder(tmp_path) -> None:
@@ -141,7 +186,9 @@ def test_manifest_guards_the_folder(tmp_path) -> None:
         check_manifest(other)
     text = "\n".join(info.value.problems)
     assert "holds another ensemble" in text and "0.5} -> {'contact.restitution': 0.6}" in text
-    changed_base = define(tiny(tmp_path), folder, vary=["contact.restitution=0.2,0.5"], settings=["time.days=0.2"])
+    changed_base = define(
+        tiny(tmp_path), folder, vary=["contact.restitution=0.2,0.5"], settings=["time.days=0.2"]
+    )
     with pytest.raises(ConfigError, match=r"time.days: 0.1 -> 0.2"):
         check_manifest(changed_base)
     stranger = tmp_path / "mine"
@@ -158,4 +205,7 @@ def test_from_configs_finds_the_varied_keys(tmp_path) -> None:
     configs = [load_config(tiny(tmp_path), [f"contact.restitution={e}"]) for e in (0.2, 0.4)]
     e = from_configs(configs, tmp_path / "e")
     assert e.parameters == ("contact.restitution",)
-    assert [m.values for m in e.members] == [{"contact.restitution": 0.2}, {"contact.restitution": 0.4}]
+    assert [m.values for m in e.members] == [
+        {"contact.restitution": 0.2},
+        {"contact.restitution": 0.4},
+    ]

@@ -54,7 +54,9 @@ def test_ensemble_command_on_a_local_cluster(tmp_path) -> None:
                 assert ds.final_max_thickness.values[k] == np.nanmax(h)
                 assert np.isclose(ds.final_mean_thickness.values[k], np.nanmean(h))
                 area = np.pi / 4 * p.diameter.values[-1] ** 2
-                assert np.isclose(ds.final_ice_extent.values[k], area[p.concentration.values[-1] >= 0.15].sum())
+                assert np.isclose(
+                    ds.final_ice_extent.values[k], area[p.concentration.values[-1] >= 0.15].sum()
+                )
         sithick = np.array(sithick)
         assert np.allclose(ds.grid_sithick_mean.values, np.mean(sithick, axis=0), equal_nan=True)
         assert np.allclose(ds.grid_sithick_std.values, np.std(sithick, axis=0), equal_nan=True)
