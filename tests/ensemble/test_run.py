@@ -4,8 +4,13 @@ a rerun keeps what finished, and the collected dataset holds the members and the
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
+import pytest
 import xarray as xr
 from filelock import FileLock
 
@@ -18,6 +23,10 @@ from floedem.ensemble.members import read_result
 from .conftest import invoke, tiny
 
 FIELDS = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
+DAYS = 0.5
+"""Members long enough to be interrupted after their first checkpoint (1 h)."""
+START_SECONDS = 60
+"""How long a command and its cluster may take to start."""
 
 
 def test_ensemble_command_on_a_local_cluster(tmp_path) -> None:
@@ -105,3 +114,41 @@ def test_python_api_with_a_client_a_failed_member_and_a_rerun(tmp_path, client) 
         assert list(ds.member.values) == ["member-000", "member-001", "member-002"]
         assert json.loads(ds.attrs["members_missing"]) == {}
     assert (folder / "member-000" / MEMBER_OUTPUT).stat().st_mtime_ns == stamp  # kept
+
+
+def test_interrupted_command_resumes_on_rerun(tmp_path, client) -> None:
+    """Ctrl-C on `floedem ensemble` stops its local cluster mid-member; the same ensemble run
+    again resumes the member from its checkpoint, and it equals an uninterrupted run."""
+    cfg = tiny(tmp_path, days=DAYS)
+    out = tmp_path / "e"
+    vary = "contact.restitution=0.4"
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "floedem.cli", "ensemble", cfg, "--vary", vary, "--workers", "1",
+         "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=tmp_path,
+    )  # fmt: skip
+    member = out / "member-000"
+    deadline = time.time() + START_SECONDS
+    while not (member / "member.checkpoint.npz").exists() and time.time() < deadline:
+        time.sleep(0.02)
+    assert driver.poll() is None, driver.communicate()[0].decode()
+    driver.send_signal(signal.SIGINT)
+    text = driver.communicate(timeout=START_SECONDS)[0].decode()
+    assert driver.returncode == 130, text
+    assert "rerun the same command" in text
+    stopped = read_result(member)  # stopped cleanly at the end of a batch, with a checkpoint
+    assert stopped["status"] == "interrupted" and stopped["simulated_days"] < DAYS
+    e = define(cfg, out, vary=[vary])
+    with floedem.ensemble.run(e, client=client, progress=False) as ds:
+        assert list(ds.member.values) == ["member-000"]
+    result = read_result(member)
+    assert result["status"] == "finished"
+    assert result["resumed_from"] == pytest.approx(stopped["simulated_days"] * 86400)
+    plain = tmp_path / "plain.nc"
+    r = invoke("run", str(member / MEMBER_CONFIG), "--out", str(plain), "--quiet")
+    assert r.exit_code == 0, r.output
+    raw = {"decode_times": False}
+    with xr.open_dataset(member / MEMBER_OUTPUT, **raw) as a, xr.open_dataset(plain, **raw) as b:
+        assert np.array_equal(a.time.values, b.time.values)
+        for name in FIELDS:
+            assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name

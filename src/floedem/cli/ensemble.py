@@ -6,9 +6,11 @@ starts. Mistakes end with one message per problem and exit status 2, as the othe
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import click
@@ -16,11 +18,39 @@ from rich.markup import escape
 
 from floedem.config import ConfigError
 from floedem.errors import FloedemError
+from floedem.signals import STOP_SIGNALS
 
 EXIT_INPUT = 2
 EXIT_MEMBERS_FAILED = 3
 """Some members failed (the others finished and were collected)."""
-EXIT_INTERRUPTED = 130
+
+
+class _Stopped(KeyboardInterrupt):
+    """A stop signal (Ctrl-C, SIGTERM, SIGHUP) while the members run."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _stop_signals() -> Iterator[None]:
+    """Stop signals raise :class:`_Stopped` (the cluster is then closed on the way out)."""
+
+    def stop(signum: int, frame: object) -> None:
+        raise _Stopped(signum)
+
+    previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _exit_status(exc: KeyboardInterrupt) -> int:
+    """128 + the signal, as shells give (130 for Ctrl-C)."""
+    return 128 + getattr(exc, "signum", signal.SIGINT)
 
 
 def _console():
@@ -184,17 +214,17 @@ def ensemble(
         highlight=False,
     )
     try:
-        with MemberProgress(definition, console, live=not quiet) as display:
+        with _stop_signals(), MemberProgress(definition, console, live=not quiet) as display:
             outcome = execute(
                 definition, None, scheduler, workers, threads, display.start, display.update
             )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         console.print(
             f"[yellow]interrupted[/yellow]; finished members are kept in {out}; rerun the same "
             "command to resume the others from their checkpoints",
             highlight=False,
         )
-        sys.exit(EXIT_INTERRUPTED)
+        sys.exit(_exit_status(exc))
     except ConfigError as exc:
         _fail(exc.problems)
     except FloedemError as exc:
@@ -409,18 +439,19 @@ def calibrate(
         )
 
     try:
-        result = fit(
-            target, observations, wanted, out, _base_settings(settings, days),
-            scheduler=scheduler, workers=workers, threads=threads,
-            max_evaluations=max_evaluations or MAX_EVALUATIONS, on_iteration=said,
-            command=_command_line(),
-        )  # fmt: skip
-    except KeyboardInterrupt:
+        with _stop_signals():
+            result = fit(
+                target, observations, wanted, out, _base_settings(settings, days),
+                scheduler=scheduler, workers=workers, threads=threads,
+                max_evaluations=max_evaluations or MAX_EVALUATIONS, on_iteration=said,
+                command=_command_line(),
+            )  # fmt: skip
+    except KeyboardInterrupt as exc:
         console.print(
             "[yellow]interrupted[/yellow]; rerun the same command to go on (finished "
             "evaluations are reused)"
         )
-        sys.exit(128 + signal.SIGINT)
+        sys.exit(_exit_status(exc))
     except ConfigError as exc:
         _fail(exc.problems)
     except FloedemError as exc:

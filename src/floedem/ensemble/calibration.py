@@ -51,8 +51,9 @@ CALIBRATION_MANIFEST = "calibration-manifest.json"
 EVALUATIONS = "evaluations"
 JACOBIAN_STEP = 0.01
 """Forward-difference step of the Jacobian, relative to the start value."""
-TOLERANCE = 1e-6
-"""Relative tolerance of least_squares on the cost, the step and the gradient."""
+TOLERANCE = 1e-4
+"""Relative tolerance of least_squares on the cost, the step and the gradient (in units of the
+start values: far below the uncertainty of any fit to real drift)."""
 MAX_EVALUATIONS = 60
 """Default budget of misfit evaluations (members) of a calibration."""
 ID_NAMES = ("id", "buoy", "buoy_id", "trajectory", "drifter")

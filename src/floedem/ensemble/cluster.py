@@ -19,18 +19,28 @@ one at a time.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 from floedem.ensemble.definition import Ensemble, Member
-from floedem.ensemble.members import FAILED, MemberTask, read_progress, run_member
+from floedem.ensemble.members import (
+    FAILED,
+    STOP_EVENT_PREFIX,
+    MemberTask,
+    read_progress,
+    run_member,
+)
 
 POLL_SECONDS = 0.5
 """How often the driver looks at the members' progress files."""
 CONNECT_SECONDS = 30
 """How long to wait for a scheduler to answer."""
+STOP_SECONDS = 30
+"""After an interruption, how long the driver waits for its running members to stop cleanly
+(each at the end of its batch, with a checkpoint)."""
 
 
 @dataclass
@@ -108,7 +118,11 @@ def open_client(
     except ImportError:
         dashboard = None
     cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=dashboard,
+        silence_logs=logging.ERROR,
     )
     own = Client(cluster)
     try:
@@ -142,14 +156,19 @@ def run_members(
     manifest: dict,
     on_progress: ProgressCallback | None = None,
 ) -> dict[str, dict]:
-    """Run ``members`` on the cluster; each one's result, by name (failures included)."""
-    from distributed import wait
+    """Run ``members`` on the cluster; each one's result, by name (failures included).
+
+    On KeyboardInterrupt the members are stopped cleanly first (:func:`_stop_members`)."""
+    from distributed import Event
 
     client = cluster.client
     metadata = (
         ("ensemble_id", manifest["ensemble_id"]),
         ("command", ensemble.command or "floedem.ensemble.run"),
     )
+
+    stop = Event(f"{STOP_EVENT_PREFIX}{manifest['ensemble_id']}", client)
+    stop.clear()
     futures = {}
     for m in members:
         task = MemberTask(
@@ -158,9 +177,33 @@ def run_members(
             config_toml=m.config.to_toml(),
             threads=cluster.member_threads,
             metadata=(*metadata, ("ensemble_member", m.name)),
+            stop_event=stop.name,
         )
         key = f"floedem-member-{manifest['ensemble_id'][:8]}-{m.name}-{time.time_ns()}"
         futures[client.submit(run_member, task, key=key, pure=False)] = m
+    try:
+        return _gather(futures, on_progress)
+    except KeyboardInterrupt:
+        _stop_members(client, stop, futures)
+        raise
+
+
+def _stop_members(client, stop, futures: dict) -> None:
+    """Stop the members: running ones at the end of their batch, with their checkpoints;
+    those not started yet do not start. What has not ended after STOP_SECONDS is cancelled."""
+    from distributed import wait
+
+    stop.set()
+    try:
+        wait(list(futures), timeout=STOP_SECONDS)
+    except TimeoutError:
+        pass
+    client.cancel([f for f in futures if not f.done()])
+
+
+def _gather(futures: dict, on_progress: ProgressCallback | None) -> dict[str, dict]:
+    from distributed import wait
+
     results: dict[str, dict] = {}
     pending = set(futures)
     while pending:

@@ -406,8 +406,10 @@ def define(
             problems.append(f"--members {members} draws {SEED_KEY} itself; do not --vary it too")
         elif "seed" not in section_models(scenario)["domain"].model_fields:
             problems.append(f"--members {members}: the {scenario} scenario has no {SEED_KEY}")
-        elif base is not None and getattr(base.domain, "jitter", 1.0) == 0.0 and (
-            "domain.jitter" not in keys
+        elif (
+            base is not None
+            and getattr(base.domain, "jitter", 1.0) == 0.0
+            and ("domain.jitter" not in keys)
         ):
             problems.append(
                 f"--members {members}: the members would differ only in {SEED_KEY}, which moves "

@@ -18,6 +18,7 @@ continued, starts again, replacing the partial files in its own folder (and only
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import threading
@@ -35,6 +36,8 @@ PROGRESS_SECONDS = 0.5
 """Least wall time (s) between two writes of a member's progress file."""
 FINISHED = "finished"
 FAILED = "failed"
+STOP_EVENT_PREFIX = "floedem-stop-"
+"""Name prefix of the Dask event by which a driver stops its members (then the ensemble id)."""
 
 _one_member_at_a_time = threading.Lock()
 """Members in one worker process run one after the other: numba's thread pool serves one
@@ -51,6 +54,40 @@ class MemberTask:
     threads: int = 1
     metadata: tuple[tuple[str, str], ...] = ()
     """Extra global attributes of the member's output (ensemble id, member name, command)."""
+    stop_event: str | None = None
+    """The Dask event that stops the member cleanly (checkpoint written) when it is set."""
+
+
+class DriverStop:
+    """A stop condition: the driver set the ensemble's stop event (it was interrupted). The
+    run then stops at the end of its batch with its checkpoint, as after Ctrl-C, and a rerun
+    resumes it. The event is asked at most every ``PROGRESS_SECONDS``."""
+
+    from floedem.simulation import RunState as _RunState
+
+    state = _RunState.INTERRUPTED
+
+    def __init__(self, name: str) -> None:
+        from distributed import Event
+
+        self.event = Event(name)
+        self.last = time.monotonic()
+
+    def reached(self, simulation) -> bool:
+        now = time.monotonic()
+        if now - self.last < PROGRESS_SECONDS:
+            return False
+        self.last = now
+        try:
+            return bool(self.event.is_set())
+        except (OSError, TimeoutError, RuntimeError, ValueError):  # the scheduler is gone
+            return False
+
+    def next_time(self, time: float) -> float:
+        return math.inf
+
+    def next_iteration(self, iteration: int) -> int | None:
+        return None
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -184,6 +221,15 @@ def _build(config, metadata: dict, checkpoint):
     return sim, 0.0
 
 
+def _stopped(name: str) -> bool:
+    from distributed import Event
+
+    try:
+        return bool(Event(name).is_set())
+    except (OSError, TimeoutError, RuntimeError, ValueError):  # no scheduler: go on
+        return False
+
+
 def run_member(task: MemberTask) -> dict:
     """Run one member to its end (or resume it); returns its result (also in ``result.json``).
 
@@ -198,6 +244,8 @@ def run_member(task: MemberTask) -> dict:
         return {**(previous or {}), "skipped": True}
     worker = _worker_name()
     with _one_member_at_a_time:
+        if task.stop_event is not None and _stopped(task.stop_event):
+            return {"name": task.name, "status": "not started", "error": "the ensemble was stopped"}
         started = time.time()
         result: dict = {"name": task.name, "worker": worker, "pid": os.getpid()}
         try:
@@ -209,19 +257,21 @@ def run_member(task: MemberTask) -> dict:
                 result.update(status=FINISHED, resumed_from=float(checkpoint["clock"][0]))
             else:
                 sim, resumed = _build(config, dict(task.metadata), checkpoint)
+                if task.stop_event is not None:
+                    sim.add_stop(DriverStop(task.stop_event))
                 progress = _Progress(folder, config.time.days * DAY, worker, threads)
                 progress.write(sim.clock.time)
                 stats = sim.run(progress=progress, handle_interrupt=False)
                 progress.write(sim.clock.time)
                 result.update(
-                    status=FINISHED if sim.state.value == FINISHED else FAILED,
+                    status=sim.state.value,
                     resumed_from=resumed,
                     steps=int(stats.steps),
                     simulated_days=sim.clock.time / DAY,
                     run_wall_seconds=stats.wall_seconds,
                     compile_seconds=stats.compile_seconds,
                 )
-                if result["status"] == FAILED:
+                if result["status"] != FINISHED:
                     result["error"] = sim.status
         except Exception as exc:
             result.update(status=FAILED, error=f"{type(exc).__name__}: {exc}")
