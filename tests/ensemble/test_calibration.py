@@ -141,8 +141,9 @@ def test_bad_tracks_and_keys_are_named(tmp_path) -> None:
     )
     with pytest.raises(InputError, match="no map projection"):
         read_observations(tmp_path / "ll.csv", config)
-    r = invoke("calibrate", cfg, "--observations", str(tmp_path / "late.csv"), "--fit",
-               "drag.air_drag_coefficient", "drag.water_drag_coeficient", "--out", str(tmp_path / "o"))  # fmt: skip
+    tracks, out = str(tmp_path / "late.csv"), str(tmp_path / "o")
+    keys = ("drag.air_drag_coefficient", "drag.water_drag_coeficient")  # --fit A B, as typed
+    r = invoke("calibrate", cfg, "--observations", tracks, "--fit", *keys, "--out", out)
     assert r.exit_code == 2 and "did you mean drag.water_drag_coefficient" in r.output
     with pytest.raises(ConfigError, match="start value is 0"):
         calibrate(
