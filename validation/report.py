@@ -765,6 +765,9 @@ def main() -> None:
             lines += winter_section(ds.load(), runs.get("bohai-winter"))
     else:
         lines += winter_section(None, None)
+    sweep = HERE / "ensemble_sweep.md"  # written by ensemble_sweep.py from its own ensemble
+    if sweep.exists():
+        lines += ["", *sweep.read_text().splitlines()]
     (HERE / "REPORT.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
