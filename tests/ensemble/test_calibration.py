@@ -154,3 +154,22 @@ def test_bad_tracks_and_keys_are_named(tmp_path) -> None:
             settings=["forcing.coriolis_parameter=0"],
         )
     assert not (tmp_path / "o").exists()
+
+
+def test_tracks_in_lon_lat_go_onto_the_plane(tmp_path, monkeypatch) -> None:
+    """lon/lat tracks are put on the model plane with the scenario's map projection."""
+    from floedem.config import Config
+    from floedem.setup.projection import MapProjection
+
+    config = load_config(_twin(tmp_path, TRUE_AIR, TRUE_WATER, "c"))
+    case = config.build()
+    case.model.projection = MapProjection(lon_0=120.9, lat_0=39.85)  # as a real sea has
+    monkeypatch.setattr(Config, "build", lambda self: case)
+    x, y = np.array([1000.0, -25000.0]), np.array([500.0, 40000.0])
+    lon, lat = case.model.projection.to_lonlat(x, y)
+    frame = pd.DataFrame(
+        {"buoy": ["a", "a"], "time": [0.0, 60.0], "longitude": lon, "latitude": lat}
+    )
+    frame.to_csv(tmp_path / "ll.csv", index=False)
+    obs = read_observations(tmp_path / "ll.csv", config)
+    assert np.allclose(obs.x, x, atol=1e-6) and np.allclose(obs.y, y, atol=1e-6)

@@ -209,3 +209,17 @@ def test_from_configs_finds_the_varied_keys(tmp_path) -> None:
         {"contact.restitution": 0.2},
         {"contact.restitution": 0.4},
     ]
+
+
+def test_an_edited_member_configuration_is_refused(tmp_path) -> None:
+    from floedem.ensemble.definition import MEMBER_CONFIG, write_member_configs
+
+    e = define(tiny(tmp_path), tmp_path / "e", vary=["contact.restitution=0.2,0.5"])
+    check_manifest(e)
+    write_member_configs(e)
+    path = tmp_path / "e" / "member-001" / MEMBER_CONFIG
+    edited = path.read_text().replace("restitution = 0.5", "restitution = 0.9")
+    path.write_text(edited)
+    with pytest.raises(ConfigError, match=r"member-001/config\.toml: differs"):
+        write_member_configs(e)
+    assert path.read_text() == edited  # left as the user wrote it

@@ -591,13 +591,30 @@ def check_manifest(ensemble: Ensemble) -> dict:
 
 
 def write_member_configs(ensemble: Ensemble) -> None:
-    """Each member's resolved configuration as ``member-XXX/config.toml`` (written once)."""
+    """Each member's resolved configuration as ``member-XXX/config.toml``, written once; one
+    that says something else now (edited by hand) is refused, not replaced."""
+    changed = []
     for m in ensemble.members:
-        m.folder.mkdir(parents=True, exist_ok=True)
         path = m.folder / MEMBER_CONFIG
         text = m.config.to_toml()
-        if path.exists() and path.read_text() == text:
+        if path.exists():
+            try:
+                same = tomllib.loads(path.read_text()) == tomllib.loads(text)
+            except (OSError, tomllib.TOMLDecodeError):
+                same = False
+            if not same:
+                changed.append(str(path))
+    if changed:
+        raise ConfigError(
+            [f"{p}: differs from the member the ensemble defines (edited?); it is left as it "
+             "is and nothing was run. Put it back, or run the change as a new ensemble"
+             for p in changed]
+        )  # fmt: skip
+    for m in ensemble.members:
+        path = m.folder / MEMBER_CONFIG
+        if path.exists():
             continue
+        m.folder.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(text)
+        tmp.write_text(m.config.to_toml())
         os.replace(tmp, path)
