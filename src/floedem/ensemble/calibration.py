@@ -383,8 +383,6 @@ def calibrate(
     """Fit ``keys`` of the configuration ``target`` (with ``settings`` overrides) to the buoy
     tracks in ``observations``; see the module docstring. Start values are the configuration's.
     ``on_iteration`` is called with each iteration's record (values, RMS misfit)."""
-    from scipy.optimize import least_squares
-
     from floedem.ensemble.cluster import open_client
     from floedem.ensemble.driver import folder_lock
 
@@ -433,50 +431,13 @@ def calibrate(
         "observations": obs.digest(),
     }
     folder.parent.mkdir(parents=True, exist_ok=True)
-    with folder_lock(folder), open_client(client, scheduler, workers, threads) as cluster:
+    with folder_lock(folder):
         _check_definition(folder, definition)
-        manifest = {"ensemble_id": obs.digest() + definition_hash_short(definition)}
-        evaluator = _Evaluator(source, settings, keys, start, folder, cluster, manifest, command)
-        evaluator.observations = obs
-        iterations: list[dict] = []
-
-        def fun(x: np.ndarray) -> np.ndarray:
-            return evaluator.run([x])[0]
-
-        def jac(x: np.ndarray) -> np.ndarray:
-            steps = [x.copy() for _ in keys]
-            for j, s in enumerate(steps):
-                s[j] += JACOBIAN_STEP if x[j] + JACOBIAN_STEP <= upper[j] else -JACOBIAN_STEP
-            centre, *shifted = evaluator.run([x, *steps])
-            record = {
-                "iteration": len(iterations),
-                "values": evaluator.values(x),
-                "rms_misfit_m": rms(centre),
-            }
-            iterations.append(record)
-            if on_iteration is not None:
-                on_iteration(record)
-            return np.column_stack(
-                [
-                    (r - centre) / (s[j] - x[j])
-                    for j, (r, s) in enumerate(zip(shifted, steps, strict=True))
-                ]
-            )
-
-        x0 = np.ones(len(keys))
-        fit = least_squares(
-            fun, x0, jac=jac, bounds=(lower, upper), method="trf", x_scale=1.0,
-            ftol=TOLERANCE, xtol=TOLERANCE, gtol=TOLERANCE, max_nfev=max_evaluations,
-        )  # fmt: skip
-        best_r = evaluator.run([fit.x])[0]
-        record = {
-            "iteration": len(iterations),
-            "values": evaluator.values(fit.x),
-            "rms_misfit_m": rms(best_r),
-        }
-        iterations.append(record)
-        if on_iteration is not None:
-            on_iteration(record)
+        with open_client(client, scheduler, workers, threads) as cluster:
+            fit, best_r, evaluator, iterations = _fit(
+                source, settings, keys, start, folder, cluster, obs, definition, lower, upper,
+                max_evaluations, on_iteration, command,
+            )  # fmt: skip
     dof = max(1, best_r.size - len(keys))
     s2 = float(np.sum(best_r**2)) / dof
     jtj = fit.jac.T @ fit.jac
@@ -504,6 +465,58 @@ def calibrate(
     tmp.write_text(json.dumps(result.as_dict(), indent=1))
     os.replace(tmp, folder / RESULT)
     return result
+
+
+def _fit(
+    source, settings, keys, start, folder, cluster, obs, definition, lower, upper,
+    max_evaluations, on_iteration, command,
+):  # fmt: skip
+    """least_squares over the members; the fit, the best residuals, the evaluator, iterations."""
+    from scipy.optimize import least_squares
+
+    manifest = {"ensemble_id": obs.digest() + definition_hash_short(definition)}
+    evaluator = _Evaluator(source, settings, keys, start, folder, cluster, manifest, command)
+    evaluator.observations = obs
+    iterations: list[dict] = []
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        return evaluator.run([x])[0]
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        steps = [x.copy() for _ in keys]
+        for j, s in enumerate(steps):
+            s[j] += JACOBIAN_STEP if x[j] + JACOBIAN_STEP <= upper[j] else -JACOBIAN_STEP
+        centre, *shifted = evaluator.run([x, *steps])
+        record = {
+            "iteration": len(iterations),
+            "values": evaluator.values(x),
+            "rms_misfit_m": rms(centre),
+        }
+        iterations.append(record)
+        if on_iteration is not None:
+            on_iteration(record)
+        return np.column_stack(
+            [
+                (r - centre) / (s[j] - x[j])
+                for j, (r, s) in enumerate(zip(shifted, steps, strict=True))
+            ]
+        )
+
+    x0 = np.ones(len(keys))
+    fit = least_squares(
+        fun, x0, jac=jac, bounds=(lower, upper), method="trf", x_scale=1.0,
+        ftol=TOLERANCE, xtol=TOLERANCE, gtol=TOLERANCE, max_nfev=max_evaluations,
+    )  # fmt: skip
+    best_r = evaluator.run([fit.x])[0]
+    record = {
+        "iteration": len(iterations),
+        "values": evaluator.values(fit.x),
+        "rms_misfit_m": rms(best_r),
+    }
+    iterations.append(record)
+    if on_iteration is not None:
+        on_iteration(record)
+    return fit, best_r, evaluator, iterations
 
 
 def definition_hash_short(definition: dict) -> str:

@@ -111,17 +111,11 @@ def open_client(
     cores = machine_cores()
     n = workers or cores
     per_member = threads or max(1, cores // n)
-    try:
-        import bokeh  # noqa: F401
-
-        dashboard = ":0"
-    except ImportError:
-        dashboard = None
     cluster = LocalCluster(
         n_workers=n,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=dashboard,
+        dashboard_address=":0",  # any free port: several clusters may run side by side
         silence_logs=logging.ERROR,
     )
     own = Client(cluster)
