@@ -104,6 +104,7 @@ def section(workers: int | None) -> list[str]:
     """The REPORT.md section from the finished ensemble."""
     with xr.open_dataset(OUTPUT / "ensemble.nc") as ds:
         ds = ds[[
+            "member",
             "drag_air_drag_coefficient", "contact_restitution", "front_bell_time",
             "front_boom_time", "jam_thickness", "final_max_thickness",
         ]].load()  # fmt: skip
@@ -138,8 +139,48 @@ def section(workers: int | None) -> list[str]:
             f"| {float(ds.jam_thickness.values[k]):.2f} m "
             f"| {float(ds.final_max_thickness.values[k]):.2f} m |"
         )
-    lines += ["", f"![{image}]({image})", "", END]
+    lines += ["", *_findings(ds), "", f"![{image}]({image})", "", END]
     return lines
+
+
+def _findings(ds: xr.Dataset) -> list[str]:
+    """What the table says, in numbers computed from it, and what the members cost."""
+    from floedem.ensemble.members import read_result
+
+    ca, e = ds.drag_air_drag_coefficient.values, ds.contact_restitution.values
+    low, high = PAPER_AIR_DRAG
+    out = []
+    for value in np.unique(e):
+        at = {c: k for k, c in enumerate(ca) if e[k] == value}
+        if low in at and high in at:
+            a, b = at[low], at[high]
+            out.append(
+                f"- e = {value:g}: from C_a = {low:g} to {high:g} the front reaches the boom "
+                f"{float(ds.front_boom_time[a] - ds.front_boom_time[b]):.2f} d earlier and the "
+                f"jam at {DAYS:g} d is {float(ds.jam_thickness[b] / ds.jam_thickness[a]):.2f} "
+                "times as thick."
+            )
+    pairs = [
+        (k, j) for k in range(ca.size) for j in range(ca.size) if ca[k] == ca[j] and e[k] < e[j]
+    ]
+    if pairs:
+        dt = max(abs(float(ds.front_boom_time[k] - ds.front_boom_time[j])) for k, j in pairs)
+        dh = max(abs(float(ds.jam_thickness[j] / ds.jam_thickness[k] - 1)) for k, j in pairs)
+        out.append(
+            f"- The restitution e ({', '.join(f'{v:g}' for v in np.unique(e))}) moves the "
+            f"front times by at most {dt:.2f} d and the jam thickness by at most {dh:.0%}."
+        )
+    walls = [
+        r["run_wall_seconds"] / 60
+        for r in (read_result(OUTPUT / str(m)) for m in ds.member.values)
+        if r and "run_wall_seconds" in r
+    ]
+    if walls:
+        out.append(
+            f"- Each member ran {min(walls):.1f} to {max(walls):.1f} min on one numba thread "
+            f"({sum(walls):.0f} min in all, on a 2-core machine shared with other work)."
+        )
+    return out
 
 
 def write(lines: list[str]) -> None:
