@@ -23,7 +23,7 @@ from floedem.ensemble.members import read_result
 from .conftest import invoke, tiny
 
 FIELDS = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
-DAYS = 0.5
+DAYS = 0.35
 """Members long enough to be interrupted after their first checkpoint (1 h)."""
 START_SECONDS = 60
 """How long a command and its cluster may take to start."""

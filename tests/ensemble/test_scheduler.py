@@ -21,9 +21,11 @@ from floedem.ensemble.members import read_progress, read_result
 from .conftest import invoke, tiny
 
 FIELDS = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
-DAYS = 0.3
+DAYS = 0.2
 START_SECONDS = 60
 """How long the scheduler, the workers and the members may take to start."""
+STOP_SECONDS = 10
+"""How long the scheduler may take to stop."""
 
 
 def _free_port() -> int:
@@ -65,13 +67,15 @@ def scheduler():
         with Client(address, timeout=START_SECONDS) as c:
             c.wait_for_workers(2, timeout=START_SECONDS)
         yield address, workers
-    finally:
-        for p in reversed(procs):
+    finally:  # the workers are killed (nothing of theirs is kept), then the scheduler stopped
+        for p in workers:
             if p.poll() is None:
-                p.terminate()
+                p.kill()
+        if procs[0].poll() is None:
+            procs[0].terminate()
         for p in procs:
             try:
-                p.wait(timeout=20)
+                p.wait(timeout=STOP_SECONDS)
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
