@@ -9,6 +9,16 @@ from tests.cli.conftest import invoke, tiny
 __all__ = ["invoke", "tiny"]
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels() -> None:
+    """The kernels in numba's cache before any worker starts, so that the workers load them
+    instead of each compiling them at once (a minute each on a fresh install)."""
+    from floedem.warmup import kernels_cached, warm_up
+
+    if kernels_cached() is False:
+        warm_up()
+
+
 @pytest.fixture
 def client():
     """A Dask client of one in-process worker (one thread), closed after the test."""

@@ -25,8 +25,8 @@ from .conftest import invoke, tiny
 FIELDS = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
 DAYS = 0.35
 """Members long enough to be interrupted after their first checkpoint (1 h)."""
-START_SECONDS = 60
-"""How long a command and its cluster may take to start."""
+START_SECONDS = 300
+"""The longest a command and its cluster may take to start (an upper bound: seconds)."""
 
 
 def test_ensemble_command_on_a_local_cluster(tmp_path) -> None:

@@ -22,8 +22,9 @@ from .conftest import invoke, tiny
 
 FIELDS = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
 DAYS = 0.2
-START_SECONDS = 60
-"""How long the scheduler, the workers and the members may take to start."""
+START_SECONDS = 300
+"""The longest the scheduler, the workers and the members may take to start (an upper
+bound: they take seconds)."""
 STOP_SECONDS = 10
 """How long the scheduler may take to stop."""
 
