@@ -83,7 +83,8 @@ def model_bytes(model) -> int:
         *model.state_arrays(),
         *model.contacts.lists,
         *model.contacts.scratch,
-        *model.contacts.pairs,
+        model.contacts.pair_values,  # the pair numbers live in the scratch rows
+        model.contacts.pair_touching,
         model.contacts.reference,
         *model._work,
         model.coriolis,

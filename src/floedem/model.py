@@ -290,7 +290,6 @@ class Model:
             )
             if done:
                 c.rebuilds += 1
-                c.index()
                 return
             c.grow(longest + longest // 2 + 1, longest_wall + 2)
 

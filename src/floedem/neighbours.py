@@ -579,8 +579,9 @@ class ContactLists:
 
     def index(self) -> int:
         """Number the pairs of the current rows (:func:`index_pairs`), growing the pair buffer
-        where they outgrew it; returns the number of pairs. The step does this itself after
-        each rebuild and reports when the buffer is too small."""
+        where they outgrew it; returns the number of pairs. Called before a batch that computes
+        each pair once (so the buffer exists only where that is used); the step numbers them
+        itself after each of its rebuilds and reports when the buffer is too small."""
         total = int(index_pairs(self.lists[0], self.lists[1], self.scratch[0], self.scratch[1]))
         if total > len(self.pair_values):
             size = total + int(PAIR_HEADROOM * total) + 1
@@ -610,7 +611,6 @@ class ContactLists:
             strict=True,
         ):
             np.copyto(target, source, casting="same_kind")
-        self.index()
 
     def grow(self, capacity: int, wall_capacity: int) -> None:
         """Enlarge the rows (keeping contents) to hold at least the given lengths."""
@@ -623,7 +623,6 @@ class ContactLists:
             new[0][:, :width] = prev[0]
             new[1][:] = prev[1]
             new[2][:, :width] = prev[2]
-        self.index()
 
     @property
     def partners(self) -> np.ndarray:
