@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-HERE = Path(__file__).parent
+HERE = Path(__file__).resolve().parent
 OUTPUT = HERE / "output" / "ensemble-sweep"
 FIGURES = HERE / "figures"
 SECTION = HERE / "ensemble_sweep.md"
