@@ -380,20 +380,30 @@ def gather_contact_forces(
     pair_ids,
     values,
     touching_pair,
+    by_pairs,
 ):
-    """Each particle's sums over the pairs of its row (:func:`forces_from_pairs`) and its
-    walls (:func:`forces_from_walls`) into force, torque, shrink and crush; returns how many
-    particles are to be crushed."""
+    """Each particle's sums over the pairs of its row and its walls
+    (:func:`forces_from_walls`) into force, torque, shrink and crush; returns how many
+    particles are to be crushed. The pairs as :func:`pair_forces` stored them
+    (:func:`forces_from_pairs`) or, without ``by_pairs``, each computed here
+    (:func:`forces_from_partners`)."""
     crushed = 0
     for i in numba.prange(len(mass)):
         fx = fy = tq = demand = 0.0
         target = -1
         if active[i]:
-            fx, fy, tq, demand, target = forces_from_pairs(
-                c, i, position, velocity, spin, mass, diameter, concentration, thickness, active,
-                width, partners, counts, springs, features, wall_counts, wall_springs, segments,
-                vertices, facet, dt, pair_ids, values, touching_pair,
-            )  # fmt: skip
+            if by_pairs:
+                fx, fy, tq, demand, target = forces_from_pairs(
+                    c, i, position, velocity, spin, mass, diameter, concentration, thickness,
+                    active, width, partners, counts, springs, features, wall_counts,
+                    wall_springs, segments, vertices, facet, dt, pair_ids, values, touching_pair,
+                )  # fmt: skip
+            else:
+                fx, fy, tq, demand, target = forces_from_partners(
+                    c, i, position, velocity, spin, mass, diameter, concentration, thickness,
+                    active, width, partners, counts, springs, features, wall_counts,
+                    wall_springs, segments, vertices, facet, dt,
+                )  # fmt: skip
             fx, fy, tq, demand = forces_from_walls(
                 c, i, position, velocity, spin, mass, diameter, concentration, thickness, active,
                 width, partners, counts, springs, features, wall_counts, wall_springs, segments,
@@ -457,11 +467,11 @@ def accumulate_contact_forces(
     return gather_contact_forces(
         position, velocity, spin, mass, diameter, concentration, thickness, active, width,
         partners, counts, springs, features, wall_counts, wall_springs, segments, vertices, c,
-        dt, force, torque, shrink, crush, facet, pair_ids, values, touching_pair,
+        dt, force, torque, shrink, crush, facet, pair_ids, values, touching_pair, True,
     )  # fmt: skip
 
 
-@parallel_kernel
+@kernel
 def accumulate_contact_forces_by_rows(
     position,
     velocity,
@@ -489,32 +499,18 @@ def accumulate_contact_forces_by_rows(
     facet,
 ):
     """As :func:`accumulate_contact_forces` in one pass, each pair computed from both of its
-    sides (each particle over its whole row): the same bits at twice the work per touching
-    pair, but one pass over the rows instead of one and a half, which is faster where few
-    particles touch (``Model.pair_pass_from``; benchmarks/RESULTS.md)."""
-    crushed = 0
-    for i in numba.prange(len(mass)):
-        fx = fy = tq = demand = 0.0
-        target = -1
-        if active[i]:
-            fx, fy, tq, demand, target = forces_from_partners(
-                c, i, position, velocity, spin, mass, diameter, concentration, thickness, active,
-                width, partners, counts, springs, features, wall_counts, wall_springs, segments,
-                vertices, facet, dt,
-            )  # fmt: skip
-            fx, fy, tq, demand = forces_from_walls(
-                c, i, position, velocity, spin, mass, diameter, concentration, thickness, active,
-                width, partners, counts, springs, features, wall_counts, wall_springs, segments,
-                vertices, facet, dt, fx, fy, tq, demand,
-            )  # fmt: skip
-        force[i, 0] = fx
-        force[i, 1] = fy
-        torque[i] = tq
-        shrink[i] = demand
-        crush[i] = target
-        if target >= 0:
-            crushed += 1
-    return crushed
+    sides (each particle over its whole row, :func:`forces_from_partners`): the same bits at
+    twice the work per touching pair, but one pass over the rows instead of one and a half,
+    which is faster where few particles touch (``Model.pair_pass_from``;
+    benchmarks/RESULTS.md). No pair buffer is read."""
+    no_ids = np.zeros((0, 0), dtype=partners.dtype)
+    no_values = np.zeros((0, 0))
+    no_touching = np.zeros(0, dtype=np.bool_)
+    return gather_contact_forces(
+        position, velocity, spin, mass, diameter, concentration, thickness, active, width,
+        partners, counts, springs, features, wall_counts, wall_springs, segments, vertices, c,
+        dt, force, torque, shrink, crush, facet, no_ids, no_values, no_touching, False,
+    )  # fmt: skip
 
 
 @kernel
