@@ -54,7 +54,6 @@ from floedem.physics.contact import (
 )
 from floedem.physics.momentum import drag_area, drag_rate, momentum_update
 from floedem.physics.pairs import (
-    NO_CONTACT,
     own_strength,
     pair_contact,
     pair_kinematics,
@@ -107,6 +106,63 @@ def particle_facets(
 
 
 @inline_kernel
+def partner_side(
+    c,
+    i,
+    a,
+    position,
+    velocity,
+    spin,
+    mass,
+    diameter,
+    concentration,
+    thickness,
+    active,
+    width,
+    partners,
+    counts,
+    springs,
+    features,
+    wall_counts,
+    segments,
+    vertices,
+    facet,
+    dt,
+):
+    """The contact of particle i with the a-th partner of its row from i's side: whether they
+    touch, the force on i (x, y), the tangential force, the plastic overlap and the new spring;
+    sets i's spring for that partner (0 once a contact ended; no write when it was 0)."""
+    touching, nx, ny, f_n, f_t, spring, yielded = pair_contact(
+        c, i, a, position, velocity, spin, mass, diameter, concentration, thickness, active,
+        width, partners, counts, springs, features, wall_counts, segments, vertices, facet, dt,
+    )  # fmt: skip
+    if not touching:
+        if springs[i, a] != 0.0:  # a contact that ended; skip the write otherwise
+            springs[i, a] = 0.0
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0
+    springs[i, a] = spring
+    return True, -f_n * nx - f_t * ny, -f_n * ny + f_t * nx, f_t, yielded, spring
+
+
+@inline_kernel
+def yield_demand(c, i, j, yielded, diameter, concentration, thickness, demand, target):
+    """Particle i's plastic radius demand and crush target after a contact with partner j
+    that yielded by ``yielded`` (m): i's share of the overlap (Sec. 2.3) if larger than the
+    demand so far, and j as the target if i is to be crushed into it."""
+    share = overlap_share(
+        c.split_by_strength,
+        own_strength(c, thickness[i], concentration[i]),
+        own_strength(c, thickness[j], concentration[j]),
+    )
+    demand = max(demand, share * yielded)
+    if diameter[i] < c.merge_ratio * diameter[j] and (
+        target < 0 or diameter[j] > diameter[target]
+    ):  # crushed between a far larger partner and whatever holds it
+        target = j
+    return demand, target
+
+
+@inline_kernel
 def forces_from_partners(
     c,
     i,
@@ -136,30 +192,20 @@ def forces_from_partners(
     target = -1
     ri = 0.5 * diameter[i]
     for a in range(counts[i]):
-        touching, nx, ny, f_n, f_t, spring, yielded = pair_contact(
+        touching, gx, gy, f_t, yielded, _ = partner_side(
             c, i, a, position, velocity, spin, mass, diameter, concentration, thickness, active,
             width, partners, counts, springs, features, wall_counts, segments, vertices, facet, dt,
         )  # fmt: skip
         if not touching:
-            if springs[i, a] != 0.0:  # a contact that ended; skip the write otherwise
-                springs[i, a] = 0.0
             continue
-        springs[i, a] = spring
-        fx += -f_n * nx - f_t * ny
-        fy += -f_n * ny + f_t * nx
+        fx += gx
+        fy += gy
         tq += ri * f_t
         if yielded > 0.0:
-            j = partners[i, a]
-            share = overlap_share(
-                c.split_by_strength,
-                own_strength(c, thickness[i], concentration[i]),
-                own_strength(c, thickness[j], concentration[j]),
-            )
-            demand = max(demand, share * yielded)
-            if diameter[i] < c.merge_ratio * diameter[j] and (
-                target < 0 or diameter[j] > diameter[target]
-            ):  # crushed between a far larger partner and whatever holds it
-                target = j
+            demand, target = yield_demand(
+                c, i, np.int64(partners[i, a]), yielded, diameter, concentration, thickness,
+                demand, target,
+            )  # fmt: skip
     return fx, fy, tq, demand, target
 
 
@@ -249,21 +295,18 @@ def pair_forces(
             if np.int64(partners[i, a]) <= me:
                 continue
             p = pair_ids[i, a]
-            touching, nx, ny, f_n, f_t, spring, yielded = NO_CONTACT
-            if live:
-                touching, nx, ny, f_n, f_t, spring, yielded = pair_contact(
+            touching, gx, gy, f_t, yielded, spring = False, 0.0, 0.0, 0.0, 0.0, 0.0
+            if live:  # an inactive particle's own springs are left as they are
+                touching, gx, gy, f_t, yielded, spring = partner_side(
                     c, i, a, position, velocity, spin, mass, diameter, concentration, thickness,
                     active, width, partners, counts, springs, features, wall_counts, segments,
                     vertices, facet, dt,
                 )  # fmt: skip
             touching_pair[p] = touching
             if not touching:
-                if live and springs[i, a] != 0.0:  # a contact that ended
-                    springs[i, a] = 0.0
                 continue
-            springs[i, a] = spring
-            values[p, PAIR_FX] = -f_n * nx - f_t * ny
-            values[p, PAIR_FY] = -f_n * ny + f_t * nx
+            values[p, PAIR_FX] = gx
+            values[p, PAIR_FY] = gy
             values[p, PAIR_FT] = f_t
             values[p, PAIR_YIELDED] = yielded
             values[p, PAIR_SPRING] = spring
@@ -308,18 +351,13 @@ def forces_from_pairs(
         j = np.int64(partners[i, a])
         p = pair_ids[i, a]
         if p < 0:  # the partner's row lacks i: the contact from this side alone
-            touching, nx, ny, f_n, f_t, spring, yielded = pair_contact(
+            touching, gx, gy, f_t, yielded, _ = partner_side(
                 c, i, a, position, velocity, spin, mass, diameter, concentration, thickness,
                 active, width, partners, counts, springs, features, wall_counts, segments,
                 vertices, facet, dt,
             )  # fmt: skip
             if not touching:
-                if springs[i, a] != 0.0:
-                    springs[i, a] = 0.0
                 continue
-            springs[i, a] = spring
-            gx = -f_n * nx - f_t * ny
-            gy = -f_n * ny + f_t * nx
         else:
             if not touching_pair[p]:
                 if j < me and springs[i, a] != 0.0:  # i's copy of a spring that ended
@@ -338,16 +376,9 @@ def forces_from_pairs(
         fy += gy
         tq += ri * f_t
         if yielded > 0.0:
-            share = overlap_share(
-                c.split_by_strength,
-                own_strength(c, thickness[i], concentration[i]),
-                own_strength(c, thickness[j], concentration[j]),
+            demand, target = yield_demand(
+                c, i, j, yielded, diameter, concentration, thickness, demand, target
             )
-            demand = max(demand, share * yielded)
-            if diameter[i] < c.merge_ratio * diameter[j] and (
-                target < 0 or diameter[j] > diameter[target]
-            ):  # crushed between a far larger partner and whatever holds it
-                target = j
     return fx, fy, tq, demand, target
 
 
