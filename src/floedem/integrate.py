@@ -34,6 +34,7 @@ import numba
 import numpy as np
 
 from floedem._jit import inline_kernel, kernel, parallel_kernel
+from floedem.bonds import bond_pass
 from floedem.forcing.fields import (
     FIELD_GRIDDED,
     GRID_SHARED,
@@ -819,6 +820,7 @@ def run_steps(
     stiffness_limit,
     rates,
     thresholds,
+    bonds,
 ):
     """Advance ``nsteps`` steps of ``dt`` in compiled code from time ``time`` (s).
 
@@ -832,7 +834,8 @@ def run_steps(
     candidate contact may exceed it: after a rebuild whose rows hold a stiffer pair (before
     that step's forces), or after a step in which a particle thickened past its threshold in
     ``thresholds`` (see :mod:`floedem.physics.stability`; ``rates`` is scratch); the caller
-    then picks a new dt.
+    then picks a new dt. ``bonds`` is the bond table's tuple (``BondTable.arrays``; empty
+    without bonds): each step adds the bonds' forces after the contacts' (:func:`bond_pass`).
     """
     force, torque, shrink, crush, _ = work
     position, diameter, active = state[0], state[4], state[7]
@@ -859,6 +862,7 @@ def run_steps(
             ):  # fmt: skip
                 return step, STEP_STALE_DT, rebuilds, 0, 0
         crushing = contact_forces(state, lists, pairs, segments, vertices, c, dt, work, by_pairs)
+        bond_pass(state, bonds, segments, c, dt, work)
         moved = advance_particles(
             *state, *forcing, c, force, torque, shrink, open_boundaries, reference, skin, dt,
             time + step * dt,

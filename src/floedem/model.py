@@ -15,6 +15,7 @@ import numba
 import numpy as np
 from pydantic import ValidationError
 
+from floedem.bonds import BondTable
 from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
 from floedem.errors import FloedemWarning, InputError, StabilityError
 from floedem.forcing.external import ExternalForcing
@@ -167,6 +168,11 @@ class Model:
         """Neighbour rows and per-particle scratch for the state's size, rows built."""
         n = self.state.size
         self.contacts = ContactLists(n, skin, search)
+        kept = getattr(self, "bonds", None)
+        self.bonds = BondTable(n)
+        """Bonds of refrozen ice (:mod:`floedem.bonds`); empty unless something forms them."""
+        if kept is not None and len(kept):
+            self.bonds.restore_arrays(kept.checkpoint_arrays())
         self._work = work_arrays(n)
         # per-particle stiffest candidate rate and threshold thickness (physics.stability)
         self._rates = np.zeros(n)
@@ -401,6 +407,7 @@ class Model:
             limit,
             self._rates,
             self._thresholds,
+            self.bonds.arrays,
         )
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -441,6 +448,7 @@ class Model:
             float(limit),
             self._rates,
             self._thresholds,
+            self.bonds.arrays,
         )
         return float(rate), int(i), int(j)
 

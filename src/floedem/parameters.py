@@ -250,6 +250,64 @@ class ThermodynamicsParameters(Settings):
     )
 
 
+class BondParameters(Settings):
+    """Bonds of refrozen ice between particles and to coasts (a parallel bond after Potyondy &
+    Cundall 2004, with sea-ice strength); docs/model.md, Sec. 13. Not in the paper, which names
+    refreezing and break-up as future work; every default here is ours, with its source. Where
+    and when bonds form is the ``[bonds]`` section's (:mod:`floedem.refreezing`)."""
+
+    elastic_modulus: float | None = Field(
+        None,
+        gt=0,
+        description="E of the bond (Pa); None: the contact's E (Eq. 5), the cover's effective "
+        "modulus at particle scale, so that a bond is no stiffer than a contact.",
+    )
+    poisson_ratio: float = Field(
+        0.3, ge=0, lt=0.5, description="nu of ice (-): the bond's G = E / (2 (1 + nu))."
+    )
+    width_fraction: float = Field(
+        1.0, gt=0, le=1, description="Bond width w over the smaller diameter (-), lambda."
+    )
+    salinity: float = Field(5.0, ge=0, description="Bulk salinity of the bond's ice (ppt).")
+    ice_temperature: float = Field(
+        -5.0,
+        lt=-0.5,
+        ge=-22.9,
+        description="Mean temperature of the bond's ice (deg C) for its brine volume "
+        "(Frankenstein & Garner 1967, valid -22.9 to -0.5).",
+    )
+    flexural_strength: float | None = Field(
+        None,
+        gt=0,
+        description="sigma_f at the reference size (Pa); None: Timco & O'Brien (1994) from "
+        "the brine volume (0.46 MPa at the defaults).",
+    )
+    tensile_strength_ratio: float = Field(
+        1.0, gt=0, description="sigma_t / sigma_f (-); ours: both are a few hundred kPa."
+    )
+    shear_strength_ratio: float = Field(1.0, gt=0, description="tau / sigma_f (-); ours.")
+    strength_reference_length: float = Field(
+        1.0, gt=0, description="Size (m) at which the strengths above hold (laboratory beams)."
+    )
+    strength_scale_exponent: float = Field(
+        0.5,
+        ge=0,
+        le=1,
+        description="Size effect: a bond of width w has strength sigma (w / reference)^-exponent "
+        "(1/2: linear elastic fracture mechanics, Dempsey et al. 1999); 0: none.",
+    )
+    damping_ratio: float | None = Field(
+        None,
+        ge=0,
+        description="Bond damping ratio (-); None: the contacts' zeta of Eq. (7).",
+    )
+    ridging_breaks: bool = Field(
+        True,
+        description="A bonded pair in contact breaks when either particle yields (ridges) "
+        "in that step; false: only the strengths break it.",
+    )
+
+
 class ModelParameters(Settings):
     """All physical parameters of the model, one settings object per process."""
 
@@ -257,6 +315,7 @@ class ModelParameters(Settings):
     contact: ContactParameters = Field(default_factory=ContactParameters)
     plasticity: PlasticityParameters = Field(default_factory=PlasticityParameters)
     drag: DragParameters = Field(default_factory=DragParameters)
+    bonds: BondParameters = Field(default_factory=BondParameters)
 
 
 def damping_ratio(restitution: float) -> float:
@@ -305,12 +364,33 @@ class KernelConstants(NamedTuple):
     air_drag: float  # rho_a * C_a (kg/m^3)
     water_drag: float  # rho_w * C_w (kg/m^3)
     drag_on_floes: bool
+    bond_modulus: float  # E of bonds (Pa)
+    bond_shear_modulus: float  # G of bonds (Pa)
+    bond_damping_ratio: float
+    bond_tensile_strength: float  # at the reference size (Pa)
+    bond_flexural_strength: float
+    bond_shear_strength: float
+    bond_reference_length: float  # m
+    bond_scale_exponent: float
+    bond_ridging_breaks: bool
+
+
+def bond_flexural_strength(bonds: BondParameters) -> float:
+    """sigma_f of the bonds at the reference size (Pa): as given, or Timco & O'Brien (1994)."""
+    from floedem.physics.bonds import brine_volume_fraction, flexural_strength
+
+    if bonds.flexural_strength is not None:
+        return bonds.flexural_strength
+    return float(flexural_strength(brine_volume_fraction(bonds.salinity, bonds.ice_temperature)))
 
 
 def kernel_constants(parameters: ModelParameters) -> KernelConstants:
     """Resolve a :class:`ModelParameters` into the constants the kernels use."""
     p = parameters
     length, split, ratio = p.plasticity.resolved()
+    b = p.bonds
+    bond_modulus = p.contact.elastic_modulus if b.elastic_modulus is None else b.elastic_modulus
+    flexural = bond_flexural_strength(b)
     return KernelConstants(
         elastic_modulus=p.contact.elastic_modulus,
         stiffness_exponent=p.contact.stiffness_exponent,
@@ -334,4 +414,15 @@ def kernel_constants(parameters: ModelParameters) -> KernelConstants:
         air_drag=p.ice.air_density * p.drag.air_drag_coefficient,
         water_drag=p.ice.water_density * p.drag.water_drag_coefficient,
         drag_on_floes=p.drag.drag_area == "floes",
+        bond_modulus=bond_modulus,
+        bond_shear_modulus=bond_modulus / (2.0 * (1.0 + b.poisson_ratio)),
+        bond_damping_ratio=damping_ratio(p.contact.restitution)
+        if b.damping_ratio is None
+        else b.damping_ratio,
+        bond_tensile_strength=b.tensile_strength_ratio * flexural,
+        bond_flexural_strength=flexural,
+        bond_shear_strength=b.shear_strength_ratio * flexural,
+        bond_reference_length=b.strength_reference_length,
+        bond_scale_exponent=b.strength_scale_exponent,
+        bond_ridging_breaks=b.ridging_breaks,
     )

@@ -1,7 +1,8 @@
 """Checkpoints: the full state of a run, so that it can be resumed exactly. Units: SI.
 
 A checkpoint holds the particle state, the neighbour rows with their tangential springs (the
-contact history), the clock, the run statistics and the run's configuration (TOML). It also
+contact history), the bonds (where a run has any), the clock, the run statistics and the run's
+configuration (TOML). It also
 names the run (``run_id``, written into the outputs' attributes too) and, for each output file,
 its absolute path and how many records it held, so that a resumed run can check that it appends
 to the files of the same run (:func:`floedem.output.netcdf.check_resume_target`).
@@ -87,6 +88,8 @@ def write_checkpoint(
     data.update({f"lists_{k}": a for k, a in zip(LIST_FIELDS, model.contacts.lists, strict=True)})
     data["lists_reference"] = model.contacts.reference
     data["lists_rebuilds"] = np.array(model.contacts.rebuilds)
+    if len(model.bonds) or model.bonds.formed:
+        data.update({f"bonds_{k}": a for k, a in model.bonds.checkpoint_arrays().items()})
     data["clock"] = np.array([simulation.clock.time, float(simulation.clock.iteration)])
     data["clock_iteration"] = np.array(simulation.clock.iteration, dtype=np.int64)
     for k in STATISTICS_FIELDS:
@@ -177,6 +180,9 @@ def restore(simulation: Simulation, data: dict[str, np.ndarray]) -> None:
     model.contacts.restore(*(data[f"lists_{k}"] for k in LIST_FIELDS))
     np.copyto(model.contacts.reference, data["lists_reference"])
     model.contacts.rebuilds = int(data["lists_rebuilds"])
+    bonds = {k.removeprefix("bonds_"): a for k, a in data.items() if k.startswith("bonds_")}
+    if bonds:
+        model.bonds.restore_arrays(bonds)
     for operation, _ in simulation.operations:
         prefix = f"operation_{getattr(operation, 'name', '')}_"
         kept = {k.removeprefix(prefix): a for k, a in data.items() if k.startswith(prefix)}
