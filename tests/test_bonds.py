@@ -210,3 +210,27 @@ def test_table_compacts_and_counts_and_keeps_order():
     assert list(model.bonds.broken_per_particle) == [1, 1]
     assert list(model.bonds.per_particle_count()) == [1, 1]
     assert model.bonds.damage() == pytest.approx([0.5, 0.5])
+
+
+def test_the_automatic_time_step_sees_the_bonds():
+    """A bond as stiff as the contact (t_b = 0.8 h) shortens the automatic dt by the rates'
+    sum, computed here from the modes of two equal disks; stepping at that dt stays bounded."""
+    free = pair_model(gap=10.0)
+    free.bonds.status[0] = BROKEN_TENSION
+    free.bonds.compact()
+    bonded = pair_model(gap=10.0)
+    m = bonded.state.mass[0]
+    contact_rate, _, _ = free.stiffest_contact()
+    k_a = (E / (D + 10.0)) * D * T_B
+    shear = (E / (2 * (1 + NU)) / (D + 10.0)) * D * T_B * (2 / m + 2 * (D / 2) ** 2 / (m * D**2 / 8))
+    stretch = k_a * 2 / m
+    assert bonded.stiffest_contact()[0] == pytest.approx(contact_rate + max(shear, stretch))
+    ratio = bonded.time_step_limits().automatic / free.time_step_limits().automatic
+    assert ratio == pytest.approx(math.sqrt(contact_rate / (contact_rate + shear)), rel=1e-9)
+    bonded.state.velocity[:] = [[-0.02, 0.01], [0.02, -0.01]]
+    bonded.state.angular_velocity[:] = [3e-5, -3e-5]
+    start = total_energy(bonded)
+    dt = bonded.time_step_limits().automatic
+    for _ in range(50):
+        bonded.step(40, dt)
+        assert total_energy(bonded) < 1.05 * start

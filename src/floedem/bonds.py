@@ -420,3 +420,35 @@ def pair_key(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
     lo = np.where(j >= 0, np.minimum(i, j), i)
     hi = np.where(j >= 0, np.maximum(i, j), j)
     return lo * (2 * n + 2) + (hi + n + 1)
+
+
+def stiffest_bond(table: BondTable, mass: np.ndarray, diameter: np.ndarray, c) -> tuple:
+    """Largest stiffness rate (1/s^2) of the intact bonds, over their three modes, in the units
+    of K_n/m* of Eq. (10), and its ends (rate 0, -1, -1 without bonds): the stretch k_n A/m*,
+    the shear with the spins it drives k_s A (1/m_i + 1/m_j + r_i^2/I_i + r_j^2/I_j) and the
+    bending k_n I (1/I_i + 1/I_j) (a coast: 1/m_j = 1/I_j = 0; arms D/2)."""
+    ok = np.nonzero(table.status == INTACT)[0]
+    if len(ok) == 0:
+        return 0.0, -1, -1
+    ends = table.ends[ok]
+    v = table.values[ok]
+    i, j = ends[:, 0], ends[:, 1]
+    wall = j < 0
+    jj = np.where(wall, i, j)
+    inv_m_i = 1.0 / mass[i]
+    inv_m_j = np.where(wall, 0.0, 1.0 / mass[jj])
+    inertia_i = 0.125 * mass[i] * diameter[i] ** 2
+    inertia_j = 0.125 * mass[jj] * diameter[jj] ** 2
+    inv_i_j = np.where(wall, 0.0, 1.0 / inertia_j)
+    area = v[:, B_WIDTH] * v[:, B_THICK]
+    second = v[:, B_THICK] * v[:, B_WIDTH] ** 3 / 12.0
+    k_n = c.bond_modulus / v[:, B_LENGTH]
+    k_s = c.bond_shear_modulus / v[:, B_LENGTH]
+    r_i = 0.5 * diameter[i]
+    r_j = np.where(wall, 0.0, 0.5 * diameter[jj])
+    stretch = k_n * area * (inv_m_i + inv_m_j)
+    shear = k_s * area * (inv_m_i + inv_m_j + r_i**2 / inertia_i + r_j**2 * inv_i_j)
+    bend = k_n * second * (1.0 / inertia_i + inv_i_j)
+    rates = np.maximum(stretch, np.maximum(shear, bend))
+    b = int(np.argmax(rates))
+    return float(rates[b]), int(i[b]), int(j[b])

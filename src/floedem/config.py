@@ -34,6 +34,7 @@ from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from floedem.errors import InputError, StabilityError
 from floedem.parameters import (
+    BondParameters,
     ContactParameters,
     DragParameters,
     IceParameters,
@@ -41,6 +42,7 @@ from floedem.parameters import (
     PlasticityParameters,
     Settings,
 )
+from floedem.refreezing import RefreezingSettings
 from floedem.scenarios import SCENARIOS
 from floedem.scenarios.common import Scenario
 from floedem.thermodynamics import ThermodynamicsSettings
@@ -136,6 +138,7 @@ PHYSICS_SECTIONS: dict[str, type[BaseModel]] = {
     "contact": ContactParameters,
     "plasticity": PlasticityParameters,
     "drag": DragParameters,
+    "bonds": BondParameters,
 }
 
 SECTION_ORDER = (
@@ -145,7 +148,9 @@ SECTION_ORDER = (
     "contact",
     "plasticity",
     "drag",
+    "bonds",
     "thermodynamics",
+    "refreezing",
     "forcing",
     "domain",
     "output",
@@ -167,6 +172,7 @@ class Config:
     thermodynamics: ThermodynamicsSettings = dataclasses.field(
         default_factory=ThermodynamicsSettings
     )
+    refreezing: RefreezingSettings = dataclasses.field(default_factory=RefreezingSettings)
 
     def as_dict(self) -> dict:
         """Plain dict with every section (unset optional values left out)."""
@@ -176,6 +182,7 @@ class Config:
             "time": self.time.model_dump(),
             **{name: physics[name] for name in PHYSICS_SECTIONS},
             "thermodynamics": self.thermodynamics.model_dump(),
+            "refreezing": self.refreezing.model_dump(),
             "forcing": self.forcing.model_dump(),
             "domain": self.domain.model_dump(),
             "output": self.output.model_dump(),
@@ -244,6 +251,7 @@ def default_config(scenario: str, preset: str | None = None) -> dict:
         "time": {"days": spec.days, "time_step": "auto"},
         **{name: physics[name] for name in PHYSICS_SECTIONS},
         "thermodynamics": ThermodynamicsSettings(**spec.thermodynamics(preset)).model_dump(),
+        "refreezing": RefreezingSettings(**spec.refreezing(preset)).model_dump(),
         "forcing": spec.forcing().model_dump(),
         "domain": domain.model_dump(),
         "output": {"path": f"{scenario}.nc", "interval_hours": spec.interval_hours},
@@ -403,6 +411,7 @@ def load_config(source: str | Path | dict, overrides: Sequence[str] = ()) -> Con
         output=sections["output"],
         source_file=None if isinstance(source, dict) else Path(source),
         thermodynamics=sections["thermodynamics"],
+        refreezing=sections["refreezing"],
     )
 
 
@@ -414,6 +423,7 @@ def section_models(scenario: str) -> dict[str, type[BaseModel]]:
         "time": TimeSettings,
         **PHYSICS_SECTIONS,
         "thermodynamics": ThermodynamicsSettings,
+        "refreezing": RefreezingSettings,
         "forcing": spec.forcing,
         "domain": spec.domain,
         "output": OutputSettings,

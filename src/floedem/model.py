@@ -15,7 +15,7 @@ import numba
 import numpy as np
 from pydantic import ValidationError
 
-from floedem.bonds import BondTable
+from floedem.bonds import BondTable, stiffest_bond
 from floedem.boundaries import OpenBoundary, Walls, open_boundary_table
 from floedem.errors import FloedemWarning, InputError, StabilityError
 from floedem.forcing.external import ExternalForcing
@@ -432,7 +432,9 @@ class Model:
         Candidates are the pairs of the neighbour rows and the particles' wall rows (see
         :mod:`floedem.physics.stability`); j is -1 for a wall, and j = i when no candidate exists
         (the bound of particle i against an equal twin). Also sets each particle's threshold
-        thickness for ``limit``, which :meth:`step` uses.
+        thickness for ``limit``, which :meth:`step` uses. With bonds, the stiffest bond's rate
+        (:func:`floedem.bonds.stiffest_bond`) is added and its ends named: a bond and a contact
+        may act on the same pair.
         """
         s = self.state
         c = self.contacts
@@ -448,8 +450,11 @@ class Model:
             float(limit),
             self._rates,
             self._thresholds,
-            self.bonds.arrays,
         )
+        if len(self.bonds):  # a bond acts beside any contact of its pair: their rates add
+            bond_rate, bi, bj = stiffest_bond(self.bonds, s.mass, s.diameter, self.constants)
+            if bond_rate > 0.0:
+                return float(rate) + bond_rate, bi, bj
         return float(rate), int(i), int(j)
 
     def time_step_limits(self) -> TimeStepLimits:
@@ -503,7 +508,7 @@ class Model:
     def stiffest_contact_text(self) -> str:
         """The stiffest candidate contact in words, for messages."""
         _, i, j = self.stiffest_contact()
-        if j == NO_PARTNER:
+        if j == NO_PARTNER or j < 0:  # a wall contact, or a bond to a coast
             return f"particle {i} at a wall"
         if j == i:
             return f"particle {i} against an equal particle (none is near another)"

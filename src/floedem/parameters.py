@@ -254,7 +254,7 @@ class BondParameters(Settings):
     """Bonds of refrozen ice between particles and to coasts (a parallel bond after Potyondy &
     Cundall 2004, with sea-ice strength); docs/model.md, Sec. 13. Not in the paper, which names
     refreezing and break-up as future work; every default here is ours, with its source. Where
-    and when bonds form is the ``[bonds]`` section's (:mod:`floedem.refreezing`)."""
+    and when bonds form is the ``[refreezing]`` section's (:mod:`floedem.refreezing`)."""
 
     elastic_modulus: float | None = Field(
         None,

@@ -14,7 +14,7 @@ the thermodynamics. At each call, over the interval dt since the last:
    segment, gets a new bond of thickness ``new_thickness``, unless it already has one.
 
 T_a is the thermodynamics' atmosphere where the run has one (ERA5 files or numbers), else the
-``air_temperature`` of the ``[bonds]`` section. The bond law (forces, strength, breaking) is in
+``air_temperature`` of the ``[refreezing]`` section. The bond law (forces, strength, breaking) is in
 :mod:`floedem.physics.bonds` and :mod:`floedem.bonds`; docs/model.md, Sec. 13.
 """
 
@@ -44,9 +44,9 @@ LATENT_HEAT = 3.34e5
 """L_f (J/kg)."""
 
 
-class BondSettings(Settings):
-    """Where and when bonds of refrozen ice form (the ``[bonds]`` section); the bond law is
-    ``[parameters.bonds]``."""
+class RefreezingSettings(Settings):
+    """Where and when bonds of refrozen ice form (the ``[refreezing]`` section); the bond law
+    (stiffness, strength) is the ``[bonds]`` section's."""
 
     enabled: bool = Field(False, description="Form bonds where the water between ice freezes.")
     interval_hours: float = Field(
@@ -103,8 +103,8 @@ class Refreezing:
 
     name = "refreezing"
 
-    def __init__(self, settings: BondSettings | None = None, atmosphere=None) -> None:
-        self.settings = settings or BondSettings(enabled=True)
+    def __init__(self, settings: RefreezingSettings | None = None, atmosphere=None) -> None:
+        self.settings = settings or RefreezingSettings(enabled=True)
         self.atmosphere = atmosphere
         self.last_time: float | None = None
 

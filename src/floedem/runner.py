@@ -171,6 +171,11 @@ def _build(
         thermodynamics.reserve(case.model)
         sim.add_operation(thermodynamics, TimeInterval(config.thermodynamics.interval))
         case.metadata["thermodynamics"] = json.dumps(thermodynamics.describe())
+    atmosphere = thermodynamics.atmosphere if thermodynamics is not None else None
+    refreezing = config.refreezing.build(atmosphere)
+    if refreezing is not None:  # before the restore, which puts back its clock and the bonds
+        sim.add_operation(refreezing, TimeInterval(config.refreezing.interval))
+        case.metadata["refreezing"] = json.dumps(refreezing.describe())
     resume_time = None
     if checkpoint is not None:
         restore(sim, checkpoint)

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import netCDF4
 import numpy as np
 
+from floedem.analysis.bonds import damage_grid
 from floedem.analysis.gridding import (
     RegularGrid,
     contact_stress_fields,
@@ -37,6 +38,7 @@ from floedem.output.netcdf import (
     write_provenance,
 )
 from floedem.output.schema import GRID_VARIABLES, STRESS_FIELDS
+from floedem.refreezing import refreezing_of
 from floedem.thermodynamics import thermodynamics_of
 from floedem.timeaxis import run_origin, write_time_variable
 
@@ -150,6 +152,10 @@ class GriddedWriter(RecordCount):
         if thermo is not None:
             for name, values in thermo_grid_fields(model, thermo, self.grid).items():
                 gridded[name] = (("y", "x"), values, GRID_VARIABLES[name])
+        if refreezing_of(simulation) is not None:
+            gridded["bond_damage"] = (
+                ("y", "x"), damage_grid(model, self.grid), GRID_VARIABLES["bond_damage"]
+            )  # fmt: skip
         return simulation.clock.time, gridded
 
     def _append(self, record) -> None:

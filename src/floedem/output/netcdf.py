@@ -28,8 +28,12 @@ import netCDF4
 import numpy as np
 
 import floedem
+from floedem.analysis.bonds import bond_particle_fields, bond_series
 from floedem.output.files import LONGEST_SUFFIX, OutputError
 from floedem.output.schema import (
+    BOND_PARTICLE_VARIABLES,
+    BOND_RUN_VARIABLES,
+    FLOE_ID_VARIABLE,
     GRID_MAPPING,
     LONLAT_VARIABLES,
     PARTICLE_VARIABLES,
@@ -37,6 +41,7 @@ from floedem.output.schema import (
     THERMO_PARTICLE_VARIABLES,
     THERMO_RUN_VARIABLES,
 )
+from floedem.refreezing import refreezing_of
 from floedem.thermodynamics import thermodynamics_of
 from floedem.timeaxis import run_origin, write_time_variable
 
@@ -155,6 +160,12 @@ class NetCDFWriter(RecordCount):
         self.thermodynamics = thermodynamics_of(simulation)
         if self.thermodynamics is not None:
             _define_thermo_variables(ds, model.state.size, model.projection, DTYPES[self.dtype])
+        self.refreezing = refreezing_of(simulation)
+        if self.refreezing is not None:
+            _define_bond_variables(
+                ds, model.state.size, model.projection, DTYPES[self.dtype],
+                self.refreezing.settings.floe_ids,
+            )  # fmt: skip
         _write_geometry(ds, model)
         self._write_global_attributes(ds, simulation)
         self._ds = ds
@@ -222,6 +233,14 @@ class NetCDFWriter(RecordCount):
                 ds[name][k, :] = values
             for name, value in self.thermodynamics.output_series(simulation.model).items():
                 ds[name][k] = value
+        if self.refreezing is not None:
+            model = simulation.model
+            for name, values in bond_particle_fields(
+                model, self.refreezing.settings.floe_ids
+            ).items():
+                ds[name][k, :] = values
+            for name, value in bond_series(model).items():
+                ds[name][k] = value
         self._update_run_attributes(simulation)
         ds.sync()
         self._last_time = simulation.clock.time
@@ -243,8 +262,18 @@ class NetCDFWriter(RecordCount):
 
 RECORD_VARIABLES = (
     *PARTICLE_VARIABLES, *LONLAT_VARIABLES, "time", *RUN_VARIABLES,
-    *THERMO_PARTICLE_VARIABLES, *THERMO_RUN_VARIABLES,
+    *THERMO_PARTICLE_VARIABLES, *THERMO_RUN_VARIABLES, *BOND_PARTICLE_VARIABLES,
+    *FLOE_ID_VARIABLE, *BOND_RUN_VARIABLES,
 )  # fmt: skip
+
+
+def _define_bond_variables(ds: netCDF4.Dataset, n: int, projection, dtype, floe_ids) -> None:
+    """The bonds' (time, particle) fields and (time,) counts and floe size distribution."""
+    particle = {**BOND_PARTICLE_VARIABLES, **(FLOE_ID_VARIABLE if floe_ids else {})}
+    for name, attrs in particle.items():
+        _particle_variable(ds, name, attrs, dtype, n, projection)
+    for name, attrs in BOND_RUN_VARIABLES.items():
+        _run_variable(ds, name, attrs, "f8")
 
 
 def _define_thermo_variables(ds: netCDF4.Dataset, n: int, projection, dtype) -> None:

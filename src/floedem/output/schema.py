@@ -78,6 +78,41 @@ THERMO_RUN_VARIABLES: dict[str, tuple[str, str]] = {
 }
 """(time,) variables written when the thermodynamics runs: its budget."""
 
+BOND_PARTICLE_VARIABLES: dict[str, tuple[str, str, str | None]] = {
+    "bond_count": ("intact bonds of refrozen ice the particle has (to particles and coasts)",
+                   "1", None),
+    "bond_stress": ("largest edge stress F_n/A + |M| w/2I of the particle's bonds, tension "
+                    "positive", "Pa", None),
+    "bond_damage": ("fraction of the particle's bonds broken since the start (NaN: none ever)",
+                    "1", None),
+}  # fmt: skip
+"""(time, particle) variables written when bonds form (``[refreezing]``)."""
+
+FLOE_ID_VARIABLE = {
+    "floe_id": ("floe (cluster of bonded particles) the particle belongs to, numbered from 0 "
+                "in order of each floe's lowest particle; -1: not in the model", "1", None),
+}  # fmt: skip
+"""Written with ``refreezing.floe_ids = true``."""
+
+BOND_RUN_VARIABLES: dict[str, tuple[str, str]] = {
+    "bonds_intact": ("intact bonds", "1"),
+    "bonds_formed": ("bonds formed since the start", "1"),
+    "bonds_broken": ("bonds broken since the start", "1"),
+    "bonds_broken_tension": ("bonds broken in tension and bending since the start", "1"),
+    "bonds_broken_shear": ("bonds broken in shear since the start", "1"),
+    "bonds_broken_ridging": ("bonds broken by ridging of a particle since the start", "1"),
+    "bonds_broken_gone": ("bonds lost with a particle that left the model", "1"),
+    "floe_count": ("floes: clusters of bonded particles, single particles included", "1"),
+    "landfast_floe_count": ("floes bonded to a coast", "1"),
+    "largest_floe_area": ("ice area of the largest floe", "m2"),
+    "fsd_exponent": ("exponent alpha of a power law n(d) ~ d^-alpha fitted to the floes' "
+                     "equivalent diameters above fsd_diameter_min (maximum likelihood)", "1"),
+    "fsd_exponent_error": ("standard error of fsd_exponent", "1"),
+    "fsd_diameter_min": ("smallest floe diameter of the power-law fit (Kolmogorov-Smirnov)", "m"),
+    "fsd_floes_fitted": ("floes in the power-law fit", "1"),
+}  # fmt: skip
+"""(time,) variables written when bonds form: counts and the floe size distribution."""
+
 PARTICLE_NAMES = tuple(PARTICLE_VARIABLES)
 """The (time, particle) variables every floedem particle file has."""
 
@@ -93,6 +128,13 @@ GRID_VARIABLES: dict[str, dict[str, str]] = {
             "SIMIP siconc, CICE aice (as a fraction, not %): ice area N pi D^2/4 of the "
             "particles spread over the cells by area of overlap, divided by the cell area"
         ),
+    },
+    "bond_damage": {
+        "long_name": "fraction of bonds broken since the start",
+        "units": "1",
+        "comment": "bonds of refrozen ice lost over lost plus intact, of the particles whose "
+        "centre lies in the cell (a pair counts at both ends); NaN where none ever had a bond "
+        "(runs with [refreezing])",
     },
     "sisnthick": {
         "long_name": "snow thickness (mean over the ice-covered part of the cell)",

@@ -67,8 +67,8 @@ class ScenarioSpec:
     ``domain_defaults(preset)`` give their physical parameters and domain values.
     ``from_paper``: whether the paper gives a time step for it (``time_step = "paper"``).
     ``check(forcing, parameters)`` returns problems of a combination, one line each.
-    ``thermodynamics(preset)`` gives the ``[thermodynamics]`` values that differ from its
-    defaults (off).
+    ``thermodynamics(preset)`` and ``refreezing(preset)`` give the ``[thermodynamics]`` and
+    ``[refreezing]`` values that differ from their defaults (off).
     """
 
     name: str
@@ -84,6 +84,7 @@ class ScenarioSpec:
     domain_defaults: Callable[[str | None], dict] = _no_domain_defaults
     check: Callable[[Settings, ModelParameters], list[str]] = _no_checks
     thermodynamics: Callable[[str | None], dict] = _no_thermodynamics
+    refreezing: Callable[[str | None], dict] = _no_thermodynamics
 
     def preset_or_default(self, preset: str | None) -> str | None:
         """The preset to use, or raise InputError naming the allowed ones."""
