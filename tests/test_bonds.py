@@ -222,7 +222,8 @@ def test_the_automatic_time_step_sees_the_bonds():
     m = bonded.state.mass[0]
     contact_rate, _, _ = free.stiffest_contact()
     k_a = (E / (D + 10.0)) * D * T_B
-    shear = (E / (2 * (1 + NU)) / (D + 10.0)) * D * T_B * (2 / m + 2 * (D / 2) ** 2 / (m * D**2 / 8))
+    inverse = 2 / m + 2 * (D / 2) ** 2 / (m * D**2 / 8)  # translation of both, and their spins
+    shear = (E / (2 * (1 + NU)) / (D + 10.0)) * D * T_B * inverse
     stretch = k_a * 2 / m
     assert bonded.stiffest_contact()[0] == pytest.approx(contact_rate + max(shear, stretch))
     ratio = bonded.time_step_limits().automatic / free.time_step_limits().automatic
