@@ -672,6 +672,131 @@ def winter_section(ds: xr.Dataset | None, run: dict | None) -> list[str]:
     return lines
 
 
+FSD_OBSERVED = (2.0, 3.0)
+"""Exponents of power laws fitted to observed floe size distributions (number density of
+floe size), about 2-3 in the literature (docs/floes.md)."""
+
+
+def _fsd_cell(row) -> str:
+    alpha = float(row.fsd_exponent)
+    if not np.isfinite(alpha):
+        return "- (too few floes)"
+    return (
+        f"{alpha:.2f} +- {float(row.fsd_exponent_error):.2f} ({int(row.fsd_floes_fitted)} floes "
+        f">= {float(row.fsd_diameter_min) / 1e3:.1f} km)"
+    )
+
+
+def winter_bonds_section(ds: xr.Dataset | None) -> list[str]:
+    """Bonds in the bohai-winter season: when and where the cover breaks, and the floe size
+    distribution's exponent against the observed range."""
+    lines = ["### Refreezing and break-up in the winter", ""]
+    if ds is None or "bonds_intact" not in ds:
+        return [*lines, "Not run (the winter output has no bonds).", ""]
+    days = ds_days(ds)
+    broken = ds.bonds_broken.values
+    lines += [
+        "Bonds form hourly where the air over a gap between particles (or a particle and the "
+        "coast) is below the freezing point of sea water, and thicken by Stefan's law "
+        "(docs/model.md, Sec. 13). Every 5 days:",
+        "",
+        "| day | bonds intact | broken in the 5 days (tension / shear / ridging / gone) | "
+        "floes (landfast) | largest floe | FSD exponent of floe diameter |",
+        "|---|---|---|---|---|---|",
+    ]
+    marks = [int(np.argmin(np.abs(days - d))) for d in np.arange(0.0, days[-1] + 1e-9, 5.0)]
+    previous = None
+    for k in marks:
+        row = ds.isel(time=k)
+        causes = "-"
+        if previous is not None:
+            parts = [
+                int(row[f"bonds_broken_{c}"] - ds[f"bonds_broken_{c}"].isel(time=previous))
+                for c in ("tension", "shear", "ridging", "gone")
+            ]
+            causes = f"{sum(parts):,} ({' / '.join(f'{p:,}' for p in parts)})"
+        lines.append(
+            f"| {days[k]:.0f} | {int(row.bonds_intact):,} | {causes} | "
+            f"{int(row.floe_count):,} ({int(row.landfast_floe_count):,}) | "
+            f"{float(row.largest_floe_area) / 1e6:,.0f} km^2 | {_fsd_cell(row)} |"
+        )
+        previous = k
+    # when: the day with most bonds broken; where: the particles that lost bonds that day
+    per_day = np.interp(np.arange(0, np.floor(days[-1]) + 1), days, broken)
+    daily = np.diff(per_day)
+    busiest = int(np.argmax(daily)) if len(daily) else 0
+    a = int(np.argmin(np.abs(days - busiest)))
+    b = int(np.argmin(np.abs(days - (busiest + 1))))
+    lost = ds.bond_count.values[a] - ds.bond_count.values[b]
+    where = np.isfinite(lost) & (lost > 0)
+    place = "-"
+    if where.any() and "lon" in ds:
+        lon = ds.lon.values[b][where]
+        lat = ds.lat.values[b][where]
+        place = (
+            f"{np.nanmedian(lon):.2f} E, {np.nanmedian(lat):.2f} N (median of {where.sum():,} "
+            f"particles; 10-90%: {np.nanpercentile(lon, 10):.2f}-{np.nanpercentile(lon, 90):.2f} "
+            f"E, {np.nanpercentile(lat, 10):.2f}-{np.nanpercentile(lat, 90):.2f} N)"
+        )
+    alphas = ds.fsd_exponent.values
+    fitted = np.isfinite(alphas)
+    inside = np.mean((alphas[fitted] >= FSD_OBSERVED[0]) & (alphas[fitted] <= FSD_OBSERVED[1]))
+    lines += [
+        "",
+        f"- Most bonds broke on day {busiest}-{busiest + 1}: {daily[busiest]:,.0f} of "
+        f"{broken[-1]:,.0f} over the season, at {place}.",
+        f"- FSD exponent (number density of floe diameter): median "
+        f"{np.nanmedian(alphas):.2f} over the {fitted.sum()} snapshots with a fit, "
+        f"{100 * inside:.0f}% of them within the observed {FSD_OBSERVED[0]:.0f}-"
+        f"{FSD_OBSERVED[1]:.0f}.",
+        "",
+    ]
+    return lines
+
+
+def landfast_section(coast: xr.Dataset | None, head: xr.Dataset | None) -> list[str]:
+    """The landfast bay: when the cover breaks out, against the estimate of docs/model.md
+    Sec. 13.5, and the floes it breaks into."""
+    lines = ["## Landfast ice: break-out of a bonded cover (landfast)", ""]
+    if coast is None and head is None:
+        return [*lines, "Not run.", ""]
+    lines += [
+        "| run | break-out estimate U* (head) | held up to | out by | floes at the end | "
+        "FSD exponent at the end |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, ds in (("frozen to the head", head), ("frozen to the whole coast", coast)):
+        if ds is None:
+            continue
+        config = tomllib.loads(ds.attrs["config"])
+        wind_max = config["forcing"]["wind_max"]
+        ramp = config["forcing"]["ramp_days"]
+        days = ds_days(ds)
+        wind = wind_max * np.minimum(1.0, days / ramp)
+        attached = ds.landfast_floe_count.values > 0
+        out = int(np.argmax(~attached)) if (~attached).any() else None
+        u_star = float(ds.attrs["breakout_wind_head_m_s"])
+        held = f"{wind[out - 1]:.1f} m/s ({wind[out - 1] / u_star:.2f} U*)" if out else "-"
+        gone = (
+            f"{wind[out]:.1f} m/s ({wind[out] / u_star:.2f} U*), day {days[out]:.2f}"
+            if out is not None
+            else f"held to the end ({wind[-1]:.1f} m/s)"
+        )
+        last = ds.isel(time=-1)
+        lines.append(
+            f"| {name} | {u_star:.1f} m/s | {held} | {gone} | {int(last.floe_count):,} | "
+            f"{_fsd_cell(last)} |"
+        )
+    lines += [
+        "",
+        '"Held up to" is the wind at the last snapshot with the cover still frozen to the '
+        'coast, "out by" the first without (snapshots every 1.2 h of a wind ramping over '
+        "the run).",
+        "",
+    ]
+    return lines
+
+
 def ds_days(ds: xr.Dataset) -> np.ndarray:
     return np.asarray(elapsed_seconds(ds), dtype=float) / DAY
 
@@ -765,6 +890,14 @@ def main() -> None:
             lines += winter_section(ds.load(), runs.get("bohai-winter"))
     else:
         lines += winter_section(None, None)
+    if winter.exists():
+        with xr.open_dataset(winter) as ds:
+            lines += winter_bonds_section(ds.load())
+    fast = {}
+    for key in ("landfast", "landfast-head"):
+        p = OUTPUT / f"{key}.nc"
+        fast[key] = xr.open_dataset(p).load() if p.exists() else None
+    lines += landfast_section(fast["landfast"], fast["landfast-head"])
     sweep = HERE / "ensemble_sweep.md"  # written by ensemble_sweep.py from its own ensemble
     if sweep.exists():
         lines += ["", *sweep.read_text().splitlines()]

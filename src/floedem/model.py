@@ -157,6 +157,9 @@ class Model:
             raise InputError(f"search: {search!r}; allowed 'cells' or 'direct'")
         if not (math.isfinite(skin) and skin > 0):
             raise InputError(f"skin: {skin!r}; must be a finite length > 0 m")
+        self.bondable_walls: np.ndarray | None = None
+        """Indices of the wall segments ice may freeze to (:mod:`floedem.refreezing`); None:
+        every segment (a scenario may keep a boom or an open side free)."""
         self.single_thread_below = SINGLE_THREAD_BELOW
         """Fewer active particles than this step on one thread (0: always all threads)."""
         self.pair_pass_from = PAIR_PASS_FROM

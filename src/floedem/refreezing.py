@@ -207,7 +207,10 @@ def candidates(model: Model, gap_fraction: float, coasts: bool) -> np.ndarray:
     close = dist - mean_d <= gap_fraction * mean_d
     ends = [np.column_stack([i[close], j[close]])]
     if coasts and len(model.segments):
+        allowed = model.bondable_walls
         for k, (x0, y0, x1, y1) in enumerate(model.segments):
+            if allowed is not None and k not in allowed:
+                continue
             idx = np.nonzero(s.active)[0]
             d = np.array([point_segment_distance(*s.position[p], x0, y0, x1, y1)[0] for p in idx])
             r = 0.5 * s.diameter[idx]

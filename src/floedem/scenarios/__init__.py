@@ -14,11 +14,13 @@ from floedem.scenarios.channel import channel
 from floedem.scenarios.common import Scenario, ScenarioSpec
 from floedem.scenarios.jam import SPEC as JAM
 from floedem.scenarios.jam import jam
+from floedem.scenarios.landfast import SPEC as LANDFAST
+from floedem.scenarios.landfast import landfast
 from floedem.scenarios.vortex import SPEC as VORTEX
 from floedem.scenarios.vortex import vortex
 
 SCENARIOS: dict[str, ScenarioSpec] = {
-    spec.name: spec for spec in (CHANNEL, VORTEX, JAM, BOHAI, BOHAI_WINTER)
+    spec.name: spec for spec in (CHANNEL, VORTEX, JAM, BOHAI, BOHAI_WINTER, LANDFAST)
 }
 """The scenarios by name, in the order ``floedem scenarios`` lists them."""
 
@@ -30,5 +32,6 @@ __all__ = [
     "bohai_winter",
     "channel",
     "jam",
+    "landfast",
     "vortex",
 ]

@@ -94,6 +94,12 @@ def winter_thermodynamics(preset: str | None) -> dict:
     }
 
 
+def winter_refreezing(preset: str | None) -> dict:
+    """The ``[refreezing]`` defaults: bonds form and thicken where the files' air freezes the
+    water between particles and at the coast (docs/model.md, Sec. 13)."""
+    return {"enabled": True}
+
+
 SPEC = ScenarioSpec(
     name="bohai-winter",
     description="A January in a Liaodong Bay-like sea: ice forms, drifts, ridges and thickens "
@@ -106,4 +112,5 @@ SPEC = ScenarioSpec(
     from_paper=False,
     parameters=winter_parameters,
     thermodynamics=winter_thermodynamics,
+    refreezing=winter_refreezing,
 )
