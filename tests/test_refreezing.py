@@ -39,7 +39,7 @@ def row(gaps, h=0.5, walls=False):
 
 
 def run_refreezing(model, settings, hours):
-    sim = Simulation(model, dt=2.0, stop_time=hours * 3600.0)
+    sim = Simulation(model, dt=1.5, stop_time=hours * 3600.0)
     op = Refreezing(settings)
     sim.add_operation(op, _every(settings.interval))
     sim.run()
@@ -88,7 +88,7 @@ def test_bond_thickness_follows_stefan(air):
 def test_a_broken_bond_refreezes():
     settings = RefreezingSettings(enabled=True, air_temperature=263.15, grow=False)
     model = row([5.0])
-    sim = Simulation(model, dt=2.0, stop_time=3600.0)
+    sim = Simulation(model, dt=1.5, stop_time=3600.0)
     op = Refreezing(settings)
     sim.add_operation(op, _every(settings.interval))
     sim.run()
@@ -104,7 +104,7 @@ def test_a_broken_bond_refreezes():
 def test_initial_cover_is_bonded_to_its_neighbours_and_coast():
     settings = RefreezingSettings(enabled=True, initial=True, form=False, grow=False)
     model = row([0.0, 0.0, 0.0], h=0.3, walls=True)
-    sim = Simulation(model, dt=2.0, stop_time=60.0)
+    sim = Simulation(model, dt=1.5, stop_time=60.0)
     sim.add_operation(Refreezing(settings), _every(settings.interval))
     sim.run()
     assert len(model.bonds) == 4

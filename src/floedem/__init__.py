@@ -18,6 +18,9 @@ _EXPORTS = {
     "Atmosphere": "floedem.forcing.atmosphere",
     "Thermodynamics": "floedem.thermodynamics",
     "FreezeUp": "floedem.thermodynamics",
+    "Refreezing": "floedem.refreezing",
+    "RefreezingSettings": "floedem.refreezing",
+    "BondParameters": "floedem.parameters",
     "ThermodynamicsParameters": "floedem.parameters",
     "SeaSurfaceHeightTilt": "floedem.forcing.gridded",
     "Model": "floedem.model",
@@ -69,6 +72,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "Atmosphere",
+    "BondParameters",
     "CheckpointWriter",
     "ContactParameters",
     "DragParameters",
@@ -89,6 +93,8 @@ __all__ = [
     "ParticleState",
     "PlasticityParameters",
     "ProgressBar",
+    "Refreezing",
+    "RefreezingSettings",
     "RunState",
     "SeaSurfaceHeightTilt",
     "Simulation",

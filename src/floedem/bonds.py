@@ -138,14 +138,10 @@ def bond_forces(
         values[b, B_FS] = f_s
         values[b, B_M] = moment
         axial, bending, shear = bond_stresses(f_n, f_s, moment, area, inertia, width)
+        scale = scaled_strength(1.0, width, c.bond_reference_length, c.bond_scale_exponent)
         tension_index, shear_index = failure_index(
-            axial, bending, shear,
-            scaled_strength(c.bond_tensile_strength, width, c.bond_reference_length,
-                            c.bond_scale_exponent),
-            scaled_strength(c.bond_flexural_strength, width, c.bond_reference_length,
-                            c.bond_scale_exponent),
-            scaled_strength(c.bond_shear_strength, width, c.bond_reference_length,
-                            c.bond_scale_exponent),
+            axial, bending, shear, scale * c.bond_tensile_strength,
+            scale * c.bond_flexural_strength, scale * c.bond_shear_strength,
         )  # fmt: skip
         cause = INTACT
         if tension_index >= 1.0:
@@ -173,8 +169,9 @@ def bond_forces(
             m_eff = m_i
             i_eff = inertia_i
         zeta = c.bond_damping_ratio
-        f_n_total = f_n + normal_damping(zeta, m_eff, k_n * area) * v_n
-        f_s_total = f_s + normal_damping(zeta, m_eff, k_s * area) * v_s
+        c_n = normal_damping(zeta, m_eff, k_n * area)
+        f_n_total = f_n + c_n * v_n
+        f_s_total = f_s + c_n * math.sqrt(k_s / k_n) * v_s
         m_total = moment + normal_damping(zeta, i_eff, k_n * inertia) * rel_spin
         out[b, 0] = f_n_total * nx + f_s_total * tx
         out[b, 1] = f_n_total * ny + f_s_total * ty
