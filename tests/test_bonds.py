@@ -17,6 +17,7 @@ from floedem.bonds import (
     B_FN,
     B_FS,
     B_M,
+    BROKEN_GONE,
     BROKEN_RIDGING,
     BROKEN_SHEAR,
     BROKEN_TENSION,
@@ -235,3 +236,16 @@ def test_the_automatic_time_step_sees_the_bonds():
     for _ in range(50):
         bonded.step(40, dt)
         assert total_energy(bonded) < 1.05 * start
+
+
+def test_a_bond_to_a_particle_gone_leaves_the_time_step_finite():
+    """A partner crushed into another (mass 0, out of the model) between two steps: its bond
+    is left out of the time step's rates, and the next step marks it gone."""
+    model = pair_model(gap=10.0)
+    limit = model.time_step_limits().automatic
+    model.state.active[1] = False
+    model.state.mass[1] = 0.0
+    assert math.isfinite(model.time_step_limits().automatic)
+    assert model.time_step_limits().automatic > limit  # the bond no longer counts
+    model.step(1, 1.0)
+    assert model.bonds.status[0] == BROKEN_GONE

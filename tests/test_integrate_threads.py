@@ -94,3 +94,41 @@ def test_a_small_model_steps_on_one_thread_and_gets_the_same_bits() -> None:
         runs.append(model.state)
     for name in ("position", "velocity", "angular_velocity", "diameter"):
         assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name)), name
+
+
+def _bonded_run(threads: int) -> Model:
+    """A bonded pack (every pair within 2% and the walls frozen) blown against a wall: bonds
+    carry load, and some break in tension, shear and by ridging."""
+    from floedem.refreezing import Refreezing, RefreezingSettings
+
+    numba.set_num_threads(threads)
+    try:
+        pos = lattice_positions(0, 20e3, 0, 10e3, 1000.0, "hexagonal", jitter=8.0, seed=5)
+        state = ParticleState.from_floes(pos, 1000.0, 1.0, np.linspace(0.1, 0.6, len(pos)))
+        model = Model(
+            state,
+            ModelParameters(bonds={"flexural_strength": 3.0e5}),
+            walls=Walls.box(-10.0, -10.0, 25e3, 10e3),
+            wind=UniformField(25.0, 8.0),
+        )
+        model.single_thread_below = 0
+        Refreezing(RefreezingSettings(enabled=True, formation_gap=0.03)).bond_cover(model)
+        for _ in range(6):
+            model.step(500, model.time_step_limits().automatic)
+            model.bonds.compact()
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return model
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads")
+def test_bonds_are_bitwise_identical_on_one_and_two_threads() -> None:
+    one, two = _bonded_run(1), _bonded_run(2)
+    assert one.bonds.formed > 100
+    assert sum(one.bonds.broken.values()) > 0 and len(one.bonds) > 0  # some broke, some held
+    assert one.bonds.broken == two.bonds.broken
+    for a, b in zip(one.bonds.checkpoint_arrays().values(), two.bonds.checkpoint_arrays().values(),
+                    strict=True):  # fmt: skip
+        assert np.array_equal(a, b)
+    for name in ("position", "velocity", "angular_velocity", "diameter", "thickness"):
+        assert np.array_equal(getattr(one.state, name), getattr(two.state, name)), name

@@ -419,12 +419,17 @@ def pair_key(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
     return lo * (2 * n + 2) + (hi + n + 1)
 
 
-def stiffest_bond(table: BondTable, mass: np.ndarray, diameter: np.ndarray, c) -> tuple:
+def stiffest_bond(
+    table: BondTable, mass: np.ndarray, diameter: np.ndarray, active: np.ndarray, c
+) -> tuple:
     """Largest stiffness rate (1/s^2) of the intact bonds, over their three modes, in the units
     of K_n/m* of Eq. (10), and its ends (rate 0, -1, -1 without bonds): the stretch k_n A/m*,
     the shear with the spins it drives k_s A (1/m_i + 1/m_j + r_i^2/I_i + r_j^2/I_j) and the
-    bending k_n I (1/I_i + 1/I_j) (a coast: 1/m_j = 1/I_j = 0; arms D/2)."""
-    ok = np.nonzero(table.status == INTACT)[0]
+    bending k_n I (1/I_i + 1/I_j) (a coast: 1/m_j = 1/I_j = 0; arms D/2). A bond with an end
+    no longer in the model (it breaks in the next step) is left out."""
+    j_all = table.ends[:, 1]
+    alive = active[table.ends[:, 0]] & np.where(j_all >= 0, active[np.maximum(j_all, 0)], True)
+    ok = np.nonzero((table.status == INTACT) & alive)[0]
     if len(ok) == 0:
         return 0.0, -1, -1
     ends = table.ends[ok]

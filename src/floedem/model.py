@@ -455,7 +455,9 @@ class Model:
             self._thresholds,
         )
         if len(self.bonds):  # a bond acts beside any contact of its pair: their rates add
-            bond_rate, bi, bj = stiffest_bond(self.bonds, s.mass, s.diameter, self.constants)
+            bond_rate, bi, bj = stiffest_bond(
+                self.bonds, s.mass, s.diameter, s.active, self.constants
+            )
             if bond_rate > 0.0:
                 return float(rate) + bond_rate, bi, bj
         return float(rate), int(i), int(j)
