@@ -761,9 +761,10 @@ def landfast_section(coast: xr.Dataset | None, head: xr.Dataset | None) -> list[
     if coast is None and head is None:
         return [*lines, "Not run.", ""]
     lines += [
-        "| run | break-out estimate U* (head) | held up to | out by | floes at the end | "
-        "FSD exponent at the end |",
-        "|---|---|---|---|---|---|",
+        "| run | break-out estimate U* (head) | whole up to | broken by | bay emptied (ice "
+        "inside < 10%) | bonds broken: tension / shear / ridging | most floes | FSD exponent "
+        "then |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name, ds in (("frozen to the head", head), ("frozen to the whole coast", coast)):
         if ds is None:
@@ -773,25 +774,38 @@ def landfast_section(coast: xr.Dataset | None, head: xr.Dataset | None) -> list[
         ramp = config["forcing"]["ramp_days"]
         days = ds_days(ds)
         wind = wind_max * np.minimum(1.0, days / ramp)
-        attached = ds.landfast_floe_count.values > 0
-        out = int(np.argmax(~attached)) if (~attached).any() else None
+        area = ds.concentration.values * np.pi / 4 * ds.diameter.values**2
+        whole = ds.largest_floe_area.values >= 0.5 * np.nansum(area[0])
         u_star = float(ds.attrs["breakout_wind_head_m_s"])
-        held = f"{wind[out - 1]:.1f} m/s ({wind[out - 1] / u_star:.2f} U*)" if out else "-"
+        split = int(np.argmax(~whole)) if (~whole).any() else None
+        held = f"{wind[split - 1]:.1f} m/s ({wind[split - 1] / u_star:.2f} U*)" if split else "-"
         gone = (
-            f"{wind[out]:.1f} m/s ({wind[out] / u_star:.2f} U*), day {days[out]:.2f}"
-            if out is not None
-            else f"held to the end ({wind[-1]:.1f} m/s)"
+            f"{wind[split]:.1f} m/s ({wind[split] / u_star:.2f} U*), day {days[split]:.2f}"
+            if split is not None
+            else f"whole to the end ({wind[-1]:.1f} m/s)"
         )
-        last = ds.isel(time=-1)
+        length = float(ds.attrs["bay_length_m"])
+        inside = np.nansum(np.where(ds.x.values < length, area, 0.0), axis=1) / np.nansum(area[0])
+        empty = int(np.argmax(inside < 0.1)) if (inside < 0.1).any() else None
+        emptied = f"day {days[empty]:.2f}" if empty is not None else f"{inside[-1]:.0%} left"
+        most = ds.isel(time=int(np.argmax(ds.floe_count.values)))
+        causes = " / ".join(
+            f"{int(ds[f'bonds_broken_{c}'].values[-1]):,}" for c in ("tension", "shear", "ridging")
+        )
         lines.append(
-            f"| {name} | {u_star:.1f} m/s | {held} | {gone} | {int(last.floe_count):,} | "
-            f"{_fsd_cell(last)} |"
+            f"| {name} | {u_star:.1f} m/s | {held} | {gone} | {emptied} | {causes} | "
+            f"{int(most.floe_count):,} (day {float(elapsed_seconds(most) / DAY):.2f}) | "
+            f"{_fsd_cell(most)} |"
         )
     lines += [
         "",
-        '"Held up to" is the wind at the last snapshot with the cover still frozen to the '
-        'coast, "out by" the first without (snapshots every 1.2 h of a wind ramping over '
-        "the run).",
+        '"Whole up to" is the wind at the last snapshot whose largest floe still held half the '
+        'cover\'s area, "broken by" the first where none did (snapshots every 1.2 h of a wind '
+        "ramping over the run). The head-anchored run has an even cover (the estimate's case); "
+        "the default, frozen to the whole coast, has its thickness varied by +-30%, and a bond "
+        "is as thick as the thinner particle it joins, so its bonds are weaker on average. Floes "
+        "are the clusters still bonded; ice that has left through the open sea beyond the mouth "
+        "is no longer counted.",
         "",
     ]
     return lines
