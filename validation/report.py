@@ -808,6 +808,19 @@ def landfast_section(coast: xr.Dataset | None, head: xr.Dataset | None) -> list[
         "is no longer counted.",
         "",
     ]
+    if coast is not None and "floe_id" in coast:
+        most = float(elapsed_seconds(coast.isel(time=int(np.argmax(coast.floe_count.values)))))
+        figs = [
+            save(plotting.snapshot_figure(coast, t, field="floe_id"), f"landfast-floes-{k}.png")
+            for k, t in enumerate((most - 0.15 * DAY, most, most + 0.25 * DAY))
+        ]
+        lines += [
+            "The default bay as it breaks up, coloured by floe (before, at and after the snapshot "
+            "with the most floes):",
+            "",
+            *[f"![landfast floes]({f})" for f in figs],
+            "",
+        ]
     return lines
 
 

@@ -96,6 +96,10 @@ FIELD_STYLES: dict[str, FieldStyle] = {
     "speed": FieldStyle("speed", "m/s", 1.0, "plasma", lower=0.0),
     "u": FieldStyle("velocity, x component", "m/s", 1.0, "RdBu_r"),
     "v": FieldStyle("velocity, y component", "m/s", 1.0, "RdBu_r"),
+    "floe_id": FieldStyle("floe", "-", 1.0, "tab20"),
+    "bond_count": FieldStyle("bonds", "-", 1.0, "viridis", lower=0.0),
+    "bond_damage": FieldStyle("bonds broken", "%", 100.0, "magma", upper=1.0, lower=0.0),
+    "bond_stress": FieldStyle("largest bond stress", "kPa", 1e-3, "RdBu_r"),
 }
 """Default label, display units, scale factor from SI and colour map of each known field."""
 

@@ -263,7 +263,9 @@ def _map_options(dpi: int):
                 "--field",
                 default="thickness",
                 show_default=True,
-                help="Colour field: thickness, concentration, diameter, mass, u, v or speed; "
+                help="Colour field: thickness, concentration, diameter, mass, u, v, speed or "
+                "any other particle variable of the file (floe_id, bond_count, bond_damage, "
+                "bond_stress with bonds); "
                 "with --contours: siconc, sithick, sivol, concentration, thickness, u, v, "
                 "siu, siv (with a map), sidivvel, sishevel or speed (area_fraction and "
                 "ice_volume_per_area: old names of siconc and sivol).",
