@@ -19,6 +19,7 @@ from floedem import Model, ParticleState, UniformField, Walls
 from floedem.cli import main
 from floedem.output.gridded import GriddedWriter
 from floedem.output.netcdf import NetCDFWriter
+from floedem.output.schema import BOND_RUN_VARIABLES
 from floedem.plotting import snapshot_figure
 from floedem.setup.initial_ice import lattice_positions
 from floedem.setup.projection import MapProjection
@@ -34,6 +35,7 @@ ALLOWED = {
         "time_step",
         "mass_left",
         "kinetic_energy",
+        *BOND_RUN_VARIABLES,
     ),
     # with a map, lat/lon(time, particle) make the checker read a grid (docs/output.md)
     "is not a trajectory, it is detected as a mapped-grid": (
@@ -58,6 +60,10 @@ width = 3000.0
 loose_length = 6000.0
 [forcing]
 current_speed = 0.3
+[refreezing]
+enabled = true
+initial = true
+floe_ids = true
 [output]
 path = "{out}"
 interval_hours = 0.05
@@ -91,7 +97,8 @@ def assert_compliant(path: Path, tmp_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def jam_files(tmp_path_factory) -> tuple[Path, Path]:
-    """A tiny jam run through the command line: particle and gridded file, no date."""
+    """A tiny jam run through the command line, with bonds: particle and gridded file, no
+    date."""
     tmp = tmp_path_factory.mktemp("cfjam")
     config = tmp / "jam.toml"
     config.write_text(JAM.format(out=tmp / "jam.nc"))
