@@ -143,3 +143,17 @@ def test_a_bonded_run_writes_its_bonds_and_resumes_bit_for_bit(tmp_path):
         assert "bond_damage" in g
         d = g.bond_damage.values
         assert np.nanmin(d) >= 0.0 and np.nanmax(d) <= 1.0
+
+
+def test_the_floe_size_distribution_is_drawn_or_refused_clearly(tmp_path):
+    bonded = tiny(tmp_path, "bonded", days=0.02, sections=BONDED)
+    assert invoke("run", bonded, "--quiet").exit_code == 0
+    png = tmp_path / "fsd.png"
+    result = invoke("plot", str(tmp_path / "bonded.nc"), "--fsd", "--out", str(png))
+    assert result.exit_code == 0, result.output
+    assert png.stat().st_size > 1000
+    plain = tiny(tmp_path, "plain", days=0.02)
+    assert invoke("run", plain, "--quiet").exit_code == 0
+    result = invoke("plot", str(tmp_path / "plain.nc"), "--fsd")
+    assert result.exit_code != 0
+    assert "floe_id" in result.output and "Traceback" not in result.output

@@ -1150,6 +1150,44 @@ def _series(ds: xr.Dataset, name: str) -> np.ndarray | None:
     return np.asarray(ds[name].values, dtype=np.float64) if name in ds else None
 
 
+def fsd_figure(ds: xr.Dataset | str | Path, time: str | float) -> Figure:
+    """The floe size distribution at the output time nearest ``time``: the share of floes at
+    least d across against d (log-log; floes are the bonded clusters of ``floe_id``, d the
+    diameter of a disk of their ice area), with the power law fitted by maximum likelihood
+    (:func:`floedem.analysis.floes.fit_power_law`; its CCDF falls as d^(1 - alpha))."""
+    from floedem.analysis.floes import fit_power_law, floe_diameters
+
+    ds = _dataset(ds)
+    if "floe_id" not in ds:
+        raise InputError(
+            "field: 'floe_id' is not in the file; write it with refreezing.floe_ids = true"
+        )
+    k = _nearest_index(ds, time)
+    snap = ds.isel(time=k)
+    ids = snap["floe_id"].values
+    area = snap["concentration"].values * math.pi / 4.0 * snap["diameter"].values ** 2
+    ok = np.isfinite(ids) & (ids >= 0) & np.isfinite(area)
+    if not ok.any():
+        raise InputError(f"floe_id: no floes at t = {elapsed_seconds(snap) / DAY:.2f} d")
+    areas = np.bincount(ids[ok].astype(np.int64), area[ok])
+    d = np.sort(floe_diameters(areas[areas > 0]))[::-1]
+    fig = Figure(figsize=(6.0, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    share = np.arange(1, len(d) + 1) / len(d)
+    ax.loglog(d * KM, share, "o", ms=3, label=f"{len(d)} floes")
+    fit = fit_power_law(d)
+    if np.isfinite(fit.alpha):
+        tail = d[d >= fit.x_min]
+        line = (fit.n_tail / len(d)) * (tail / fit.x_min) ** (1.0 - fit.alpha)
+        ax.loglog(tail * KM, line, "-", label=f"alpha = {fit.alpha:.2f} +- {fit.sigma:.2f} "
+                  f"(d >= {fit.x_min * KM:.2g} km)")  # fmt: skip
+    ax.set_xlabel("floe diameter d (km)")
+    ax.set_ylabel("share of floes at least d across")
+    ax.set_title(f"floe sizes, t = {elapsed_seconds(snap) / DAY:.2f} d")
+    ax.legend()
+    return fig
+
+
 def time_series_figure(ds: xr.Dataset | str | Path) -> Figure:
     """Total mass, kinetic energy and largest thickness against time (days).
 

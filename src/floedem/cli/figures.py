@@ -390,6 +390,12 @@ def _grid_plot(ds, output: Path, time, out, field: str, cmap, vmin, vmax):
     is_flag=True,
     help="Total mass change, kinetic energy and largest thickness against time, instead of a map.",
 )
+@click.option(
+    "--fsd",
+    is_flag=True,
+    help="The floe size distribution at --time with its power-law fit, instead of a map "
+    "(runs with bonds that wrote floe_id).",
+)
 @click.pass_context
 def plot(
     ctx: click.Context,
@@ -407,6 +413,7 @@ def plot(
     cmap: str | None,
     dpi: int,
     series: bool,
+    fsd: bool,
 ) -> None:
     """Draw a map of the ice at one output time (or, with --series, time series) of OUT.nc.
 
@@ -418,6 +425,7 @@ def plot(
       floedem plot channel.nc --time 4.5d --field thickness --out fig.png
       floedem plot channel.nc --field concentration --contours --velocity
       floedem plot channel.nc --series
+      floedem plot landfast.nc --time 1.05d --fsd
     """
     from floedem import plotting
 
@@ -440,6 +448,10 @@ def plot(
             elif series:
                 out = out or output.with_name(f"{output.stem}_series.png")
                 fig = plotting.time_series_figure(ds)
+            elif fsd:
+                wanted = times[-1] if time is None else time
+                out = out or output.with_name(f"{output.stem}_fsd_{format_time(wanted)}.png")
+                fig = plotting.fsd_figure(ds, wanted)
             else:
                 _check_field(ds, field, contours)
                 lo, hi = _colour_limits(ds, field, vmin, vmax)
