@@ -38,9 +38,9 @@ def analytic_flexural_strength(salinity=5.0, temperature=-5.0, width=D):
     return 1.76e6 * math.exp(-5.88 * math.sqrt(brine)) * (width / 1.0) ** -0.5
 
 
-def pair_model(gap=0.0, bonds=None, contact=None, rotation=True):
+def pair_model(gap=0.0, bonds=None, contact=None, rotation=True, concentration=1.0):
     """Two particles of D = 1 km on the x axis, no drag, bonded at their distance now."""
-    state = ParticleState.from_floes(np.array([[0.0, 0.0], [D + gap, 0.0]]), D, 1.0, H)
+    state = ParticleState.from_floes(np.array([[0.0, 0.0], [D + gap, 0.0]]), D, concentration, H)
     params = ModelParameters(
         drag={"air_drag_coefficient": 0.0, "water_drag_coefficient": 0.0},
         contact={"elastic_modulus": E, "rotation": rotation, **(contact or {})},
@@ -104,13 +104,16 @@ def test_two_particles_fail_at_the_analytic_load(mode):
         assert abs(last[c]) < 1e-2 * scale[c]
 
 
-def test_bond_force_acts_on_the_particles_as_stored():
-    """After a stretch, each particle feels the stored tension along the line of centres."""
-    model = pair_model()
+@pytest.mark.parametrize("concentration", [1.0, 0.8])
+def test_bond_force_acts_on_the_particles_as_stored(concentration):
+    """After a stretch, each particle feels the stored tension along the line of centres; the
+    bond's stiffness carries the contacts' factor (N/N_max)^15 of Eq. (5)."""
+    model = pair_model(concentration=concentration)
     model.state.velocity[:] = [[-0.01, 0.0], [0.01, 0.0]]
     model.step(1, 1.0)
     f_n = model.bonds.values[0, B_FN]
-    assert f_n == pytest.approx((E / D) * D * T_B * 0.02 * 1.0, rel=1e-12)
+    factor = concentration**15
+    assert f_n == pytest.approx(factor * (E / D) * D * T_B * 0.02 * 1.0, rel=1e-12)
     # the next step's momentum change of particle 1 is -f_n dt (toward particle 0)
     m = model.state.mass[1]
     v0 = model.state.velocity[1, 0]
@@ -121,7 +124,13 @@ def test_bond_force_acts_on_the_particles_as_stored():
 
 def total_energy(model):
     return model.kinetic_energy() + float(
-        bond_energies(model.bonds.values, model.bonds.status, model.constants).sum()
+        bond_energies(
+            model.bonds.ends,
+            model.bonds.values,
+            model.bonds.status,
+            model.state.concentration,
+            model.constants,
+        ).sum()
     )
 
 

@@ -36,7 +36,7 @@ from floedem.physics.bonds import (
     failure_index,
     scaled_strength,
 )
-from floedem.physics.contact import normal_damping, reduced_mass
+from floedem.physics.contact import concentration_factor, normal_damping, reduced_mass
 
 BOND_VALUE_NAMES = ("thickness", "width", "length", "normal_force", "shear_force", "moment")
 """Per bond: refrozen thickness t_b (m), width w (m), length L (m), normal force F_n (N, tension
@@ -89,10 +89,20 @@ def bond_geometry(i, j, position, diameter, segments):
     return dx / dist, dy / dist, dist, r_i, r_j
 
 
+@inline_kernel
+def bond_stiffness(c, i, j, length, concentration):
+    """k_n, k_s (Pa/m) of a bond of length L: E_b (N/N_max)^j / L and G_b (N/N_max)^j / L, at
+    the pair's mean concentration (the particle's at a coast), as the contacts' K_n of Eq. (5):
+    a bond is no stiffer than the contact of the particles it joins."""
+    n_c = concentration[i] if j < 0 else 0.5 * (concentration[i] + concentration[j])
+    factor = concentration_factor(n_c, c.max_concentration, c.stiffness_exponent)
+    return factor * c.bond_modulus / length, factor * c.bond_shear_modulus / length
+
+
 @parallel_kernel
 def bond_forces(
-    position, velocity, spin, mass, diameter, active, shrink, segments, ends, values, status,
-    out, c, dt,
+    position, velocity, spin, mass, diameter, concentration, active, shrink, segments, ends,
+    values, status, out, c, dt,
 ):  # fmt: skip
     """Advance every intact bond over dt, break it where it fails, and store its forces in
     ``out`` (``FORCE_NAMES``, zero for a broken bond); returns the number broken now."""
@@ -128,8 +138,7 @@ def bond_forces(
         thickness = values[b, B_THICK]
         width = values[b, B_WIDTH]
         area, inertia = bond_section(width, thickness)
-        k_n = c.bond_modulus / values[b, B_LENGTH]
-        k_s = c.bond_shear_modulus / values[b, B_LENGTH]
+        k_n, k_s = bond_stiffness(c, i, j, values[b, B_LENGTH], concentration)
         d_n, d_s, d_m = bond_increments(k_n, k_s, area, inertia, v_n, v_s, rel_spin, dt)
         f_n = values[b, B_FN] + d_n
         f_s = values[b, B_FS] + d_s
@@ -210,27 +219,28 @@ def bond_pass(state, bonds, segments, c, dt, work):
     if len(status) == 0:
         return 0
     force, torque, shrink = work[0], work[1], work[2]
-    position, velocity, spin, mass, diameter, active = (
-        state[0], state[1], state[2], state[3], state[4], state[7]
+    position, velocity, spin, mass, diameter, concentration, active = (
+        state[0], state[1], state[2], state[3], state[4], state[5], state[7]
     )  # fmt: skip
     broken = bond_forces(
-        position, velocity, spin, mass, diameter, active, shrink, segments, ends, values,
-        status, out, c, dt,
+        position, velocity, spin, mass, diameter, concentration, active, shrink, segments, ends,
+        values, status, out, c, dt,
     )  # fmt: skip
     gather_bond_forces(ends, out, starts, members, force, torque)
     return broken
 
 
 @kernel
-def bond_energies(values, status, c):
+def bond_energies(ends, values, status, concentration, c):
     """Elastic energy of each bond (J), 0 for broken ones."""
     energy = np.zeros(len(status))
     for b in range(len(status)):
         if status[b] != INTACT:
             continue
         area, inertia = bond_section(values[b, B_WIDTH], values[b, B_THICK])
-        k_n = c.bond_modulus / values[b, B_LENGTH]
-        k_s = c.bond_shear_modulus / values[b, B_LENGTH]
+        i = np.int64(ends[b, 0])
+        j = np.int64(ends[b, 1])
+        k_n, k_s = bond_stiffness(c, i, j, values[b, B_LENGTH], concentration)
         energy[b] = bond_energy(
             values[b, B_FN], values[b, B_FS], values[b, B_M], k_n, k_s, area, inertia
         )
@@ -420,8 +430,9 @@ def pair_key(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
 
 
 def stiffest_bond(
-    table: BondTable, mass: np.ndarray, diameter: np.ndarray, active: np.ndarray, c
-) -> tuple:
+    table: BondTable, mass: np.ndarray, diameter: np.ndarray, concentration: np.ndarray,
+    active: np.ndarray, c,
+) -> tuple:  # fmt: skip
     """Largest stiffness rate (1/s^2) of the intact bonds, over their three modes, in the units
     of K_n/m* of Eq. (10), and its ends (rate 0, -1, -1 without bonds): the stretch k_n A/m*,
     the shear with the spins it drives k_s A (1/m_i + 1/m_j + r_i^2/I_i + r_j^2/I_j) and the
@@ -444,8 +455,10 @@ def stiffest_bond(
     inv_i_j = np.where(wall, 0.0, 1.0 / inertia_j)
     area = v[:, B_WIDTH] * v[:, B_THICK]
     second = v[:, B_THICK] * v[:, B_WIDTH] ** 3 / 12.0
-    k_n = c.bond_modulus / v[:, B_LENGTH]
-    k_s = c.bond_shear_modulus / v[:, B_LENGTH]
+    n_c = np.where(wall, concentration[i], 0.5 * (concentration[i] + concentration[jj]))
+    factor = (n_c / c.max_concentration) ** c.stiffness_exponent
+    k_n = factor * c.bond_modulus / v[:, B_LENGTH]
+    k_s = factor * c.bond_shear_modulus / v[:, B_LENGTH]
     r_i = 0.5 * diameter[i]
     r_j = np.where(wall, 0.0, 0.5 * diameter[jj])
     stretch = k_n * area * (inv_m_i + inv_m_j)

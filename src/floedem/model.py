@@ -456,7 +456,7 @@ class Model:
         )
         if len(self.bonds):  # a bond acts beside any contact of its pair: their rates add
             bond_rate, bi, bj = stiffest_bond(
-                self.bonds, s.mass, s.diameter, s.active, self.constants
+                self.bonds, s.mass, s.diameter, s.concentration, s.active, self.constants
             )
             if bond_rate > 0.0:
                 return float(rate) + bond_rate, bi, bj

@@ -260,7 +260,8 @@ class BondParameters(Settings):
         None,
         gt=0,
         description="E of the bond (Pa); None: the contact's E (Eq. 5), the cover's effective "
-        "modulus at particle scale, so that a bond is no stiffer than a contact.",
+        "modulus at particle scale. Either way times (N/N_max)^j of Eq. (5) at the pair's "
+        "mean N, so that a bond is no stiffer than a contact.",
     )
     poisson_ratio: float = Field(
         0.3, ge=0, lt=0.5, description="nu of ice (-): the bond's G = E / (2 (1 + nu))."

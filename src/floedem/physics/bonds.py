@@ -12,14 +12,15 @@ A = w t_b and second moment I = t_b w^3 / 12 about the vertical. It carries a no
 (tension positive), a shear force F_s and a moment M, each grown from zero at formation by the
 relative motion of the two bodies:
 
-    dF_n = (E/L) A v_n dt,   dF_s = (G/L) A v_s dt,   dM = (E/L) I (omega_j - omega_i) dt,
+    dF_n = k_n A v_n dt,   dF_s = k_s A v_s dt,   dM = k_n I (omega_j - omega_i) dt,
 
 v_n, v_s the normal and tangential velocity of the partner's bond end relative to i's. The
 force on i is F_n n + F_s t (on j the opposite), the torque on i r_i F_s + M and on j
 r_j F_s - M. The arms r_i, r_j split the centres' distance in proportion to the diameters (at
 a coast r_i is the whole distance), and the same arms enter v_s, so that the bond's power is
 exactly the rate of its elastic energy and a pair turning as a rigid body does not load it.
-The elastic energy is F_n^2/(2 k_n A) + F_s^2/(2 k_s A) + M^2/(2 k_n I), k_n = E/L, k_s = G/L.
+The elastic energy is F_n^2/(2 k_n A) + F_s^2/(2 k_s A) + M^2/(2 k_n I), with k_n = E f / L and
+k_s = G f / L, f the contacts' concentration factor (N/N_max)^j of Eq. (5) (floedem.bonds).
 """
 
 from __future__ import annotations
