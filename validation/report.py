@@ -696,9 +696,11 @@ def winter_bonds_section(ds: xr.Dataset | None) -> list[str]:
     days = ds_days(ds)
     broken = ds.bonds_broken.values
     lines += [
-        "Bonds form hourly where the air over a gap between particles (or a particle and the "
-        "coast) is below the freezing point of sea water, and thicken by Stefan's law "
-        "(docs/model.md, Sec. 13). Every 5 days:",
+        f"`floedem run bohai-winter --days {days[-1]:.0f}` (bonds on, the scenario's default "
+        "since the bonds were added; `validation/run_cases.py bohai-winter-bonds`). Bonds form "
+        "hourly where the air over a gap between particles (or a particle and the coast) is "
+        "below the freezing point of sea water, and thicken by Stefan's law (docs/model.md, "
+        "Sec. 13). Every 5 days:",
         "",
         "| day | bonds intact | broken in the 5 days (tension / shear / ridging / gone) | "
         "floes (landfast) | largest floe | FSD exponent of floe diameter |",
@@ -917,8 +919,9 @@ def main() -> None:
             lines += winter_section(ds.load(), runs.get("bohai-winter"))
     else:
         lines += winter_section(None, None)
-    if winter.exists():
-        with xr.open_dataset(winter) as ds:
+    bonded = OUTPUT / "bohai-winter-bonds.nc"  # a shorter winter run with bonds (run_cases.py)
+    if bonded.exists() or winter.exists():
+        with xr.open_dataset(bonded if bonded.exists() else winter) as ds:
             lines += winter_bonds_section(ds.load())
     fast = {}
     for key in ("landfast", "landfast-head"):

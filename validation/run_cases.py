@@ -64,6 +64,7 @@ CASES: dict[str, tuple[str, list[str]]] = {
         for suffix, plasticity in READINGS.items()
     },
     "bohai-winter": ("bohai-winter", ["output.interval_hours=6.0"]),
+    "bohai-winter-bonds": ("bohai-winter", ["time.days=10.0", "output.interval_hours=6.0"]),
     "landfast": ("landfast", []),
     "landfast-head": ("landfast", ['domain.anchored="head"', "domain.thickness_spread=0.0"]),
     "jam-friction": (
