@@ -746,7 +746,7 @@ def winter_bonds_section(ds: xr.Dataset | None) -> list[str]:
     lines += [
         "",
         f"- Most bonds broke on day {busiest}-{busiest + 1}: {daily[busiest]:,.0f} of "
-        f"{broken[-1]:,.0f} over the season, at {place}.",
+        f"{broken[-1]:,.0f} over the run, at {place}.",
         f"- FSD exponent (number density of floe diameter): median "
         f"{np.nanmedian(alphas):.2f} over the {fitted.sum()} snapshots with a fit, "
         f"{100 * inside:.0f}% of them within the observed {FSD_OBSERVED[0]:.0f}-"
