@@ -16,6 +16,7 @@ save before one is built; the ordering itself is not timed.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import subprocess
 import sys
@@ -68,19 +69,7 @@ def permutation(model, order: str, seed: int = 20261216):
 def reorder(model, perm) -> None:
     """Permute every state array (and the per-particle Coriolis) in place, then rebuild."""
     s = model.state
-    for name in (
-        "position",
-        "velocity",
-        "angular_velocity",
-        "mass",
-        "diameter",
-        "concentration",
-        "thickness",
-        "active",
-        "width",
-        "snow_depth",
-        "surface_temperature",
-    ):
+    for name in (f.name for f in dataclasses.fields(s)):
         a = getattr(s, name)
         a[...] = a[perm]
     f = model.forcing.coriolis

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from floedem import Model, ModelParameters, ParticleState, Walls
+from floedem import InputError, Model, ModelParameters, ParticleState, Walls
 from floedem.bonds import B_THICK, BROKEN_TENSION, INTACT
 from floedem.refreezing import Refreezing, RefreezingSettings
 from floedem.simulation import Simulation
@@ -157,3 +157,10 @@ def test_the_floe_size_distribution_is_drawn_or_refused_clearly(tmp_path):
     result = invoke("plot", str(tmp_path / "plain.nc"), "--fsd")
     assert result.exit_code != 0
     assert "floe_id" in result.output and "Traceback" not in result.output
+
+
+def test_a_formation_gap_beyond_the_rows_is_refused_by_name():
+    model = row([5.0])
+    settings = RefreezingSettings(enabled=True, formation_gap=0.5, initial=True)
+    with pytest.raises(InputError, match=r"refreezing\.formation_gap"):
+        Refreezing(settings).bond_cover(model)

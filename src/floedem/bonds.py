@@ -89,6 +89,23 @@ def bond_geometry(i, j, position, diameter, segments):
     return dx / dist, dy / dist, dist, r_i, r_j
 
 
+@kernel
+def other_ends(ends, position, diameter, segments):
+    """(B, 2) the partner's centre, or the coast's nearest point, of each pair of ends (m)."""
+    points = np.zeros((len(ends), 2))
+    for b in range(len(ends)):
+        i = np.int64(ends[b, 0])
+        j = np.int64(ends[b, 1])
+        if j >= 0:
+            points[b, 0] = position[j, 0]
+            points[b, 1] = position[j, 1]
+            continue
+        nx, ny, dist, _, _ = bond_geometry(i, j, position, diameter, segments)
+        points[b, 0] = position[i, 0] + dist * nx
+        points[b, 1] = position[i, 1] + dist * ny
+    return points
+
+
 @inline_kernel
 def bond_stiffness(c, i, j, length, concentration):
     """k_n, k_s (Pa/m) of a bond of length L: E_b (N/N_max)^j / L and G_b (N/N_max)^j / L, at
@@ -97,6 +114,19 @@ def bond_stiffness(c, i, j, length, concentration):
     n_c = concentration[i] if j < 0 else 0.5 * (concentration[i] + concentration[j])
     factor = concentration_factor(n_c, c.max_concentration, c.stiffness_exponent)
     return factor * c.bond_modulus / length, factor * c.bond_shear_modulus / length
+
+
+@inline_kernel
+def bond_load(c, f_n, f_s, moment, width, area, inertia):
+    """The tension-bending and shear failure indices of a bond carrying F_n, F_s, M (failed at
+    >= 1, with the strengths at its width) and its edge stress F_n/A + |M| w/2I (Pa)."""
+    axial, bending, shear = bond_stresses(f_n, f_s, moment, area, inertia, width)
+    scale = scaled_strength(1.0, width, c.bond_reference_length, c.bond_scale_exponent)
+    tension_index, shear_index = failure_index(
+        axial, bending, shear, scale * c.bond_tensile_strength,
+        scale * c.bond_flexural_strength, scale * c.bond_shear_strength,
+    )  # fmt: skip
+    return tension_index, shear_index, axial + bending
 
 
 @parallel_kernel
@@ -146,12 +176,7 @@ def bond_forces(
         values[b, B_FN] = f_n
         values[b, B_FS] = f_s
         values[b, B_M] = moment
-        axial, bending, shear = bond_stresses(f_n, f_s, moment, area, inertia, width)
-        scale = scaled_strength(1.0, width, c.bond_reference_length, c.bond_scale_exponent)
-        tension_index, shear_index = failure_index(
-            axial, bending, shear, scale * c.bond_tensile_strength,
-            scale * c.bond_flexural_strength, scale * c.bond_shear_strength,
-        )  # fmt: skip
+        tension_index, shear_index, _ = bond_load(c, f_n, f_s, moment, width, area, inertia)
         cause = INTACT
         if tension_index >= 1.0:
             cause = BROKEN_TENSION
@@ -258,21 +283,20 @@ def bond_failure(values, status, c):
             continue
         width = values[b, B_WIDTH]
         area, inertia = bond_section(width, values[b, B_THICK])
-        axial, bending, shear = bond_stresses(
-            values[b, B_FN], values[b, B_FS], values[b, B_M], area, inertia, width
+        t_index, s_index, edge = bond_load(
+            c, values[b, B_FN], values[b, B_FS], values[b, B_M], width, area, inertia
         )
-        t_index, s_index = failure_index(
-            axial, bending, shear,
-            scaled_strength(c.bond_tensile_strength, width, c.bond_reference_length,
-                            c.bond_scale_exponent),
-            scaled_strength(c.bond_flexural_strength, width, c.bond_reference_length,
-                            c.bond_scale_exponent),
-            scaled_strength(c.bond_shear_strength, width, c.bond_reference_length,
-                            c.bond_scale_exponent),
-        )  # fmt: skip
         index[b] = max(t_index, s_index)
-        stress[b] = axial + bending
+        stress[b] = edge
     return index, stress
+
+
+def particle_ends(ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every particle end of the bonds ``ends`` and the row it comes from: each i, then each j
+    that is a particle (a coast end is not a particle)."""
+    rows = np.arange(len(ends), dtype=np.int64)
+    j = ends[:, 1]
+    return np.concatenate([ends[:, 0], j[j >= 0]]), np.concatenate([rows, rows[j >= 0]])
 
 
 def empty_bonds(n: int) -> tuple[np.ndarray, ...]:
@@ -326,10 +350,7 @@ class BondTable:
     # -------------------------------------------------------------------------- changes --
     def _index(self) -> None:
         """Each particle's bonds in bond order (``starts``, ``members``)."""
-        b = np.arange(len(self.status), dtype=np.int64)
-        j = self.ends[:, 1]
-        owner = np.concatenate([self.ends[:, 0], j[j >= 0]])
-        bond = np.concatenate([b, b[j >= 0]])
+        owner, bond = particle_ends(self.ends)
         order = np.lexsort((bond, owner))
         self.members = np.ascontiguousarray(bond[order])
         self.starts = np.zeros(self.n + 1, dtype=np.int64)
@@ -354,8 +375,7 @@ class BondTable:
         counts = {name: int(np.count_nonzero(self.status == code)) for code, name in
                   BREAK_CAUSES.items()}  # fmt: skip
         if dead.any():
-            j = self.ends[dead, 1]
-            lost = np.concatenate([self.ends[dead, 0], j[j >= 0]])
+            lost, _ = particle_ends(self.ends[dead])
             self.broken_per_particle += np.bincount(lost, minlength=self.n)
             keep = ~dead
             self.ends = np.ascontiguousarray(self.ends[keep])
@@ -387,9 +407,7 @@ class BondTable:
     # ------------------------------------------------------------------------ per particle --
     def per_particle_count(self) -> np.ndarray:
         """Intact bonds of each particle (a wall bond counts once, for its particle)."""
-        ok = self.status == INTACT
-        j = self.ends[ok, 1]
-        owners = np.concatenate([self.ends[ok, 0], j[j >= 0]])
+        owners, _ = particle_ends(self.ends[self.status == INTACT])
         return np.bincount(owners, minlength=self.n).astype(np.int64)
 
     # -------------------------------------------------------------------------- checkpoint --
@@ -429,6 +447,34 @@ def pair_key(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
     return lo * (2 * n + 2) + (hi + n + 1)
 
 
+@kernel
+def bond_rates(ends, values, status, mass, diameter, concentration, active, c):
+    """Each bond's largest stiffness rate (1/s^2) over its three modes (:func:`stiffest_bond`),
+    0 for broken bonds and bonds with an end no longer in the model."""
+    rates = np.zeros(len(status))
+    for b in range(len(status)):
+        i = np.int64(ends[b, 0])
+        j = np.int64(ends[b, 1])
+        if status[b] != INTACT or not active[i] or (j >= 0 and not active[j]):
+            continue
+        area, second = bond_section(values[b, B_WIDTH], values[b, B_THICK])
+        k_n, k_s = bond_stiffness(c, i, j, values[b, B_LENGTH], concentration)
+        inv_m = 1.0 / mass[i]
+        inertia_i = 0.125 * mass[i] * diameter[i] * diameter[i]
+        inv_i = 1.0 / inertia_i
+        arms = 0.25 * diameter[i] * diameter[i] / inertia_i
+        if j >= 0:
+            inertia_j = 0.125 * mass[j] * diameter[j] * diameter[j]
+            inv_m += 1.0 / mass[j]
+            inv_i += 1.0 / inertia_j
+            arms += 0.25 * diameter[j] * diameter[j] / inertia_j
+        stretch = k_n * area * inv_m
+        shear = k_s * area * (inv_m + arms)
+        bend = k_n * second * inv_i
+        rates[b] = max(stretch, shear, bend)
+    return rates
+
+
 def stiffest_bond(
     table: BondTable, mass: np.ndarray, diameter: np.ndarray, concentration: np.ndarray,
     active: np.ndarray, c,
@@ -438,32 +484,12 @@ def stiffest_bond(
     the shear with the spins it drives k_s A (1/m_i + 1/m_j + r_i^2/I_i + r_j^2/I_j) and the
     bending k_n I (1/I_i + 1/I_j) (a coast: 1/m_j = 1/I_j = 0; arms D/2). A bond with an end
     no longer in the model (it breaks in the next step) is left out."""
-    j_all = table.ends[:, 1]
-    alive = active[table.ends[:, 0]] & np.where(j_all >= 0, active[np.maximum(j_all, 0)], True)
-    ok = np.nonzero((table.status == INTACT) & alive)[0]
-    if len(ok) == 0:
+    if len(table) == 0:
         return 0.0, -1, -1
-    ends = table.ends[ok]
-    v = table.values[ok]
-    i, j = ends[:, 0], ends[:, 1]
-    wall = j < 0
-    jj = np.where(wall, i, j)
-    inv_m_i = 1.0 / mass[i]
-    inv_m_j = np.where(wall, 0.0, 1.0 / mass[jj])
-    inertia_i = 0.125 * mass[i] * diameter[i] ** 2
-    inertia_j = 0.125 * mass[jj] * diameter[jj] ** 2
-    inv_i_j = np.where(wall, 0.0, 1.0 / inertia_j)
-    area = v[:, B_WIDTH] * v[:, B_THICK]
-    second = v[:, B_THICK] * v[:, B_WIDTH] ** 3 / 12.0
-    n_c = np.where(wall, concentration[i], 0.5 * (concentration[i] + concentration[jj]))
-    factor = (n_c / c.max_concentration) ** c.stiffness_exponent
-    k_n = factor * c.bond_modulus / v[:, B_LENGTH]
-    k_s = factor * c.bond_shear_modulus / v[:, B_LENGTH]
-    r_i = 0.5 * diameter[i]
-    r_j = np.where(wall, 0.0, 0.5 * diameter[jj])
-    stretch = k_n * area * (inv_m_i + inv_m_j)
-    shear = k_s * area * (inv_m_i + inv_m_j + r_i**2 / inertia_i + r_j**2 * inv_i_j)
-    bend = k_n * second * (1.0 / inertia_i + inv_i_j)
-    rates = np.maximum(stretch, np.maximum(shear, bend))
+    rates = bond_rates(
+        table.ends, table.values, table.status, mass, diameter, concentration, active, c
+    )
     b = int(np.argmax(rates))
-    return float(rates[b]), int(i[b]), int(j[b])
+    if rates[b] <= 0.0:
+        return 0.0, -1, -1
+    return float(rates[b]), int(table.ends[b, 0]), int(table.ends[b, 1])

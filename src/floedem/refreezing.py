@@ -26,7 +26,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydantic import Field
 
-from floedem.bonds import B_LENGTH, B_THICK, B_WIDTH, BOND_VALUE_NAMES, INTACT, pair_key
+from floedem.bonds import (
+    B_LENGTH,
+    B_THICK,
+    B_WIDTH,
+    BOND_VALUE_NAMES,
+    INTACT,
+    other_ends,
+    pair_key,
+)
 from floedem.errors import InputError
 from floedem.neighbours import point_segment_distance
 from floedem.parameters import Settings
@@ -196,6 +204,14 @@ def candidates(model: Model, gap_fraction: float, coasts: bool) -> np.ndarray:
     """(k, 2) ends of unbonded pairs of the rows (i < j) and particle-coast pairs within the
     gap; pairs that already have an intact bond are left out."""
     s = model.state
+    reach = model.contacts.skin
+    if gap_fraction * float(s.diameter.max()) > reach:
+        raise InputError(
+            f"refreezing.formation_gap = {gap_fraction}: a gap of {gap_fraction} of the largest "
+            f"diameter ({gap_fraction * float(s.diameter.max()):.4g} m) is beyond the neighbour "
+            f"rows' skin ({reach:.4g} m), where pairs are not searched; lower it or raise "
+            "run.skin"
+        )
     partners, counts = model.contacts.partners, model.contacts.counts
     n = s.size
     rows = np.repeat(np.arange(n), counts)
@@ -208,10 +224,10 @@ def candidates(model: Model, gap_fraction: float, coasts: bool) -> np.ndarray:
     ends = [np.column_stack([i[close], j[close]])]
     if coasts and len(model.segments):
         allowed = model.bondable_walls
+        idx = np.nonzero(s.active)[0]
         for k, (x0, y0, x1, y1) in enumerate(model.segments):
             if allowed is not None and k not in allowed:
                 continue
-            idx = np.nonzero(s.active)[0]
             d = np.array([point_segment_distance(*s.position[p], x0, y0, x1, y1)[0] for p in idx])
             r = 0.5 * s.diameter[idx]
             near = idx[d - r <= gap_fraction * s.diameter[idx]] if len(idx) else idx
@@ -227,15 +243,7 @@ def candidates(model: Model, gap_fraction: float, coasts: bool) -> np.ndarray:
 def _other_point(model: Model, ends: np.ndarray) -> np.ndarray:
     """The partner's centre, or the coast's nearest point, of each pair of ends."""
     s = model.state
-    points = np.zeros((len(ends), 2))
-    for b, (i, j) in enumerate(ends):
-        if j >= 0:
-            points[b] = s.position[j]
-        else:
-            x0, y0, x1, y1 = model.segments[-j - 1]
-            _, t = point_segment_distance(*s.position[i], x0, y0, x1, y1)
-            points[b] = (x0 + t * (x1 - x0), y0 + t * (y1 - y0))
-    return points
+    return other_ends(np.asarray(ends, dtype=np.int64), s.position, s.diameter, model.segments)
 
 
 def midpoints(model: Model, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
