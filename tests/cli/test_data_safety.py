@@ -193,6 +193,36 @@ def test_a_signal_while_starting_ends_without_a_traceback(tmp_path, name, status
     assert not (tmp_path / "early.nc.lock").exists()
 
 
+def test_a_stop_swallowed_by_a_finaliser_still_stops_the_start_without_a_traceback(
+    capsys,
+) -> None:
+    # numba's first compile frees LLVM objects in __del__ and llvmlite calls back into Python
+    # when it writes its cache: a Ctrl-C landing there can only be printed by Python ("Exception
+    # ignored in ..."). The start-up must print nothing of it and still stop at once.
+    from floedem.cli.commands import _errors_reported
+
+    class Finalised:
+        def __del__(self) -> None:
+            signal.raise_signal(signal.SIGINT)
+            sum(range(1000))  # the handler runs here, inside __del__
+
+    hook = sys.unraisablehook
+    deadline = time.monotonic() + 10.0
+    with pytest.raises(SystemExit) as stopped:
+        with _errors_reported():
+            Finalised()  # freed at once: the signal lands in its finaliser
+            while time.monotonic() < deadline:  # the next lines of Python: the stop comes here
+                pass
+    assert stopped.value.code == 130
+    assert time.monotonic() < deadline - 5.0
+    text = capsys.readouterr()
+    assert "Exception ignored" not in text.err + text.out
+    assert "Traceback" not in text.err + text.out
+    assert "stopped by SIGINT before the run started" in text.err + text.out
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert sys.unraisablehook is hook
+
+
 # --------------------------------------------------------------------- checkpoint files --
 def _damaged_copies(good, tmp_path):
     raw = good.read_bytes()

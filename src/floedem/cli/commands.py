@@ -8,11 +8,13 @@ traceback.
 
 from __future__ import annotations
 
+import _thread
 import contextlib
 import signal
 import sys
+import threading
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import click
@@ -78,13 +80,45 @@ def _stop_during_startup(signum: int, frame: object) -> None:
     raise _StartupStop(signum)
 
 
-def _stop_if_signalled(sim) -> None:
-    """Raise the start-up stop whose exception a finaliser swallowed (files released first)."""
-    if _startup_signals:
-        from floedem.runner import release_files
+_RETRIES = 3
+"""How often a start-up stop swallowed by a finaliser or a C callback is raised again."""
+_RAISE_AGAIN_AFTER = 0.01
+"""Seconds after which a swallowed start-up stop is raised again."""
 
-        release_files(sim)
+
+def _swallowed_stop_hook(default: Callable) -> Callable:
+    """An ``sys.unraisablehook`` for the start-up: a stop raised where Python can only print it
+    (llvmlite's cache callbacks and numba's ``__del__`` during the first compile) prints nothing
+    and is raised again at the next line of Python, so Ctrl-C still stops the start-up at once
+    and without a traceback. Other unraisable exceptions go to ``default``."""
+
+    def hook(unraisable) -> None:
+        if not isinstance(unraisable.exc_value, _StartupStop):
+            default(unraisable)
+        elif len(_startup_signals) <= _RETRIES:  # from another thread, so it lands after this
+            again = threading.Timer(
+                _RAISE_AGAIN_AFTER, _raise_again, (unraisable.exc_value.signum,)
+            )
+            again.daemon = True
+            again.start()
+
+    return hook
+
+
+_starting = threading.Event()
+"""Set while a command starts up: a swallowed stop is raised again only then."""
+
+
+def _stop_if_signalled() -> None:
+    """The start-up ends here: raise the stop whose exception a finaliser swallowed."""
+    _starting.clear()
+    if _startup_signals:
         raise _StartupStop(_startup_signals[-1])
+
+
+def _raise_again(signum: int) -> None:
+    if _starting.is_set():
+        _thread.interrupt_main(signum)
 
 
 @contextlib.contextmanager
@@ -93,7 +127,10 @@ def _errors_reported() -> Iterator[None]:
     a stop signal (Ctrl-C, SIGTERM, SIGHUP) before the run starts ends it without a traceback
     (the run's own stops are handled by the simulation: checkpoint, then exit)."""
     _startup_signals.clear()
+    _starting.set()
     previous = {s: signal.signal(s, _stop_during_startup) for s in STOP_SIGNALS}
+    previous_hook = sys.unraisablehook
+    sys.unraisablehook = _swallowed_stop_hook(previous_hook)
     try:
         yield
     except KeyboardInterrupt as exc:
@@ -111,6 +148,8 @@ def _errors_reported() -> Iterator[None]:
     except OSError as exc:
         _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
     finally:
+        _starting.clear()
+        sys.unraisablehook = previous_hook
         for s, handler in previous.items():
             signal.signal(s, handler)
 
@@ -201,20 +240,24 @@ def _execute(
         sim, case = build_simulation(
             config, {"command": " ".join(["floedem", *sys.argv[1:]])}, checkpoint, clear_overlaps
         )
-    for w in caught:
-        console.print(f"[yellow]warning:[/yellow] {escape(str(w.message))}", highlight=False)
-    size = run_size(sim, config)
-    if size.problems() and not force:
+    try:  # a stop before the run starts releases the files
+        for w in caught:
+            console.print(f"[yellow]warning:[/yellow] {escape(str(w.message))}", highlight=False)
+        size = run_size(sim, config)
+        if size.problems() and not force:
+            release_files(sim)
+            _fail([*size.problems(), "nothing was run; give --force to run it anyway"])
+        if "initial_overlaps_cleared" in case.metadata:
+            console.print(
+                f"initial overlaps cleared: {case.metadata['initial_overlaps_cleared']}",
+                highlight=False,
+            )
+        _stop_if_signalled()
+    except KeyboardInterrupt:
         release_files(sim)
-        _fail([*size.problems(), "nothing was run; give --force to run it anyway"])
-    if "initial_overlaps_cleared" in case.metadata:
-        console.print(
-            f"initial overlaps cleared: {case.metadata['initial_overlaps_cleared']}",
-            highlight=False,
-        )
+        raise
     out = config.output.path
     interactive = console.is_terminal and not quiet
-    _stop_if_signalled(sim)
     try:
         with ProgressBar(case.stop_time, sim.clock.time, interactive, console) as bar:
             stats = sim.run(progress=bar)
