@@ -116,7 +116,7 @@ def profile(model, dt: float, t0: float, steps: int) -> dict[str, float]:
         steps, dt, state, forcing, model.constants, c.lists, c.scratch, c.pairs, by_pairs,
         c.reference,
         c.method_code, c.skin, model.segments, model.vertices, model.open_boundary_rows,
-        model._work, t0 + steps * dt, math.inf, model._rates, model._thresholds,
+        model._work, t0 + steps * dt, math.inf, model._rates, model._thresholds, model.bonds.arrays,
     )  # fmt: skip
     times["run_steps"] = time.perf_counter() - start
     times["rebuilds"] = rebuilds

@@ -545,7 +545,7 @@ def accumulate_contact_forces_by_rows(
     )  # fmt: skip
 
 
-@kernel
+@inline_kernel
 def has_left(x, y, boundaries):
     """True if the point has crossed to the outer side of an open boundary."""
     for k in range(len(boundaries)):

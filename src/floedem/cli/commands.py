@@ -97,7 +97,7 @@ def _swallowed_stop_hook(default: Callable) -> Callable:
             default(unraisable)
         elif len(_startup_signals) <= _RETRIES:  # from another thread, so it lands after this
             again = threading.Timer(
-                _RAISE_AGAIN_AFTER, _raise_again, (unraisable.exc_value.signum,)
+                _RAISE_AGAIN_AFTER, _raise_again, (unraisable.exc_value.signum, _starting[0])
             )
             again.daemon = True
             again.start()
@@ -105,19 +105,20 @@ def _swallowed_stop_hook(default: Callable) -> Callable:
     return hook
 
 
-_starting = threading.Event()
-"""Set while a command starts up: a swallowed stop is raised again only then."""
+_starting = [threading.Event()]
+"""Set while a command starts up, one event per start-up: a swallowed stop is raised again
+only during the start-up it came in."""
 
 
 def _stop_if_signalled() -> None:
     """The start-up ends here: raise the stop whose exception a finaliser swallowed."""
-    _starting.clear()
+    _starting[0].clear()
     if _startup_signals:
         raise _StartupStop(_startup_signals[-1])
 
 
-def _raise_again(signum: int) -> None:
-    if _starting.is_set():
+def _raise_again(signum: int, starting: threading.Event) -> None:
+    if starting.is_set():
         _thread.interrupt_main(signum)
 
 
@@ -127,7 +128,8 @@ def _errors_reported() -> Iterator[None]:
     a stop signal (Ctrl-C, SIGTERM, SIGHUP) before the run starts ends it without a traceback
     (the run's own stops are handled by the simulation: checkpoint, then exit)."""
     _startup_signals.clear()
-    _starting.set()
+    _starting[0] = threading.Event()
+    _starting[0].set()
     previous = {s: signal.signal(s, _stop_during_startup) for s in STOP_SIGNALS}
     previous_hook = sys.unraisablehook
     sys.unraisablehook = _swallowed_stop_hook(previous_hook)
@@ -148,7 +150,7 @@ def _errors_reported() -> Iterator[None]:
     except OSError as exc:
         _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
     finally:
-        _starting.clear()
+        _starting[0].clear()
         sys.unraisablehook = previous_hook
         for s, handler in previous.items():
             signal.signal(s, handler)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from floedem._jit import kernel
+from floedem._jit import inline_kernel, kernel
 from floedem.errors import InputError
 
 EARTH_ROTATION_RATE = 7.2921e-5
@@ -213,7 +213,7 @@ def lookup_value(lookup: np.ndarray, i: int, j: int, sx: float, sy: float, k: in
     )
 
 
-@kernel
+@inline_kernel
 def grid_position(
     p: np.ndarray, lookup: np.ndarray, nx: int, ny: int, x: float, y: float
 ) -> tuple[float, float, bool, int, int, float, float]:
@@ -243,7 +243,7 @@ def grid_position(
     return ax, ay, inside, i, j, sx, sy
 
 
-@kernel
+@inline_kernel
 def gridded_pair(
     p: np.ndarray, records: np.ndarray, lookup: np.ndarray, x: float, y: float, t: float
 ) -> tuple[float, float, int]:
@@ -258,7 +258,7 @@ def gridded_pair(
     return gridded_pair_at(p, records, lookup, where, t)
 
 
-@kernel
+@inline_kernel
 def gridded_pair_at(
     p: np.ndarray, records: np.ndarray, lookup: np.ndarray, where: tuple, t: float
 ) -> tuple[float, float, int]:

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from floedem._jit import inline_kernel, kernel
+from floedem._jit import inline_kernel
 from floedem.neighbours import point_segment_distance
 from floedem.parameters import LENGTH_CELL
 from floedem.physics.contact import (
@@ -39,7 +39,7 @@ NO_CONTACT = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 """What :func:`pair_contact` and :func:`wall_contact` return for bodies that do not touch."""
 
 
-@kernel
+@inline_kernel
 def contact_response(
     c, overlap, overlap_rate, sliding_velocity, m_eff, h, n_c, length, spring, dt, friction
 ):
@@ -72,7 +72,7 @@ def contact_response(
     return f_n, f_t, spring, yielded
 
 
-@kernel
+@inline_kernel
 def own_strength(c, thickness, concentration):
     """One side's own plastic limit per unit length and per K_p gamma_e (m^2), Eqs. (3), (9)."""
     factor = concentration_factor(concentration, c.max_concentration, c.stiffness_exponent)
