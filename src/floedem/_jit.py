@@ -55,9 +55,11 @@ kernel = numba.njit(cache=True, fastmath=False, nogil=True)
 """Decorator for serial compiled kernels."""
 
 inline_kernel = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
-"""Decorator for a kernel that takes arrays and is called once per particle or per contact:
-numba inlines it into its caller, so the arrays are not passed on every call (a call with
-twenty array arguments costs more than the contact it computes)."""
+"""Decorator for a kernel that takes arrays (or the constants record) and is called once per
+particle or per contact: numba inlines it into its caller, so the arrays are not passed on every
+call (a call with twenty array arguments costs more than the contact it computes; one with three
+arrays, as a gridded lookup, still doubles its cost). Kernels of scalars only stay ``kernel``:
+LLVM inlines those, and inlining them here too only lengthens the first compile."""
 
 
 def parallel_kernel(func):
