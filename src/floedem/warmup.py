@@ -13,8 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
-COMPILE_SECONDS = 60
-"""Rough time of the first compilation on two cores (s): 35-60 s were measured here."""
+COMPILE_SECONDS = 90
+"""Rough time of the first compilation on two cores (s): 76-88 s were measured here for the
+channel's first run (a fresh clone, 2026-12-16)."""
 
 
 def kernels_cached() -> bool | None:
