@@ -207,6 +207,7 @@ def test_a_stop_swallowed_by_a_finaliser_still_stops_the_start_without_a_traceba
             sum(range(1000))  # the handler runs here, inside __del__
 
     hook = sys.unraisablehook
+    handler = signal.getsignal(signal.SIGINT)
     deadline = time.monotonic() + 10.0
     with pytest.raises(SystemExit) as stopped:
         with _errors_reported():
@@ -219,7 +220,7 @@ def test_a_stop_swallowed_by_a_finaliser_still_stops_the_start_without_a_traceba
     assert "Exception ignored" not in text.err + text.out
     assert "Traceback" not in text.err + text.out
     assert "stopped by SIGINT before the run started" in text.err + text.out
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is handler
     assert sys.unraisablehook is hook
 
 
