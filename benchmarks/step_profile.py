@@ -3,6 +3,7 @@
     python benchmarks/step_profile.py                     # pack 5k, channel, bohai-example
     python benchmarks/step_profile.py --threads 1 --steps 2000 --repeat 5
     python benchmarks/step_profile.py --crossover         # 1 against 2 threads, 250-20k particles
+    python benchmarks/step_profile.py --case channel --threads 1 --checkpoint channel.checkpoint.npz
 
 The passes are called from Python one by one, in the order ``run_steps`` calls them, on the
 same arrays: contacts (pair and wall forces, facets where used), advance (forcing, momentum,
@@ -49,6 +50,20 @@ def build_case(name: str, warm_days: float):
         t += done * dt
         dt = case.dt or model.time_step_limits().automatic
     return model, dt, t
+
+
+def from_checkpoint(path: str):
+    """The model of a run's checkpoint (its state, rows and clock), and its automatic dt."""
+    from floedem.output.checkpoint import restore
+    from floedem.runner import config_from_checkpoint
+    from floedem.simulation import Simulation
+
+    config, data = config_from_checkpoint(path)
+    case = config.build()
+    sim = Simulation(case.model, dt=case.dt, stop_time=case.stop_time)
+    restore(sim, data)
+    model = case.model
+    return model, case.dt or model.time_step_limits().automatic, sim.clock.time
 
 
 def profile(model, dt: float, t0: float, steps: int) -> dict[str, float]:
@@ -145,14 +160,17 @@ def one(args) -> None:
     numba.set_num_threads(args.threads)
     import numpy as np
 
-    model, dt, t0 = build_case(args.case, args.warm_days)
+    if args.checkpoint:
+        model, dt, t0 = from_checkpoint(args.checkpoint)
+    else:
+        model, dt, t0 = build_case(args.case, args.warm_days)
     profile(model, dt, t0, 5)  # compile
     t = t0 + 5 * dt
     windows = []
     for _ in range(args.repeat):  # consecutive windows of the same run
         windows.append(profile(model, dt, t, args.steps))
         t += 2 * args.steps * dt  # the passes, then run_steps, each advanced the run
-    label = f"{args.case}, {args.threads} thr"
+    label = f"{args.case}{' (checkpoint)' if args.checkpoint else ''}, {args.threads} thr"
     if args.repeat > 1:
         label += f", median of {args.repeat}"
     median = {k: float(np.median([w[k] for w in windows])) for k in windows[0]}
@@ -194,6 +212,11 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--warm-days", type=float, default=1.0)
     parser.add_argument("--crossover", action="store_true")
+    parser.add_argument(
+        "--checkpoint",
+        default=None,
+        help="profile the state of a run's checkpoint instead (with --case naming it)",
+    )
     parser.add_argument(
         "--repeat",
         type=int,
