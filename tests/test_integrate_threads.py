@@ -3,6 +3,9 @@ or its own pair's values)."""
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import numba
 import numpy as np
 import pytest
@@ -11,9 +14,18 @@ from floedem import Model, ModelParameters, ParticleState, PlasticityParameters,
 from floedem.setup.initial_ice import lattice_positions
 
 
-def _run(threads: int, plastic: bool, pair_pass_from: float = 0.0) -> Model:
-    numba.set_num_threads(threads)
+@contextlib.contextmanager
+def _threads(count: int) -> Iterator[None]:
+    """Run the block on ``count`` threads, then on the configured number again."""
+    numba.set_num_threads(count)
     try:
+        yield
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+
+def _run(threads: int, plastic: bool, pair_pass_from: float = 0.0) -> Model:
+    with _threads(threads):
         pos = lattice_positions(0, 20e3, 0, 10e3, 1000.0, "hexagonal", jitter=20.0, seed=3)
         state = ParticleState.from_floes(pos, 1000.0, 0.8, 0.2)
         model = Model(
@@ -25,8 +37,6 @@ def _run(threads: int, plastic: bool, pair_pass_from: float = 0.0) -> Model:
         model.single_thread_below = 0  # 200 particles: on the threads asked for, not on one
         model.pair_pass_from = pair_pass_from  # 0: each pair once; inf: whole rows
         model.step(3000, model.time_step_limits().automatic)
-    finally:
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return model
 
 
@@ -53,8 +63,7 @@ def _thermo_run(threads: int) -> Model:
     from floedem.forcing.atmosphere import Atmosphere
     from floedem.thermodynamics import Thermodynamics
 
-    numba.set_num_threads(threads)
-    try:
+    with _threads(threads):
         pos = lattice_positions(0, 20e3, 0, 10e3, 1000.0, jitter=20.0, seed=4)
         n = np.linspace(0.5, 1.0, len(pos))
         state = ParticleState.from_floes(pos, 1000.0, n, np.linspace(0.05, 1.5, len(pos)))
@@ -65,8 +74,6 @@ def _thermo_run(threads: int) -> Model:
         thermo.start_budget(model)
         for k in range(24):
             thermo.step(model, 3600.0 * k, 3600.0)
-    finally:
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return model
 
 
@@ -82,16 +89,17 @@ def test_thermodynamics_bitwise_identical_on_one_and_two_threads() -> None:
 def test_a_small_model_steps_on_one_thread_and_gets_the_same_bits() -> None:
     """Below single_thread_below active particles the step runs on one thread (the measured
     crossover); the result is bitwise that of two threads, and the thread count is restored."""
-    numba.set_num_threads(2)
     runs = []
-    for below in (0, 10_000):
-        pos = lattice_positions(0, 10e3, 0, 5e3, 1000.0, jitter=20.0, seed=5)
-        model = Model(ParticleState.from_floes(pos, 1000.0, 0.9, 0.3), wind=UniformField(9.0, 2.0),
-                      walls=Walls.box(-10.0, -10.0, 12e3, 5e3))  # fmt: skip
-        model.single_thread_below = below
-        model.step(1500, model.time_step_limits().automatic)
-        assert numba.get_num_threads() == 2
-        runs.append(model.state)
+    with _threads(2):
+        for below in (0, 10_000):
+            pos = lattice_positions(0, 10e3, 0, 5e3, 1000.0, jitter=20.0, seed=5)
+            model = Model(ParticleState.from_floes(pos, 1000.0, 0.9, 0.3),
+                          wind=UniformField(9.0, 2.0),
+                          walls=Walls.box(-10.0, -10.0, 12e3, 5e3))  # fmt: skip
+            model.single_thread_below = below
+            model.step(1500, model.time_step_limits().automatic)
+            assert numba.get_num_threads() == 2
+            runs.append(model.state)
     for name in ("position", "velocity", "angular_velocity", "diameter"):
         assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name)), name
 
@@ -101,8 +109,7 @@ def _bonded_run(threads: int) -> Model:
     carry load, and some break in tension, shear and by ridging."""
     from floedem.refreezing import Refreezing, RefreezingSettings
 
-    numba.set_num_threads(threads)
-    try:
+    with _threads(threads):
         pos = lattice_positions(0, 20e3, 0, 10e3, 1000.0, "hexagonal", jitter=8.0, seed=5)
         state = ParticleState.from_floes(pos, 1000.0, 1.0, np.linspace(0.1, 0.6, len(pos)))
         model = Model(
@@ -116,8 +123,6 @@ def _bonded_run(threads: int) -> Model:
         for _ in range(6):
             model.step(500, model.time_step_limits().automatic)
             model.bonds.compact()
-    finally:
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return model
 
 
