@@ -24,6 +24,7 @@ from scipy.integrate import solve_ivp
 
 from floedem import plotting
 from floedem.analysis.channel import front_times, thickness_profile
+from floedem.analysis.floes import particle_areas
 from floedem.forcing.fields import VortexField
 from floedem.parameters import (
     ModelParameters,
@@ -621,7 +622,7 @@ def winter_section(ds: xr.Dataset | None, run: dict | None) -> list[str]:
     formed = ds_days(ds)[first[level]]
     theta = freezing_degree_days(ds, last.lon.values[level], last.lat.values[level], formed, days)
     lebedev = LEBEDEV[0] * theta ** LEBEDEV[1] / 100.0
-    area = np.nansum(ds.concentration.values * np.pi / 4 * ds.diameter.values**2, axis=1) / 1e6
+    area = np.nansum(particle_areas(ds.concentration.values, ds.diameter.values), axis=1) / 1e6
     counts = np.isfinite(ds.mass.values).sum(axis=1)
     mass = np.nansum(ds.mass.values, axis=1) + ds.mass_left.values
     grown = ds.ice_grown.values
@@ -776,7 +777,7 @@ def landfast_section(coast: xr.Dataset | None, head: xr.Dataset | None) -> list[
         ramp = config["forcing"]["ramp_days"]
         days = ds_days(ds)
         wind = wind_max * np.minimum(1.0, days / ramp)
-        area = ds.concentration.values * np.pi / 4 * ds.diameter.values**2
+        area = particle_areas(ds.concentration.values, ds.diameter.values)
         whole = ds.largest_floe_area.values >= 0.5 * np.nansum(area[0])
         u_star = float(ds.attrs["breakout_wind_head_m_s"])
         split = int(np.argmax(~whole)) if (~whole).any() else None

@@ -1155,7 +1155,7 @@ def fsd_figure(ds: xr.Dataset | str | Path, time: str | float) -> Figure:
     least d across against d (log-log; floes are the bonded clusters of ``floe_id``, d the
     diameter of a disk of their ice area), with the power law fitted by maximum likelihood
     (:func:`floedem.analysis.floes.fit_power_law`; its CCDF falls as d^(1 - alpha))."""
-    from floedem.analysis.floes import fit_power_law, floe_diameters
+    from floedem.analysis.floes import fit_power_law, floe_areas, floe_diameters, particle_areas
 
     ds = _dataset(ds)
     if "floe_id" not in ds:
@@ -1165,11 +1165,11 @@ def fsd_figure(ds: xr.Dataset | str | Path, time: str | float) -> Figure:
     k = _nearest_index(ds, time)
     snap = ds.isel(time=k)
     ids = snap["floe_id"].values
-    area = snap["concentration"].values * math.pi / 4.0 * snap["diameter"].values ** 2
+    area = particle_areas(snap["concentration"].values, snap["diameter"].values)
     ok = np.isfinite(ids) & (ids >= 0) & np.isfinite(area)
     if not ok.any():
         raise InputError(f"floe_id: no floes at t = {elapsed_seconds(snap) / DAY:.2f} d")
-    areas = np.bincount(ids[ok].astype(np.int64), area[ok])
+    areas = floe_areas(np.where(ok, ids, -1), np.where(ok, area, 0.0))
     d = np.sort(floe_diameters(areas[areas > 0]))[::-1]
     fig = Figure(figsize=(6.0, 4.5), layout="constrained")
     ax = fig.add_subplot()

@@ -3,22 +3,15 @@
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from floedem.analysis.floes import floe_labels, floe_summary
+from floedem.analysis.floes import floe_labels, floe_summary, particle_areas
 from floedem.bonds import BREAK_CAUSES, bond_failure
 
 if TYPE_CHECKING:
     from floedem.model import Model
-
-
-def ice_area(model: Model) -> np.ndarray:
-    """Ice area N pi D^2 / 4 of each particle (m^2)."""
-    s = model.state
-    return s.concentration * math.pi / 4.0 * s.diameter**2
 
 
 def bond_particle_fields(model: Model, floe_ids: bool = False) -> dict[str, np.ndarray]:
@@ -51,7 +44,10 @@ def bond_series(model: Model) -> dict[str, float]:
     broken = {name: table.broken[name] for name in BREAK_CAUSES.values()}
     for code, name in BREAK_CAUSES.items():
         broken[name] += int(np.count_nonzero(table.status == code))
-    summary = floe_summary(table.ends, table.intact, model.state.active, ice_area(model))
+    summary = floe_summary(
+        table.ends, table.intact, model.state.active,
+        particle_areas(model.state.concentration, model.state.diameter),
+    )  # fmt: skip
     fit = summary["diameter_fit"]
     return {
         "bonds_intact": float(table.count()),

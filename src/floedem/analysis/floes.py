@@ -97,6 +97,11 @@ def landfast_floes(labels: np.ndarray, ends: np.ndarray, alive: np.ndarray) -> n
     return flags
 
 
+def particle_areas(concentration: np.ndarray, diameter: np.ndarray) -> np.ndarray:
+    """Ice area N π D²/4 of each particle (m²), the area its floes cover."""
+    return np.asarray(concentration) * CIRCLE_AREA_PER_DIAMETER_SQUARED * np.asarray(diameter) ** 2
+
+
 def floe_areas(labels: np.ndarray, area: np.ndarray) -> np.ndarray:
     """(F,) the summed ice area (m²) of each floe's particles."""
     labels = np.asarray(labels, dtype=np.int64)
