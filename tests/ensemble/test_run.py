@@ -23,8 +23,10 @@ from floedem.ensemble.members import read_result
 from .conftest import invoke, tiny
 
 FIELDS = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
-DAYS = 0.35
-"""Members long enough to be interrupted after their first checkpoint (1 h)."""
+DAYS = 1.5
+"""Members long enough to be interrupted after their first checkpoint (1 h): about 2.5 s of
+running left then, against the member's 0.5 s between looks at the stop event and the
+driver's own delay (at 0.35 d, 0.7 s left, a loaded machine let the member finish first)."""
 START_SECONDS = 300
 """The longest a command and its cluster may take to start (an upper bound: seconds)."""
 
