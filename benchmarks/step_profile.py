@@ -96,7 +96,7 @@ def profile(model, dt: float, t0: float, steps: int) -> dict[str, float]:
             start = time.perf_counter()
             rebuild_lists(c.method_code, state[0], state[4], state[7], c.skin, model.segments,
                           model.vertices, c.lists, c.scratch, c.reference)  # fmt: skip
-            index_pairs(c.lists[0], c.lists[1], c.pair_ids, c.pairs[3])
+            index_pairs(c.lists[0], c.lists[1], c.pair_ids, c.pairs[2])
             times["rebuild"] += time.perf_counter() - start
             c.index()  # the buffer grows where needed (outside the timing)
             rebuilds += 1

@@ -84,7 +84,6 @@ def model_bytes(model) -> int:
         *model.contacts.lists,
         *model.contacts.scratch,
         model.contacts.pair_values,  # the pair numbers live in the scratch rows
-        model.contacts.pair_touching,
         model.contacts.reference,
         *model._work,
         model.coriolis,

@@ -281,14 +281,14 @@ def pair_forces(
     facet,
     pair_ids,
     values,
-    touching_pair,
 ):
-    """Every pair of the rows once, from its lower index i, Eqs. (2)-(9): whether it touches
-    into ``touching_pair``; for a touching pair the force on i (x, y), the tangential force, the
-    plastic overlap and the new tangential spring into ``values`` (laid out as
-    ``neighbours.PAIR_VALUE_NAMES``); advances the spring in i's row. The partner's side is the
-    same contact seen from j (``pair_contact`` gives j the same bits with n reversed), gathered
-    by :func:`forces_from_pairs`."""
+    """Every pair of the rows once, from its lower index i, Eqs. (2)-(9): the force on i (x, y),
+    the tangential force, the plastic overlap and the new tangential spring into ``values``
+    (laid out as ``neighbours.PAIR_VALUE_NAMES``), all zero for a pair that does not touch;
+    advances the spring in i's row. The partner's side is the same contact seen from j
+    (``pair_contact`` gives j the same bits with n reversed), gathered by
+    :func:`forces_from_pairs`. Every pair is written, touching or not, so that the gather
+    reads without a branch on which touch (one the processor cannot predict)."""
     for i in numba.prange(len(mass)):
         me = np.int64(i)
         live = active[i]
@@ -296,16 +296,13 @@ def pair_forces(
             if np.int64(partners[i, a]) <= me:
                 continue
             p = pair_ids[i, a]
-            touching, gx, gy, f_t, yielded, spring = False, 0.0, 0.0, 0.0, 0.0, 0.0
+            gx, gy, f_t, yielded, spring = 0.0, 0.0, 0.0, 0.0, 0.0
             if live:  # an inactive particle's own springs are left as they are
-                touching, gx, gy, f_t, yielded, spring = partner_side(
+                _, gx, gy, f_t, yielded, spring = partner_side(
                     c, i, a, position, velocity, spin, mass, diameter, concentration, thickness,
                     active, width, partners, counts, springs, features, wall_counts, segments,
                     vertices, facet, dt,
                 )  # fmt: skip
-            touching_pair[p] = touching
-            if not touching:
-                continue
             values[p, PAIR_FX] = gx
             values[p, PAIR_FY] = gy
             values[p, PAIR_FT] = f_t
@@ -338,12 +335,14 @@ def forces_from_pairs(
     dt,
     pair_ids,
     values,
-    touching_pair,
 ):
     """Force (x, y), torque, plastic radius demand on particle i from the pairs of its row as
     :func:`pair_forces` stored them, in the row's order (so the sums are those of
     :func:`forces_from_partners`), and the partner it is to be crushed into (-1: none); i's
-    copy of the spring of a pair whose lower index is the partner follows that pair's."""
+    copy of the spring of a pair whose lower index is the partner follows that pair's.
+
+    A pair that does not touch adds its stored zeros: x + 0 is x for every sum here (none is
+    ever -0, as each starts at +0), so the sums keep the bits of touching pairs alone."""
     fx = fy = tq = demand = 0.0
     target = -1
     ri = 0.5 * diameter[i]
@@ -352,27 +351,20 @@ def forces_from_pairs(
         j = np.int64(partners[i, a])
         p = pair_ids[i, a]
         if p < 0:  # the partner's row lacks i: the contact from this side alone
-            touching, gx, gy, f_t, yielded, _ = partner_side(
+            _, gx, gy, f_t, yielded, _ = partner_side(
                 c, i, a, position, velocity, spin, mass, diameter, concentration, thickness,
                 active, width, partners, counts, springs, features, wall_counts, segments,
                 vertices, facet, dt,
             )  # fmt: skip
-            if not touching:
-                continue
         else:
-            if not touching_pair[p]:
-                if j < me and springs[i, a] != 0.0:  # i's copy of a spring that ended
-                    springs[i, a] = 0.0
-                continue
-            yielded = values[p, PAIR_YIELDED]
-            if j < me:  # stored for j: i's side is the opposite force
+            lower = j < me  # stored for j: i's side is the opposite force, and j's spring
+            if lower:
                 springs[i, a] = values[p, PAIR_SPRING]
-            gx = values[p, PAIR_FX]
-            gy = values[p, PAIR_FY]
-            if j < me:
-                gx = -gx
-                gy = -gy
+            side = -1.0 if lower else 1.0
+            gx = side * values[p, PAIR_FX]
+            gy = side * values[p, PAIR_FY]
             f_t = values[p, PAIR_FT]
+            yielded = values[p, PAIR_YIELDED]
         fx += gx
         fy += gy
         tq += ri * f_t
@@ -411,7 +403,6 @@ def gather_contact_forces(
     facet,
     pair_ids,
     values,
-    touching_pair,
     by_pairs,
 ):
     """Each particle's sums over the pairs of its row and its walls
@@ -428,7 +419,7 @@ def gather_contact_forces(
                 fx, fy, tq, demand, target = forces_from_pairs(
                     c, i, position, velocity, spin, mass, diameter, concentration, thickness,
                     active, width, partners, counts, springs, features, wall_counts,
-                    wall_springs, segments, vertices, facet, dt, pair_ids, values, touching_pair,
+                    wall_springs, segments, vertices, facet, dt, pair_ids, values,
                 )  # fmt: skip
             else:
                 fx, fy, tq, demand, target = forces_from_partners(
@@ -479,13 +470,12 @@ def accumulate_contact_forces(
     facet,
     pair_ids,
     values,
-    touching_pair,
 ):
     """Contact force, torque and plastic radius demand on every particle (overwrites outputs):
     each pair computed once (:func:`pair_forces`), then gathered by each particle in its row's
     order with its walls (:func:`gather_contact_forces`), so the bits do not depend on the
     thread count. ``pair_ids`` numbers the rows' pairs (``neighbours.index_pairs``),
-    ``values`` holds them and ``touching_pair`` says which touch.
+    and ``values`` holds them.
 
     ``crush[i]`` is the partner particle i is to be crushed into (-1: none), see
     :func:`merge_crushed`; returns how many particles are to be. Arrays are separate arguments,
@@ -494,12 +484,12 @@ def accumulate_contact_forces(
     pair_forces(
         position, velocity, spin, mass, diameter, concentration, thickness, active, width,
         partners, counts, springs, features, wall_counts, segments, vertices, c, dt, facet,
-        pair_ids, values, touching_pair,
+        pair_ids, values,
     )  # fmt: skip
     return gather_contact_forces(
         position, velocity, spin, mass, diameter, concentration, thickness, active, width,
         partners, counts, springs, features, wall_counts, wall_springs, segments, vertices, c,
-        dt, force, torque, shrink, crush, facet, pair_ids, values, touching_pair, True,
+        dt, force, torque, shrink, crush, facet, pair_ids, values, True,
     )  # fmt: skip
 
 
@@ -537,11 +527,10 @@ def accumulate_contact_forces_by_rows(
     benchmarks/RESULTS.md). No pair buffer is read."""
     no_ids = np.zeros((0, 0), dtype=partners.dtype)
     no_values = np.zeros((0, 0))
-    no_touching = np.zeros(0, dtype=np.bool_)
     return gather_contact_forces(
         position, velocity, spin, mass, diameter, concentration, thickness, active, width,
         partners, counts, springs, features, wall_counts, wall_springs, segments, vertices, c,
-        dt, force, torque, shrink, crush, facet, no_ids, no_values, no_touching, False,
+        dt, force, torque, shrink, crush, facet, no_ids, no_values, False,
     )  # fmt: skip
 
 
@@ -761,7 +750,7 @@ def contact_forces(state, lists, pairs, segments, vertices, c, dt, work, by_pair
     if by_pairs:
         return accumulate_contact_forces(
             *state, *lists, segments, vertices, c, dt, force, torque, shrink, crush, facet,
-            pairs[0], pairs[1], pairs[2],
+            pairs[0], pairs[1],
         )  # fmt: skip
     return accumulate_contact_forces_by_rows(
         *state, *lists, segments, vertices, c, dt, force, torque, shrink, crush, facet
@@ -853,7 +842,7 @@ def run_steps(
             if not done:
                 return step, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
             rebuilds += 1
-            if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[3]) > len(pairs[1]):
+            if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[2]) > len(pairs[1]):
                 return step, PAIR_OVERFLOW, rebuilds, 0, 0
             mass, thickness, concentration = state[3], state[6], state[5]
             if checking and rates_exceed(
@@ -880,7 +869,7 @@ def run_steps(
         if not done:
             return count, REBUILD_OVERFLOW, rebuilds, longest, longest_wall
         rebuilds += 1
-        if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[3]) > len(pairs[1]):
+        if by_pairs and index_pairs(lists[0], lists[1], pairs[0], pairs[2]) > len(pairs[1]):
             return count, PAIR_OVERFLOW, rebuilds, 0, 0
     return count, status, rebuilds, 0, 0
 

@@ -514,11 +514,10 @@ DEFAULT_CAPACITY = 8
 DEFAULT_WALL_CAPACITY = 3
 
 PAIR_VALUE_NAMES = ("force_x", "force_y", "tangential_force", "plastic_overlap", "spring")
-"""What the step stores per touching pair of the rows (``ContactLists.pair_values``): the
-contact force on the pair's lower index (N), the tangential force (N), the plastic overlap (m)
-and the tangential spring (m), written by ``integrate.pair_forces``; whether the pair touches
-is kept apart (``ContactLists.pair_touching``, one byte), so that a gather over pairs apart
-reads a small array."""
+"""What the step stores per pair of the rows (``ContactLists.pair_values``): the contact force
+on the pair's lower index (N), the tangential force (N), the plastic overlap (m) and the
+tangential spring (m), written by ``integrate.pair_forces``; all zero for a pair that does not
+touch."""
 
 PAIR_HEADROOM = 0.25
 """Spare fraction of the pair buffer when it grows, so that it seldom grows again."""
@@ -567,7 +566,6 @@ class ContactLists:
         self.lists = (partners, counts, springs, features, wall_counts, wall_springs)
         self.scratch = rows(capacity) + rows(wall_capacity)
         self.pair_values = np.zeros((0, len(PAIR_VALUE_NAMES)))
-        self.pair_touching = np.zeros(0, dtype=np.bool_)
 
     @property
     def pair_ids(self) -> np.ndarray:
@@ -586,13 +584,12 @@ class ContactLists:
         if total > len(self.pair_values):
             size = total + int(PAIR_HEADROOM * total) + 1
             self.pair_values = np.zeros((size, len(PAIR_VALUE_NAMES)))
-            self.pair_touching = np.zeros(size, dtype=np.bool_)
         return total
 
     @property
-    def pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(pair_ids, pair_values, pair_touching, scratch) in the order the step takes them."""
-        return self.scratch[0], self.pair_values, self.pair_touching, self.scratch[1]
+    def pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(pair_ids, pair_values, scratch) in the order the step takes them."""
+        return self.scratch[0], self.pair_values, self.scratch[1]
 
     def restore(
         self,
