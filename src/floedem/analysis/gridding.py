@@ -68,6 +68,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from floedem._jit import kernel
+from floedem.analysis.floes import particle_areas
 from floedem.errors import InputError
 from floedem.output.schema import GRID_VARIABLES
 from floedem.parameters import ICE_DENSITY
@@ -418,7 +419,7 @@ def ice_area_fraction(
     """
     grid = _check_grid(grid)
     a = _particle_arrays(x=x, y=y, diameter=diameter, concentration=concentration)
-    area = a["concentration"] * (math.pi / 4.0) * a["diameter"] ** 2
+    area = particle_areas(a["concentration"], a["diameter"])
     return _deposit_per_area(a["x"], a["y"], a["diameter"], area, grid)
 
 
