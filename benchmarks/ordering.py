@@ -100,9 +100,8 @@ def build_case(case: str):
 
         return throughput.build(throughput.SIZES[case[5:]]), throughput.TIME_STEP
     from floedem.config import load_config
-    from floedem.runner import build_simulation
 
-    _sim, scenario = build_simulation(load_config({"run": {"scenario": case}}, []))
+    scenario = load_config({"run": {"scenario": case}}, []).build()  # a model, no files
     return scenario.model, scenario.model.time_step_limits().automatic
 
 
