@@ -284,6 +284,10 @@ def parse_override(text: str) -> tuple[list[str], object]:
     """``section.key=value`` to (path, value); the value is read as TOML, else as a string."""
     if "=" not in text:
         raise ConfigError([f"--set {text!r}: expected section.key=value"])
+    if any(c in text for c in "\n\r"):
+        raise ConfigError(
+            [f"--set {text!r}: holds a line break; give one section.key=value per --set"]
+        )
     key, raw = text.split("=", 1)
     path = [p.strip() for p in key.strip().split(".")]
     if len(path) < 2 or not all(path):

@@ -24,6 +24,16 @@ MIN_ICE_DENSITY = 100.0
 stiffness rates of Eq. (10) stop being representable."""
 
 
+MAX_SALINITY = 45.0
+"""Highest salinity accepted, of sea water or of ice (g/kg): above the saltiest open sea (the Red
+Sea, about 41), and the end of the range the freezing-point formula is fitted over."""
+MAX_STRENGTH_RATIO = 10.0
+"""Highest bond strength ratio accepted (sigma_t / sigma_f, tau / sigma_f): measured ratios of
+sea ice lie between about 0.3 and 2 (Timco & Weeks 2010)."""
+MAX_FLEXURAL_STRENGTH = 1.0e7
+"""Highest bond flexural strength accepted (Pa): ten times that of cold fresh-water ice."""
+
+
 class Settings(BaseModel):
     """Base of every settings model: unknown keys are errors, values are validated on
     construction, instances are frozen."""
@@ -269,7 +279,9 @@ class BondParameters(Settings):
     width_fraction: float = Field(
         1.0, gt=0, le=1, description="Bond width w over the smaller diameter (-), lambda."
     )
-    salinity: float = Field(5.0, ge=0, description="Bulk salinity of the bond's ice (ppt).")
+    salinity: float = Field(
+        5.0, ge=0, le=MAX_SALINITY, description="Bulk salinity of the bond's ice (ppt)."
+    )
     ice_temperature: float = Field(
         -5.0,
         lt=-0.5,
@@ -280,13 +292,19 @@ class BondParameters(Settings):
     flexural_strength: float | None = Field(
         None,
         gt=0,
+        le=MAX_FLEXURAL_STRENGTH,
         description="sigma_f at the reference size (Pa); None: Timco & O'Brien (1994) from "
         "the brine volume (0.46 MPa at the defaults).",
     )
     tensile_strength_ratio: float = Field(
-        1.0, gt=0, description="sigma_t / sigma_f (-); ours: both are a few hundred kPa."
+        1.0,
+        gt=0,
+        le=MAX_STRENGTH_RATIO,
+        description="sigma_t / sigma_f (-); ours: both are a few hundred kPa.",
     )
-    shear_strength_ratio: float = Field(1.0, gt=0, description="tau / sigma_f (-); ours.")
+    shear_strength_ratio: float = Field(
+        1.0, gt=0, le=MAX_STRENGTH_RATIO, description="tau / sigma_f (-); ours."
+    )
     strength_reference_length: float = Field(
         1.0, gt=0, description="Size (m) at which the strengths above hold (laboratory beams)."
     )

@@ -24,6 +24,12 @@ SPEED_WINDOW = 20.0
 """Seconds of wall time over which the ETA's speed is measured."""
 
 
+def terminal_console(stderr: bool = True) -> Console:
+    """The console floedem writes to: user values (paths, keys, names) are printed as they are,
+    so ``[`` needs only :func:`rich.markup.escape` and ``:b:`` stays ``:b:`` (no emoji codes)."""
+    return Console(stderr=stderr, soft_wrap=True, emoji=False)
+
+
 class ProgressBar:
     """Call it after each batch (``Simulation.run(progress=bar)``) inside ``with bar:``.
 
@@ -54,7 +60,7 @@ class ProgressBar:
             TimeElapsedColumn(),
             TextColumn("ETA"),
             TimeRemainingColumn(),
-            console=console,
+            console=console or terminal_console(),
             disable=not enabled,
             speed_estimate_period=SPEED_WINDOW,
             get_time=get_time,

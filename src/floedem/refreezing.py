@@ -37,7 +37,7 @@ from floedem.bonds import (
 )
 from floedem.errors import InputError
 from floedem.neighbours import point_segment_distance
-from floedem.parameters import Settings
+from floedem.parameters import MAX_SALINITY, Settings
 from floedem.physics.bonds import stefan_thickness
 from floedem.physics.thermo import freezing_point
 
@@ -46,6 +46,9 @@ if TYPE_CHECKING:
     from floedem.simulation import Simulation
 
 DEFAULT_INTERVAL_HOURS = 1.0
+MAX_NEW_BOND_THICKNESS = 1.0
+"""Thickest new bond accepted (m): more than a winter's growth in one formation step is not new
+ice (a bond is also never thicker than its ends, ``end_caps``)."""
 ICE_CONDUCTIVITY = 2.03
 """k_i (W m^-1 K^-1), as the thermodynamics' default (Untersteiner)."""
 LATENT_HEAT = 3.34e5
@@ -68,7 +71,10 @@ class RefreezingSettings(Settings):
         "freezes over, as a fraction of their mean diameter (-).",
     )
     new_thickness: float = Field(
-        0.02, gt=0, description="Thickness t_b of a newly formed bond (m), thin new ice."
+        0.02,
+        gt=0,
+        le=MAX_NEW_BOND_THICKNESS,
+        description="Thickness t_b of a newly formed bond (m), thin new ice.",
     )
     air_temperature: float = Field(
         258.15,
@@ -78,7 +84,10 @@ class RefreezingSettings(Settings):
         "thermodynamics; with it, its atmosphere's.",
     )
     water_salinity: float = Field(
-        32.0, ge=0, description="Sea-water salinity (g/kg) for its freezing point T_f."
+        32.0,
+        ge=0,
+        le=MAX_SALINITY,
+        description="Sea-water salinity (g/kg) for its freezing point T_f.",
     )
     grow: bool = Field(True, description="Thicken bonds by Stefan's law while T_a < T_f.")
     form: bool = Field(

@@ -18,7 +18,6 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import click
-from rich.console import Console
 from rich.markup import escape
 
 import floedem
@@ -35,7 +34,7 @@ from floedem.config import (
     toml_string,
 )
 from floedem.errors import FloedemError, FloedemWarning, SimulationError
-from floedem.progress import ProgressBar
+from floedem.progress import ProgressBar, terminal_console
 from floedem.scenarios import SCENARIOS
 from floedem.signals import STOP_SIGNALS
 from floedem.simulation import RunState
@@ -44,7 +43,7 @@ from floedem.units import DAY
 COMPILE_NOTE_SECONDS = 5.0
 """Kernel loading longer than this (a compilation) is named in the closing line."""
 
-console = Console(stderr=True, soft_wrap=True)
+console = terminal_console()
 
 EXIT_INPUT = 2
 EXIT_RUN_FAILED = 3
@@ -197,28 +196,6 @@ def _load(target: str, preset: str | None, overrides: list[str]) -> Config:
     return load_config(source, overrides)
 
 
-FULL_DISK_BYTES = 1 << 20
-"""Free space (bytes) below which a failed write is put down to a full disk."""
-
-
-def _write_failure(exc: BaseException, out: Path) -> str:
-    """A failed write in words: which file, why (a full disk when little space is left)."""
-    import shutil
-
-    folder = Path(out).resolve().parent
-    try:
-        free = shutil.disk_usage(folder).free
-    except OSError:
-        free = None
-    why = str(getattr(exc, "strerror", None) or exc)
-    if free is not None and free < FULL_DISK_BYTES:
-        why += f"; the disk holding {folder} is full ({free:,} bytes free)"
-    return (
-        f"writing the output failed ({why}); the run stopped. The snapshots written before "
-        f"are in {out}, and the last checkpoint can resume the run once there is room"
-    )
-
-
 def _execute(
     config: Config,
     quiet: bool,
@@ -228,7 +205,7 @@ def _execute(
 ) -> None:
     """Run a configuration (or resume it) with a progress bar and a closing summary; a run
     that looks like a runaway (steps, output size) is refused unless ``force``."""
-    from floedem.runner import build_simulation, release_files, run_size
+    from floedem.runner import build_simulation, release_files, run_size, write_failure_report
     from floedem.warmup import COMPILE_SECONDS, kernels_cached
 
     if kernels_cached() is False:
@@ -280,8 +257,11 @@ def _execute(
             highlight=False,
         )
         sys.exit(EXIT_RUN_FAILED)
-    except (OSError, RuntimeError) as exc:  # writing failed: a full disk, a vanished folder
-        console.print(f"[red]error:[/red] {escape(_write_failure(exc, out))}", highlight=False)
+    except (OSError, RuntimeError) as exc:  # writing failed: a full disk, a file-size limit
+        first, *rest = write_failure_report(sim, config, exc)
+        console.print(f"[red]error:[/red] {escape(first)}", highlight=False)
+        for line in rest:
+            console.print(escape(line), highlight=False)
         sys.exit(EXIT_RUN_FAILED)
     ns = stats.ns_per_particle_step
     cut = stats.extra.get("stiffened_batches", 0)

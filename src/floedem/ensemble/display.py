@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from floedem.ensemble.definition import Ensemble
+from floedem.progress import terminal_console
 
 MAX_ROWS = 24
 """Members shown one bar each; above this, one bar for all."""
@@ -25,7 +26,7 @@ class MemberProgress:
         self, ensemble: Ensemble, console: Console | None = None, live: bool = True
     ) -> None:
         self.ensemble = ensemble
-        self.console = console or Console(stderr=True, soft_wrap=True)
+        self.console = console or terminal_console()
         self.live = live and (self.console.is_terminal or self.console.is_jupyter)
         self.progress = Progress(
             TextColumn("{task.description}"),

@@ -19,6 +19,7 @@ import numpy as np
 
 from floedem.errors import InputError
 from floedem.forcing.settings import DEFAULT_LAND_FILL
+from floedem.parameters import MAX_SALINITY
 
 Value = float | Callable[[np.ndarray, np.ndarray, float], np.ndarray | float]
 
@@ -36,7 +37,7 @@ LIMITS = {
     "pressure": (5.0e4, 1.2e5),
     "snowfall": (0.0, 0.1),
     "water_temperature": (260.0, 320.0),
-    "salinity": (0.0, 45.0),
+    "salinity": (0.0, MAX_SALINITY),
 }
 """Plausible range of every quantity (SI): values outside it are refused, as they are almost
 always a unit slip (degrees C for K, hPa for Pa, mm/day for kg m^-2 s^-1)."""
