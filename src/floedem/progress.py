@@ -94,3 +94,37 @@ class ProgressBar:
     def time_remaining(self) -> float | None:
         """The ETA the bar shows (s), or None before it can tell."""
         return self._progress.tasks[0].time_remaining if self._progress.tasks else None
+
+
+COMPILE_REPORT_STEP = 0.1
+"""The compile's progress is printed each time another tenth of the kernels is done."""
+
+
+class CompileLines:
+    """Prints the first compile's progress as lines, ``compiling kernels: 22 of 73 done (30%),
+    41 s``, each time another COMPILE_REPORT_STEP of them is done: a compile on a loaded
+    machine can take ten times as long as on an idle one, so the count says how far it is
+    where a time could not. Call it as the ``report`` of :class:`floedem.warmup.CompileProgress`;
+    lines go above a running progress bar."""
+
+    def __init__(self, console: Console, get_time: Callable[[], float] | None = None) -> None:
+        import time
+
+        self.console = console
+        self.get_time = get_time or time.monotonic
+        self.started = self.get_time()
+        self.printed = 0.0
+        self.last_done = 0
+
+    def __call__(self, done: int, total: int, name: str) -> None:
+        fraction = done / max(total, done, 1)
+        crossed = fraction >= self.printed + COMPILE_REPORT_STEP
+        if not (crossed or (done == total and done > self.last_done)):
+            return
+        self.printed, self.last_done = fraction, done
+        seconds = self.get_time() - self.started
+        self.console.print(
+            f"compiling kernels: {done} of {total} done ({100 * fraction:.0f}%), {seconds:.0f} s "
+            f"(last: {name})",
+            highlight=False,
+        )

@@ -205,15 +205,37 @@ def _execute(
 ) -> None:
     """Run a configuration (or resume it) with a progress bar and a closing summary; a run
     that looks like a runaway (steps, output size) is refused unless ``force``."""
-    from floedem.runner import build_simulation, release_files, run_size, write_failure_report
-    from floedem.warmup import COMPILE_SECONDS, kernels_cached
+    with _compile_shown(config, quiet):
+        _run_configuration(config, quiet, checkpoint, clear_overlaps, force)
 
-    if kernels_cached() is False:
-        console.print(
-            f"compiling kernels (first run after an install or update, about {COMPILE_SECONDS} "
-            "s; later runs start at once; `floedem warmup` does this ahead)",
-            highlight=False,
-        )
+
+@contextlib.contextmanager
+def _compile_shown(config: Config, quiet: bool) -> Iterator[None]:
+    """Where the kernels are not in the cache yet, say so, and print the compile's progress
+    (kernels done of those a run compiles) while the run starts."""
+    from floedem.progress import CompileLines
+    from floedem.warmup import CompileProgress, kernels_cached, run_kernels
+
+    if kernels_cached() is not False:
+        yield
+        return
+    console.print(
+        "compiling kernels (the first run after an install or update: minutes, more on a "
+        "loaded machine; later runs start at once; `floedem warmup` does this ahead)",
+        highlight=False,
+    )
+    if quiet:
+        yield
+        return
+    with CompileProgress(run_kernels(config.thermodynamics.enabled), CompileLines(console)):
+        yield
+
+
+def _run_configuration(
+    config: Config, quiet: bool, checkpoint: dict | None, clear_overlaps: bool, force: bool
+) -> None:
+    from floedem.runner import build_simulation, release_files, run_size, write_failure_report
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", FloedemWarning)
         sim, case = build_simulation(
@@ -457,11 +479,13 @@ def resume(
 def warmup() -> None:
     """Compile the kernels now (after an install or update), so that the first run starts at
     once; runs a tiny case in a temporary folder."""
-    from floedem.warmup import kernels_cached, warm_up
+    from floedem.progress import CompileLines
+    from floedem.warmup import CompileProgress, kernels_cached, run_kernels, warm_up
 
     with _errors_reported():
         before = kernels_cached()
-        seconds = warm_up()
+        with CompileProgress(run_kernels(thermodynamics=True), CompileLines(console)):
+            seconds = warm_up()
     done = "were in the cache already" if before else "are compiled and cached"
     console.print(f"kernels {done} ({seconds:.1f} s)", highlight=False)
 
