@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import glob
 import json
+import math
 import tomllib
 import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from floedem.config import (
     MAX_OUTPUT_BYTES,
@@ -25,10 +28,12 @@ from floedem.config import (
     load_config,
     toml_string,
 )
+from floedem.errors import FloedemError
 from floedem.output.checkpoint import (
     CheckpointWriter,
     checkpoint_outputs,
     checkpoint_run_id,
+    checkpoint_size,
     read_checkpoint,
     restore,
 )
@@ -38,7 +43,7 @@ from floedem.output.netcdf import NetCDFWriter, check_resume_target
 from floedem.output.schema import GRID_VARIABLES
 from floedem.safety import clear_initial_overlaps
 from floedem.scenarios.common import Scenario
-from floedem.simulation import Never, Simulation, TimeInterval
+from floedem.simulation import Never, RunState, Simulation, TimeInterval
 from floedem.units import HOUR
 
 OUTPUT_ROLES = {
@@ -169,12 +174,17 @@ def _build(
     thermodynamics = config.thermodynamics.build(case.model, case.sea, case.metadata.get("start"))
     if thermodynamics is not None:  # before the restore, which puts back its budget and slots
         thermodynamics.reserve(case.model)
-        sim.add_operation(thermodynamics, TimeInterval(config.thermodynamics.interval))
+        sim.add_operation(
+            thermodynamics,
+            TimeInterval(config.thermodynamics.interval, name="thermodynamics.interval_hours"),
+        )
         case.metadata["thermodynamics"] = json.dumps(thermodynamics.describe())
     atmosphere = thermodynamics.atmosphere if thermodynamics is not None else None
     refreezing = config.refreezing.build(atmosphere)
     if refreezing is not None:  # before the restore, which puts back its clock and the bonds
-        sim.add_operation(refreezing, TimeInterval(config.refreezing.interval))
+        sim.add_operation(
+            refreezing, TimeInterval(config.refreezing.interval, name="refreezing.interval_hours")
+        )
         case.metadata["refreezing"] = json.dumps(refreezing.describe())
     resume_time = None
     if checkpoint is not None:
@@ -182,7 +192,7 @@ def _build(
         resume_time = sim.clock.time
     toml = config.to_toml()
     out = config.output
-    every = TimeInterval(out.interval_hours * 3600.0)
+    every = TimeInterval(out.interval_hours * HOUR, name="output.interval_hours")
     meta = {**case.metadata, **(metadata or {}), "run_id": run_id}
 
     def on_schedule(t: float) -> bool:
@@ -210,8 +220,12 @@ def _build(
     if out.checkpoint_interval_hours is not None:
         sim.add_writer(
             CheckpointWriter(out.checkpoint_file, toml, run_id),
-            TimeInterval(out.checkpoint_interval_hours * 3600.0),
+            TimeInterval(
+                out.checkpoint_interval_hours * HOUR, name="output.checkpoint_interval_hours"
+            ),
         )
+    if checkpoint is None:  # a schedule shorter than dt is refused before anything is written
+        sim.check_schedules()
     return sim, case
 
 
@@ -248,43 +262,104 @@ VALUES_PER_PARTICLE = 10
 
 @dataclass(frozen=True)
 class RunSize:
-    """What a run is about to do: steps, snapshots and output bytes (before compression)."""
+    """What a run is about to do: steps, snapshots, checkpoints and bytes written (before
+    compression).
+
+    ``steps`` counts the steps the contacts need (the time left over dt) and, on top, one for
+    every scheduled time (``forced_steps``: every output, checkpoint and operation time ends a
+    step there, cutting it short), an upper bound; ``forced_by`` names the schedule with the
+    most. ``checkpoint_bytes`` is one checkpoint's size: each replaces the last, so the disk
+    holds one, but every one is written.
+    """
 
     steps: float
     snapshots: float
     output_bytes: float
     dt: float
+    forced_steps: float = 0.0
+    forced_by: str = ""
+    checkpoints: float = 0.0
+    checkpoint_bytes: float = 0.0
+
+    @property
+    def written_bytes(self) -> float:
+        """Bytes the run writes: the outputs and every checkpoint."""
+        return self.output_bytes + self.checkpoints * self.checkpoint_bytes
 
     def problems(self) -> list[str]:
         """Why the run looks like a runaway, one line per bound it exceeds."""
         out = []
         if self.steps > MAX_STEPS:
+            forced = ""
+            if self.forced_steps > 0.01 * self.steps:
+                forced = (
+                    f", {self.forced_steps:.3g} of them because every scheduled time ends a step "
+                    f"(most: {self.forced_by})"
+                )
             out.append(
-                f"the run would take about {self.steps:.3g} time steps (dt = {self.dt:.3g} s), "
-                f"more than {MAX_STEPS:.0e}; check time.time_step and the stiffness "
+                f"the run would take about {self.steps:.3g} time steps (dt = {self.dt:.3g} s"
+                f"{forced}), more than {MAX_STEPS:.0e}; check time.time_step and the stiffness "
                 "(contact.elastic_modulus, ice.ice_density)"
+                + (f", and {self.forced_by}" if forced else "")
             )
-        if self.output_bytes > MAX_OUTPUT_BYTES:
+        if self.written_bytes > MAX_OUTPUT_BYTES:
+            parts = f"{self.output_bytes / 1e9:.3g} GB in {self.snapshots:.3g} snapshots"
+            keys = "output.interval_hours (--output-interval) and output.grid_spacing"
+            if self.checkpoints:
+                parts += (
+                    f" and {self.checkpoints * self.checkpoint_bytes / 1e9:.3g} GB in "
+                    f"{self.checkpoints:.3g} checkpoints of {self.checkpoint_bytes / 1e6:.3g} MB "
+                    "(each replaces the last)"
+                )
+                keys += " and output.checkpoint_interval_hours"
             out.append(
-                f"the outputs would hold about {self.output_bytes / 1e9:.3g} GB "
-                f"({self.snapshots:.3g} snapshots), more than {MAX_OUTPUT_BYTES / 1e9:g} GB; "
-                "check output.interval_hours (--output-interval) and output.grid_spacing"
+                f"the run would write about {self.written_bytes / 1e9:.3g} GB ({parts}), more "
+                f"than {MAX_OUTPUT_BYTES / 1e9:g} GB; check {keys}"
             )
         return out
 
 
+def _events(schedule: TimeInterval, start: float, stop: float) -> float:
+    """How many times of ``schedule`` fall in (start, stop]."""
+    first = schedule.next_time(start)
+    if first > stop:
+        return 0.0
+    return math.floor((stop - first) / schedule.interval * (1 + 1e-12)) + 1.0
+
+
 def run_size(sim: Simulation, config: Config) -> RunSize:
-    """Estimate the steps, snapshots and output size of what is left of the run (every
-    gridded variable counted, as an upper bound)."""
-    remaining = max(0.0, sim.stop_time - sim.clock.time)
+    """Estimate the steps, snapshots, checkpoints and bytes written of what is left of the run
+    (every gridded variable counted, and one step more for every scheduled time: upper
+    bounds)."""
+    start, stop = sim.clock.time, sim.stop_time
+    remaining = max(0.0, stop - start)
     dt = sim.current_time_step()
     snapshots = remaining / (config.output.interval_hours * HOUR) + 1.0
     per_snapshot = VALUES_PER_PARTICLE * 8.0 * sim.model.state.size
-    for writer, _ in sim.writers:
+    checkpoints, checkpoint_bytes = 0.0, 0.0
+    for writer, schedule in sim.writers:
         if isinstance(writer, GriddedWriter):
             grid = grid_for(sim, writer.spacing)
             per_snapshot += len(GRID_VARIABLES) * 8.0 * grid.nx * grid.ny
-    return RunSize(remaining / dt, snapshots, snapshots * per_snapshot, dt)
+        elif isinstance(writer, CheckpointWriter):
+            checkpoint_bytes = float(checkpoint_size(sim, writer.config_toml))
+            events = _events(schedule, start, stop) if isinstance(schedule, TimeInterval) else 0
+            checkpoints = events + 1.0  # and the one at the end
+    forced: dict[int, tuple[str, float]] = {}  # one schedule may serve several writers
+    for name, schedule in sim.timed_schedules():
+        forced[id(schedule)] = (name, _events(schedule, start, stop))
+    forced_steps = sum(n for _, n in forced.values())
+    forced_by = max(forced.values(), key=lambda e: e[1])[0] if forced else ""
+    return RunSize(
+        remaining / dt + forced_steps,
+        snapshots,
+        snapshots * per_snapshot,
+        dt,
+        forced_steps=forced_steps,
+        forced_by=forced_by,
+        checkpoints=checkpoints,
+        checkpoint_bytes=checkpoint_bytes,
+    )
 
 
 def release_files(sim: Simulation) -> None:
@@ -292,3 +367,109 @@ def release_files(sim: Simulation) -> None:
     for writer, _ in sim.writers:
         if isinstance(writer, RunFiles):
             writer.release()
+
+
+FULL_DISK_BYTES = 1 << 20
+"""Free space (bytes) below which a failed write is put down to a full disk."""
+
+
+def _why(exc: BaseException, path: Path) -> str:
+    """A failed write's cause in words: the error, and what the disk and the process's
+    file-size limit say about it (each only where it holds)."""
+    import errno
+    import resource
+    import shutil
+
+    why = str(getattr(exc, "strerror", None) or exc)
+    folder = path.resolve().parent
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        free = None
+    if free is not None and (free < FULL_DISK_BYTES or getattr(exc, "errno", None) == errno.ENOSPC):
+        why += f"; the disk holding {folder} is full ({free:,} bytes free)"
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    if limit != resource.RLIM_INFINITY and (
+        getattr(exc, "errno", None) == errno.EFBIG or _size(path) >= limit
+    ):
+        why += f"; this process may write files of at most {limit:,} bytes (ulimit -f)"
+    return why
+
+
+def _size(path: Path) -> int:
+    try:
+        return path.stat().st_size
+    except OSError:
+        return 0
+
+
+def _netcdf_state(role: str, path: Path) -> str:
+    """What an output holds, read back from the file itself."""
+    import netCDF4
+
+    from floedem.units import DAY
+
+    try:
+        with netCDF4.Dataset(path) as ds:
+            times = np.asarray(ds["time"][:], dtype=np.float64)
+    except (OSError, RuntimeError, KeyError, IndexError) as exc:
+        return f"the {role} {path} could not be read back ({exc})"
+    if times.size == 0:
+        return f"the {role} {path} holds no records"
+    return (
+        f"the {role} {path} is intact: {times.size:,} records, t = {times[0] / DAY:.4g} to "
+        f"{times[-1] / DAY:.4g} d"
+    )
+
+
+def _checkpoint_state(config: Config, failed: bool) -> str:
+    """Whether a checkpoint can resume the run, from the checkpoint file itself."""
+    from floedem.units import DAY
+
+    if config.output.checkpoint_interval_hours is None:
+        return "checkpoints are off (output.checkpoint_interval_hours), so it cannot be resumed"
+    path = config.output.checkpoint_file
+    if not path.exists():
+        return f"no checkpoint was written ({path} does not exist), so it cannot be resumed"
+    try:
+        data = read_checkpoint(path)
+    except FloedemError as exc:
+        return f"the checkpoint cannot resume it: {exc}"
+    before = "the checkpoint written before, " if failed else "the checkpoint "
+    return (
+        f"{before}{path} (t = {float(data['clock'][0]) / DAY:.4g} d), is intact and resumes the "
+        f"run: floedem resume {path}"
+    )
+
+
+def write_failure_report(sim: Simulation, config: Config, exc: BaseException) -> list[str]:
+    """What a run stopped by a failed write (a full disk, a file-size limit, a vanished folder)
+    has left, in lines: the file that failed and why, then each output and the checkpoint as
+    read back from the disk, so that nothing is claimed that the files do not bear out."""
+    from floedem.units import DAY
+
+    failures = [(w, e) for w, e in sim.write_failures if getattr(w, "role", None)]
+    failed_roles = {w.role for w, _ in failures}
+    first = next(((w, e) for w, e in failures if e is exc), failures[0] if failures else None)
+    if first is None:
+        lines = [f"writing failed ({_why(exc, Path(config.output.path))})"]
+    else:
+        writer, error = first
+        path = Path(writer.path)
+        lines = [f"writing the {OUTPUT_ROLES[writer.role]} {path} failed ({_why(error, path)})"]
+        others = sorted(failed_roles - {writer.role})
+        if others:
+            lines.append(
+                "writing failed for the " + ", ".join(OUTPUT_ROLES[r] for r in others) + " too"
+            )
+    finished = sim.state is RunState.FINISHED
+    t = sim.clock.time / DAY
+    lines.append(
+        f"the run had finished (t = {t:.4g} d)" if finished else f"the run stopped at t = {t:.4g} d"
+    )
+    paths = output_paths(config)
+    for role in ("output", "grid"):
+        if role in paths:
+            lines.append(_netcdf_state(OUTPUT_ROLES[role], paths[role]))
+    lines.append(_checkpoint_state(config, "checkpoint" in failed_roles))
+    return lines

@@ -49,10 +49,17 @@ class Schedule(Protocol):
 
 @dataclass
 class TimeInterval:
-    """Every ``interval`` seconds of simulated time (first at ``start``)."""
+    """Every ``interval`` seconds of simulated time (first at ``start``).
+
+    ``name`` is what messages call it (the configuration key that set it, e.g.
+    ``output.interval_hours``). A fresh run refuses an interval shorter than its time step
+    (:meth:`Simulation.check_schedules`): every scheduled time ends a step, so such a schedule
+    would cut every step short.
+    """
 
     interval: float
     start: float = 0.0
+    name: str = ""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.interval) and self.interval > 0):
@@ -241,6 +248,12 @@ class RunStatistics:
     compile_seconds: float = 0.0
     """Time spent compiling (or loading) the kernels before the first step, not counted in
     ``wall_seconds``."""
+    particles_left: int = 0
+    """Particles that have left through open boundaries (their mass is ``Model.mass_left``)."""
+    particles_merged: int = 0
+    """Particles crushed and merged into a neighbour (Sec. 2.3; their mass moved to it)."""
+    particles_removed: int = 0
+    """Particles removed by operations: the thermodynamics' melted away."""
     extra: dict = field(default_factory=dict)
 
     def record(self, nsteps: int, dt: float, active: int) -> None:
@@ -324,6 +337,9 @@ class Simulation:
         self.state_failed = False
         """True once the state check has stopped the run: writers then keep the last good
         snapshot and do not write the broken state."""
+        self.write_failures: list[tuple[Writer, BaseException]] = []
+        """The writers whose write, stop or close failed in the last call of :meth:`run`, with
+        their errors, in the order they failed."""
         self._limits: RunningLimits | None = None
         self._run_started = wallclock.perf_counter()
         self.iteration_at_start = 0
@@ -411,6 +427,46 @@ class Simulation:
         rate = contact_rate(limits.contact_time, zeta)
         return self.dt, min(rate, unstable_rate(self.dt, zeta) / (1.0 + STIFFNESS_MARGIN))
 
+    def timed_schedules(self) -> list[tuple[str, TimeInterval]]:
+        """The :class:`TimeInterval` schedules of the operations, writers and callbacks, each
+        with what messages call it: its ``name``, else what it is attached to."""
+        attached = (
+            [(s, type(o).__name__) for o, s in self.operations]
+            + [(s, type(w).__name__) for w, s in self.writers]
+            + [(c.schedule, c.name or "callback") for c in self.callbacks]
+        )
+        return [
+            (s.name or f"the TimeInterval of {what}", s)
+            for s, what in attached
+            if isinstance(s, TimeInterval)
+        ]
+
+    def check_schedules(self, dt: float | None = None) -> None:
+        """InputError naming every schedule whose interval is shorter than the time step
+        ``dt`` (default: the one the next batch will use).
+
+        Every scheduled time ends a step exactly there, so an interval shorter than dt would
+        cut every step down to the interval: a run of many times the steps the contacts need
+        (an interval of 1e-9 h cut the channel's 0.8 s steps to 3.6e-6 s). An interval of at
+        least dt costs at most one step more per scheduled time. A fresh run checks this when
+        it starts; a resumed run is not refused for it (its dt may have grown since), and
+        ``floedem.runner.run_size`` counts the steps its schedules force.
+        """
+        dt = self.current_time_step() if dt is None else dt
+        setting = "automatic, T_bc/20 of Eq. 10" if self.dt is None else "time.time_step"
+        problems = []
+        for name, schedule in self.timed_schedules():
+            if schedule.interval < dt * (1.0 - LANDING_TOLERANCE):
+                problems.append(
+                    f"{name}: every {schedule.interval:.4g} s ({schedule.interval / 3600:.4g} h) "
+                    f"is shorter than the time step, {dt:.4g} s ({setting}); each scheduled time "
+                    f"would cut a step to {schedule.interval:.4g} s, {dt / schedule.interval:.3g} "
+                    f"times the steps the contacts need. Give at least {dt:.4g} s "
+                    f"({dt / 3600:.4g} h)"
+                )
+        if problems:
+            raise InputError("; ".join(problems))
+
     def _schedules(self) -> list[Schedule]:
         return (
             [s for _, s in self.operations]
@@ -448,14 +504,40 @@ class Simulation:
             return max_steps, remaining / nsteps, None
         return nsteps, remaining / nsteps, target
 
+    def _count_gone(self, before: np.ndarray, in_steps: bool) -> None:
+        """Count the particles active in ``before`` that are not any more: in the steps, those
+        that kept their mass left through an open boundary and those with none were merged
+        (:func:`floedem.integrate.merge_crushed`); in an operation, they were removed by it."""
+        active = self.model.state.active
+        n = min(len(before), len(active))
+        gone = before[:n] & ~active[:n]
+        count = int(np.count_nonzero(gone))
+        if count == 0:
+            return
+        if not in_steps:
+            self.statistics.particles_removed += count
+            return
+        left = int(np.count_nonzero(self.model.state.mass[:n][gone] > 0.0))
+        self.statistics.particles_left += left
+        self.statistics.particles_merged += count - left
+
+    def _call_writer(self, writer: Writer, method: Callable[[Simulation], None]) -> None:
+        try:
+            method(self)
+        except Exception as exc:
+            self.write_failures.append((writer, exc))
+            raise
+
     def _notify(self, first: bool = False) -> None:
         t, it = self.clock.time, self.clock.iteration
         for operation, schedule in self.operations:
             if not first and schedule.due(t, it):
+                before = self.model.state.active.copy()
                 operation.apply(self)
+                self._count_gone(before, in_steps=False)
         for writer, schedule in self.writers:
             if first or schedule.due(t, it):
-                writer.write(self)
+                self._call_writer(writer, writer.write)
         for cb in self.callbacks:
             if first or cb.schedule.due(t, it):
                 cb.action(self)
@@ -489,7 +571,7 @@ class Simulation:
     def _stop_writers(self) -> None:
         for writer, _ in self.writers:
             if callable(getattr(writer, "stop", None)):
-                writer.stop(self)
+                self._call_writer(writer, writer.stop)
 
     def _on_interrupt(self, signum, frame) -> None:
         if self._interrupted:
@@ -520,6 +602,7 @@ class Simulation:
             raise InputError("run: this simulation is already running")
         self._interrupted = False
         self.stop_signal = None
+        self.write_failures = []
         previous = {}
         if handle_interrupt and threading.current_thread() is threading.main_thread():
             previous = {s: signal.signal(s, self._on_interrupt) for s in STOP_SIGNALS}
@@ -538,6 +621,7 @@ class Simulation:
                 self.model.check_forcing_time(self.stop_time)
             if self.clock.iteration == 0:  # a resumed run is not rechecked
                 check_initial_overlaps(self.model)
+                self.check_schedules()
             if self._limits is None:
                 self._limits = running_limits(self.model)
             self._check_state()  # a state changed by hand since the last batch
@@ -567,11 +651,13 @@ class Simulation:
                 dt, bound = self._time_step_choice()
                 nsteps, step_dt, landing = self._plan_batch(dt)
                 rebuilds = self.model.contacts.rebuilds
+                before = self.model.state.active.copy()
                 try:
                     done = self.model.step(nsteps, step_dt, self.clock.time, stiffness_bound=bound)
                 except Exception:
                     self._check_state(step_dt)  # a blow-up inside the batch: name the particle
                     raise
+                self._count_gone(before, in_steps=True)
                 self.statistics.rebuilds += self.model.contacts.rebuilds - rebuilds
                 self.statistics.record(done, step_dt, int(self.model.state.active.sum()))
                 if done < nsteps:  # a contact may have stiffened: dt is chosen again, re-planned
@@ -600,7 +686,7 @@ class Simulation:
                 by = f" by {signal.Signals(self.stop_signal).name}" if self.stop_signal else ""
                 self._set_state(RunState.INTERRUPTED, f"{by} at t = {self.clock.time:.6g} s")
             else:
-                self._set_state(RunState.FAILED, f": {type(exc).__name__}: {exc}")
+                self._set_state(RunState.FAILED, self._failure_detail(exc))
             self.statistics.wall_seconds = wallclock.perf_counter() - start
             self._close_writers()  # the run's own error is the one raised
             raise
@@ -610,6 +696,15 @@ class Simulation:
             raise failed
         return self.statistics
 
+    def _failure_detail(self, exc: BaseException) -> str:
+        """Why the run stopped early, for the status: the error, and the file whose writing
+        raised it (its writer's ``role`` and ``path``)."""
+        detail = f"{type(exc).__name__}: {exc}"
+        writer = next((w for w, e in self.write_failures if e is exc), None)
+        if writer is not None and getattr(writer, "role", None):
+            detail = f"writing the {writer.role} {getattr(writer, 'path', '')} failed: {detail}"
+        return f": {detail}"
+
     def _close_writers(self) -> BaseException | None:
         """Close every writer, even when one fails (a full disk): the others still close and
         release their files. Returns the first failure."""
@@ -618,5 +713,6 @@ class Simulation:
             try:
                 writer.close(self)
             except Exception as exc:
+                self.write_failures.append((writer, exc))
                 first = first or exc
         return first

@@ -35,6 +35,9 @@ ALLOWED = {
         "time_step",
         "mass_left",
         "kinetic_energy",
+        "particles_left",
+        "particles_merged",
+        "particles_removed",
         *BOND_RUN_VARIABLES,
     ),
     # with a map, lat/lon(time, particle) make the checker read a grid (docs/output.md)

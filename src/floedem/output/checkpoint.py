@@ -14,6 +14,7 @@ leaves a broken checkpoint behind, and a damaged, truncated or foreign file is n
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -51,7 +52,12 @@ STATISTICS_FIELDS = (
     "wall_seconds",
     "rebuilds",
     "particle_steps",
+    "particles_left",
+    "particles_merged",
+    "particles_removed",
 )
+FATE_FIELDS = ("particles_left", "particles_merged", "particles_removed")
+"""Statistics that checkpoints written before them lack (see :func:`_fates_of`)."""
 FORMAT_VERSION = 2
 """Version 2: run id, output records and a checksum (version 1 had none of them)."""
 READABLE_VERSIONS = (1, 2)
@@ -78,11 +84,10 @@ def output_records(simulation: Simulation) -> dict[str, dict]:
     return out
 
 
-def write_checkpoint(
-    path: str | Path, simulation: Simulation, config_toml: str = "", run_id: str = ""
-) -> Path:
-    """Write ``simulation``'s full state to ``path`` (atomically)."""
-    path = Path(path)
+def checkpoint_arrays(
+    simulation: Simulation, config_toml: str = "", run_id: str = ""
+) -> dict[str, np.ndarray]:
+    """Every array a checkpoint of ``simulation`` holds now, without the checksum."""
     model = simulation.model
     data: dict[str, np.ndarray] = {f"state_{k}": getattr(model.state, k) for k in STATE_FIELDS}
     data.update({f"lists_{k}": a for k, a in zip(LIST_FIELDS, model.contacts.lists, strict=True)})
@@ -102,14 +107,50 @@ def write_checkpoint(
     data["run_id"] = np.array(run_id)
     data["outputs"] = np.array(json.dumps(output_records(simulation)))
     data["format_version"] = np.array(FORMAT_VERSION)
+    return data
+
+
+ZIP_BYTES_PER_ARRAY = 250
+"""What an ``.npz`` adds per array (zip headers and the ``.npy`` header), at most."""
+
+
+def checkpoint_size(simulation: Simulation, config_toml: str = "") -> int:
+    """Bytes a checkpoint of ``simulation`` takes now (uncompressed, as it is written)."""
+    data = checkpoint_arrays(simulation, config_toml)
+    return sum(np.asarray(a).nbytes + ZIP_BYTES_PER_ARRAY for a in data.values()) + 64
+
+
+def temporary_path(path: str | Path) -> Path:
+    """The name a checkpoint is written under before it is renamed to ``path``."""
+    path = Path(path)
+    return path.with_name(path.name + ".tmp")
+
+
+def write_checkpoint(
+    path: str | Path, simulation: Simulation, config_toml: str = "", run_id: str = ""
+) -> Path:
+    """Write ``simulation``'s full state to ``path`` (atomically).
+
+    The file is written under a temporary name (:func:`temporary_path`) and renamed over
+    ``path`` once it is complete and on disk, so the checkpoint written before stays whole
+    until then. When the write fails (a full disk, a file-size limit), the partial temporary
+    file is removed, so that it does not keep the disk full, and the error is raised.
+    """
+    path = Path(path)
+    data = checkpoint_arrays(simulation, config_toml, run_id)
     data[CHECKSUM] = np.array(checksum(data))
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        np.savez(f, **data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    tmp = temporary_path(path)
+    try:
+        with open(tmp, "wb") as f:
+            np.savez(f, **data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
     return path
 
 
@@ -195,9 +236,22 @@ def restore(simulation: Simulation, data: dict[str, np.ndarray]) -> None:
             )
     simulation.clock.time = float(data["clock"][0])
     simulation.clock.iteration = int(data["clock_iteration"])
+    fates = _fates_of(simulation) if any(f"stats_{k}" not in data for k in FATE_FIELDS) else {}
     for k in STATISTICS_FIELDS:
-        value = data[f"stats_{k}"].item()
+        value = data[f"stats_{k}"].item() if f"stats_{k}" in data else fates[k]
         setattr(simulation.statistics, k, type(getattr(simulation.statistics, k))(value))
+
+
+def _fates_of(simulation: Simulation) -> dict[str, int]:
+    """The particle counts of a checkpoint written before it kept them, from its state: the
+    inactive particles that kept their mass left through open boundaries; those without mass
+    were merged, where no operation can have removed them or reserved empty slots (otherwise
+    they are not counted)."""
+    s = simulation.model.state
+    gone = ~s.active
+    left = int(np.count_nonzero(gone & (s.mass > 0.0)))
+    merged = 0 if simulation.operations else int(np.count_nonzero(gone & (s.mass <= 0.0)))
+    return {"particles_left": left, "particles_merged": merged, "particles_removed": 0}
 
 
 class CheckpointWriter:

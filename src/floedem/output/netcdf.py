@@ -45,6 +45,9 @@ from floedem.refreezing import refreezing_of
 from floedem.thermodynamics import thermodynamics_of
 from floedem.timeaxis import run_origin, write_time_variable
 
+COUNT_VARIABLES = ("step", "particles_left", "particles_merged", "particles_removed")
+"""The (time,) run variables that are counts, stored as integers."""
+
 DTYPES = {"float32": "f4", "float64": "f8"}
 """Precisions the writers store their fields in (``dtype=``): NetCDF type codes."""
 
@@ -228,6 +231,10 @@ class NetCDFWriter(RecordCount):
         ds["time_step"][k] = simulation.statistics.dt_last
         ds["mass_left"][k] = simulation.model.mass_left()
         ds["kinetic_energy"][k] = simulation.model.kinetic_energy()
+        stats = simulation.statistics
+        ds["particles_left"][k] = stats.particles_left
+        ds["particles_merged"][k] = stats.particles_merged
+        ds["particles_removed"][k] = stats.particles_removed
         if self.thermodynamics is not None:
             for name, values in self.thermodynamics.output_fields(simulation.model).items():
                 ds[name][k, :] = values
@@ -360,7 +367,7 @@ def _define_particle_variables(
     for name, attrs in variables.items():
         _particle_variable(ds, name, attrs, dtype, n, projection)
     for name, attrs in RUN_VARIABLES.items():
-        _run_variable(ds, name, attrs, "i8" if name == "step" else "f8")
+        _run_variable(ds, name, attrs, "i8" if name in COUNT_VARIABLES else "f8")
     return tuple(variables)
 
 

@@ -39,6 +39,17 @@ RUN_VARIABLES: dict[str, tuple[str, str]] = {
     "time_step": ("time step of the batch that ended at this time", "s"),
     "mass_left": ("mass that has left through open boundaries", "kg"),
     "kinetic_energy": ("kinetic energy of the ice", "J"),
+    "particles_left": ("particles that have left through open boundaries since the start", "1"),
+    "particles_merged": (
+        "particles crushed and merged into a neighbour since the start (Sec. 2.3; the "
+        "neighbour took their mass)",
+        "1",
+    ),
+    "particles_removed": (
+        "particles removed as melted by the thermodynamics since the start (below the "
+        "removal thickness)",
+        "1",
+    ),
 }
 
 THERMO_GRID_FIELDS = (
