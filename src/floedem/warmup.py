@@ -116,14 +116,17 @@ def kernels_compiled_with(roots: Iterable) -> list:
 
 
 def run_kernels(thermodynamics: bool = False) -> list:
-    """The kernels a run compiles before its first step: the step, the neighbour search, the
-    stability candidates of Eq. (10), the start's checks (:mod:`floedem.safety`) and, with
-    ``thermodynamics``, the column step."""
+    """The kernels a run compiles before its first step: the step, the neighbour search and the
+    count of touching pairs, the bonds' strength (a kernel constant), the stability candidates
+    of Eq. (10), the start's checks (:mod:`floedem.safety`) and, with ``thermodynamics``, the
+    column step. A cold jam run compiled exactly these 76 (numba's compile events); writers'
+    kernels (gridded output) compile at the first snapshot, and are counted as they come."""
     from floedem import integrate, neighbours, safety
     from floedem import thermodynamics as thermo
-    from floedem.physics import stability
+    from floedem.physics import bonds, stability
 
-    roots = [integrate.run_steps, neighbours.rebuild_lists]
+    roots = [integrate.run_steps, neighbours.rebuild_lists, integrate.touching_pairs]
+    roots += [bonds.brine_volume_fraction, bonds.flexural_strength]  # the bonds' constants
     for module in (stability, safety):
         roots += [k for k in vars(module).values() if _is_kernel(k)]
     if thermodynamics:
