@@ -7,6 +7,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,6 +40,7 @@ from floedem.plotting import (
     time_series_figure,
 )
 from floedem.setup.initial_ice import lattice_positions
+from floedem.setup.projection import MapProjection
 from floedem.simulation import Simulation, TimeInterval
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -102,7 +104,7 @@ def test_thickness_snapshot_draws_true_size_disks_in_km(ds, tmp_path) -> None:
 def test_concentration_snapshot_is_in_percent(ds, tmp_path) -> None:
     fig = snapshot_figure(ds, 0.0, "concentration")
     saved_png(fig, tmp_path / "concentration.png")
-    assert "concentration (%)" in colorbar_labels(fig)
+    assert "floe concentration within the particle (%)" in colorbar_labels(fig)
     disks = next(c for c in fig.axes[0].collections if isinstance(c, EllipseCollection))
     np.testing.assert_allclose(disks.get_array(), 80.0)
     # colour limits around a single value are widened but never past 100%
@@ -121,7 +123,10 @@ def test_snapshot_with_velocity_arrows(ds, tmp_path) -> None:
 
 
 def test_snapshot_with_contours(ds, tmp_path) -> None:
-    for field, label in (("thickness", "thickness (m)"), ("concentration", "concentration (%)")):
+    for field, label in (
+        ("thickness", "floe thickness, kernel mean (m)"),
+        ("concentration", "floe concentration within the particles, kernel mean (%)"),
+    ):
         fig = snapshot_figure(ds, "30min", field, contours=True, grid_spacing=500.0)
         saved_png(fig, tmp_path / f"contours_{field}.png")
         assert label in colorbar_labels(fig)
@@ -426,3 +431,274 @@ def test_a_long_view_follows_the_ice_under_an_overview(ds) -> None:
     maps = [ax for ax in fig.axes if ax.get_xlabel() == "x (km)"]
     assert maps[0].get_xlim()[1] - maps[0].get_xlim()[0] < 100  # split panels, no overview
     assert min(a.get_xlim()[0] for a in maps) < 5 and max(a.get_xlim()[1] for a in maps) > 195
+
+
+# --- maps: scale bar, projection, gridded files, labels ------------------------------------------
+
+MAP = MapProjection(lon_0=121.0, lat_0=40.0)
+ISLAND = [(8e3, 4e3), (12e3, 4e3), (12e3, 8e3), (8e3, 8e3)]
+
+
+@pytest.fixture(scope="module")
+def map_files(tmp_path_factory) -> tuple[Path, Path]:
+    """10 minutes of ice drifting on a transverse Mercator map centred at 121°E, 40°N: a 20 by
+    12 km walled sea with a 4 km island, the particle file sea.nc and, beside it, the gridded
+    file sea_grid.nc (1 km cells), named as ``floedem run`` names them."""
+    from shapely.geometry import box
+
+    from floedem.output.gridded import GriddedWriter
+    from floedem.setup.initial_ice import lattice_at_sea
+
+    walls = Walls.box(0.0, 0.0, 20e3, 12e3)
+    walls.add_polygon(ISLAND)
+    pos = lattice_at_sea(box(0.0, 0.0, 20e3, 12e3), 1000.0, walls=walls)
+    model = Model(
+        ParticleState.from_floes(pos, 1000.0, 0.8, 0.2),
+        walls=walls,
+        wind=UniformField(8.0, 3.0),
+        projection=MAP,
+    )
+    folder = tmp_path_factory.mktemp("map")
+    particles, gridded = folder / "sea.nc", folder / "sea_grid.nc"
+    sim = Simulation(model, stop_time=600.0)
+    metadata = {"scenario": "map test", "run_id": "run-1"}
+    sim.add_writer(NetCDFWriter(particles, metadata), TimeInterval(300.0))
+    sim.add_writer(GriddedWriter(gridded, 1000.0, run_id="run-1"), TimeInterval(300.0))
+    sim.run()
+    return particles, gridded
+
+
+def scale_bar_parts(ax) -> list:
+    return [a for a in [*ax.patches, *ax.texts] if a.get_gid() == "scale bar"]
+
+
+def figure_notes_text(fig: Figure) -> str:
+    return " ".join(t.get_text() for t in fig.texts)
+
+
+def test_the_scale_bar_is_true_on_the_ground_where_it_lies() -> None:
+    """On World Mercator near 60°N the plane stretches distances about 1/cos(60°) = 2 times:
+    the bar's ends are its labelled length apart on the ellipsoid, so it is twice that long in
+    plane metres (a bar measured in the plane would be wrong by a factor 2)."""
+    from pyproj import Geod
+
+    from floedem.plotting import plot_scale_bar
+
+    mercator = MapProjection(crs="EPSG:3395")
+    x, y = mercator.to_plane(np.array([8.0, 12.0]), np.array([59.0, 61.0]))
+    extent = (float(x[0]), float(x[1]), float(y[0]), float(y[1]))
+    fig = Figure()
+    ax = fig.add_subplot()
+    bar = plot_scale_bar(ax, mercator, extent)
+    geod = Geod(ellps="WGS84")
+    lon, lat = mercator.to_lonlat(
+        np.array([bar.start[0], bar.end[0]]), np.array([bar.start[1], bar.end[1]])
+    )
+    assert geod.inv(lon[0], lat[0], lon[1], lat[1])[2] == pytest.approx(bar.length, rel=1e-6)
+    stretch = (bar.end[0] - bar.start[0]) / bar.length
+    assert stretch == pytest.approx(1.0 / np.cos(np.radians(lat[0])), rel=0.01)
+    # a round length (1, 2 or 5 times a power of ten) of at most a fifth of the map's width
+    mantissa = bar.length / 10.0 ** np.floor(np.log10(bar.length))
+    assert any(np.isclose(mantissa, m) for m in (1.0, 2.0, 5.0))
+    edge_lon, edge_lat = mercator.to_lonlat(np.array(extent[:2]), np.array([bar.start[1]] * 2))
+    width = geod.inv(edge_lon[0], edge_lat[0], edge_lon[1], edge_lat[1])[2]
+    assert 0.4 * 0.2 * width <= bar.length <= 0.2 * width
+    assert bar.label == f"{bar.length / 1000:g} km"
+    parts = scale_bar_parts(ax)
+    assert len(parts) == 3 and bar.label in [p.get_text() for p in parts if hasattr(p, "get_text")]
+    with pytest.raises(InputError, match="extent"):
+        plot_scale_bar(ax, mercator, (1.0, 0.0, 0.0, 1.0))
+
+
+def test_a_particle_map_names_its_projection_and_has_a_scale_bar(map_files, ds) -> None:
+    import pyproj
+
+    from floedem.plotting import projection_label
+
+    with xr.open_dataset(map_files[0]) as opened:
+        fig = snapshot_figure(opened.load(), "10min", "thickness")
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "longitude"
+    notes = figure_notes_text(fig)
+    for part in ("Transverse Mercator", "121°E", "40°N", "WGS 84"):
+        assert part in notes
+    assert len(scale_bar_parts(ax)) == 3
+    # a coordinate system with a name is named, with its EPSG code
+    utm = projection_label(MapProjection(crs="EPSG:32651"))
+    assert pyproj.CRS.from_epsg(32651).name in utm and "EPSG:32651" in utm
+    # a plane without a map has neither
+    plain = snapshot_figure(ds, "30min")
+    assert not scale_bar_parts(plain.axes[0]) and "projection" not in figure_notes_text(plain)
+
+
+def test_the_gridded_file_is_drawn_as_a_map_with_its_coast(map_files, tmp_path) -> None:
+    """sea_grid.nc drawn as sea.nc is: lon/lat graticule, the land (read from sea.nc beside it)
+    shaded over the field, the walls, a scale bar and the projection named."""
+    import shutil
+
+    from matplotlib.collections import PolyCollection
+
+    from floedem.plotting import LAND_COLOUR, grid_figure
+
+    particles, gridded = map_files
+    fig = grid_figure(gridded, "10min", "siconc")
+    saved_png(fig, tmp_path / "grid_map.png")
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "longitude" and ax.get_ylabel() == "latitude"
+    assert all(t.get_text().endswith(("E", "W")) for t in ax.get_xticklabels())
+    walls = [c for c in ax.collections if isinstance(c, LineCollection) and c.get_label() == "wall"]
+    assert len(walls) == 1 and len(walls[0].get_segments()) == 8  # the box and the island
+    filled = next(c for c in ax.collections if isinstance(c, QuadContourSet))
+    land = [
+        c for c in ax.collections
+        if isinstance(c, PolyCollection)
+        and tuple(c.get_facecolor()[0][:3]) == (float(LAND_COLOUR),) * 3
+    ]  # fmt: skip
+    assert len(land) == 1 and land[0].get_zorder() > filled.get_zorder()
+    np.testing.assert_allclose(land[0].get_paths()[0].vertices[:4].min(axis=0), (8.0, 4.0))
+    assert len(scale_bar_parts(ax)) == 3
+    assert "Transverse Mercator" in figure_notes_text(fig)
+    assert "1 km cells" in figure_notes_text(fig)
+    # without its particle file beside it: a warning, and a map without coast
+    lone = tmp_path / "lone_grid.nc"
+    shutil.copy(gridded, lone)
+    with pytest.warns(FloedemWarning, match="lone.nc"):
+        fig = grid_figure(lone, "10min", "siconc")
+    assert fig.axes[0].get_xlabel() == "longitude"
+    assert not [c for c in fig.axes[0].collections if isinstance(c, LineCollection) and
+                c.get_label() == "wall"]  # fmt: skip
+    # a particle file of another run is not taken for this one's coast
+    shutil.copy(gridded, tmp_path / "other_grid.nc")
+    with xr.open_dataset(particles) as opened:
+        other = opened.load()
+    other.attrs["run_id"] = "run-2"
+    other.to_netcdf(tmp_path / "other.nc")
+    with pytest.warns(FloedemWarning, match="another run"):
+        grid_figure(tmp_path / "other_grid.nc", "10min", "siconc")
+    # the coast may be named; a missing one is an error
+    named = grid_figure(lone, "10min", "siconc", coast=particles)
+    assert [c for c in named.axes[0].collections if isinstance(c, LineCollection) and
+            c.get_label() == "wall"]  # fmt: skip
+    with pytest.raises(InputError, match="coast"):
+        grid_figure(gridded, "10min", "siconc", coast=tmp_path / "missing.nc")
+
+
+def test_floe_concentration_and_sea_ice_concentration_are_told_apart(map_files) -> None:
+    """A particle's N is the floe concentration within the particle; the grid's siconc, the
+    ice area over the cell area, is the sea-ice concentration. Labels and titles say which."""
+    from floedem.plotting import grid_figure
+
+    with xr.open_dataset(map_files[0]) as opened:
+        ds = opened.load()
+    figures = {
+        "particle": snapshot_figure(ds, "10min", "concentration"),
+        "kernel mean": snapshot_figure(ds, "10min", "concentration", contours=True),
+        "siconc": snapshot_figure(ds, "10min", "siconc", contours=True),
+        "grid file": grid_figure(map_files[1], "10min", "siconc"),
+    }
+    bars = {name: colorbar_labels(fig)[0] for name, fig in figures.items()}
+    assert bars["particle"] == "floe concentration within the particle (%)"
+    assert "floe concentration within the particles" in bars["kernel mean"]
+    assert bars["siconc"] == bars["grid file"] == "sea-ice concentration (%)"
+    for name in ("particle", "kernel mean"):
+        assert "sea-ice" not in bars[name] + figures[name].axes[0].get_title()
+    assert "sea-ice concentration" in figures["grid file"].axes[0].get_title()
+    # the file says what N is, and gives it no sea-ice standard name
+    assert "floe concentration within the particle" in ds.concentration.attrs["long_name"]
+    assert "standard_name" not in ds.concentration.attrs
+
+
+# --- contours: smoothed, not the particles' lattice ----------------------------------------------
+
+
+def lattice_dataset(kind: str, diameter: float) -> xr.Dataset:
+    """One output time of a uniform cover: a lattice of particles of N = 0.8, h = 0.2 m over
+    90 by 60 km, at rest."""
+    pos = lattice_positions(0.0, 90e3, 0.0, 60e3, diameter, kind)
+    n = len(pos)
+    one = np.ones((1, n))
+    data = {
+        "x": pos[None, :, 0], "y": pos[None, :, 1], "u": 0.0 * one, "v": 0.0 * one,
+        "diameter": diameter * one, "concentration": 0.8 * one, "thickness": 0.2 * one,
+        "mass": 917.0 * 0.2 * 0.8 * np.pi / 4 * diameter**2 * one,
+    }  # fmt: skip
+    return xr.Dataset(
+        {name: (("time", "particle"), values) for name, values in data.items()},
+        coords={"time": ("time", [0.0], {"units": "s"})},
+    )
+
+
+@pytest.mark.parametrize("kind", ["square", "hexagonal"])
+def test_contours_of_a_uniform_cover_are_uniform_not_the_lattice(kind, monkeypatch) -> None:
+    """What "not lattice-patterned" means here: for a uniform lattice of 3 km particles, the
+    siconc that ``--contours`` draws varies by less than 2% (relative standard deviation over
+    the cells further than a smoothing radius and a diameter from the ice edge) on the default
+    cells (half a diameter) and on 5 km cells, and by less than a quarter of what spreading
+    each particle over its own disk gives on the same cells (the gridded output's siconc:
+    14% and 4% on the square lattice); its mean is the lattice's ice cover, and the ice area
+    is conserved."""
+    from floedem import plotting
+    from floedem.analysis.floes import particle_areas
+    from floedem.analysis.gridding import ice_area_fraction
+
+    diameter = 3000.0
+    ds = lattice_dataset(kind, diameter)
+    drawn: list[xr.Dataset] = []
+    real = plotting.contour_fields
+    monkeypatch.setattr(
+        plotting, "contour_fields", lambda *a, **k: drawn.append(real(*a, **k)) or drawn[-1]
+    )
+    cover = np.pi / 4 if kind == "square" else np.pi / (2 * np.sqrt(3))
+    x, y = ds.x.values[0], ds.y.values[0]
+    for spacing in (None, 5000.0):
+        fig = snapshot_figure(ds, 0.0, "siconc", contours=True, grid_spacing=spacing)
+        gridded = drawn[-1].isel(time=0)
+        radius = gridded.attrs["smoothing_radius"]
+        cells = float(gridded.x[1] - gridded.x[0])
+        assert radius == plotting.default_smoothing_radius(diameter, cells)
+        assert f"over {radius / 1000:g} km" in figure_notes_text(fig)
+        margin = radius + diameter
+        inner = np.ix_(
+            (gridded.y.values > margin) & (gridded.y.values < 60e3 - margin),
+            (gridded.x.values > margin) & (gridded.x.values < 90e3 - margin),
+        )
+        field = gridded.siconc.values[inner]
+        spread = field.std() / field.mean()
+        assert spread < 0.02, (spacing, spread)
+        assert field.mean() == pytest.approx(0.8 * cover, rel=0.01)
+        np.testing.assert_allclose(gridded.sithick.values[inner], 0.2, rtol=1e-12)
+        total = particle_areas(0.8, np.full(x.size, diameter)).sum()
+        cell_area = cells**2
+        assert (gridded.siconc.values * cell_area).sum() == pytest.approx(total, rel=1e-12)
+        grid = RegularGrid(
+            float(gridded.x[0]), float(gridded.y[0]), cells, cells, gridded.x.size, gridded.y.size
+        )
+        own_disk = ice_area_fraction(x, y, diameter, 0.8, grid)[inner]
+        assert spread < 0.25 * own_disk.std() / own_disk.mean()
+        if kind == "square":
+            assert own_disk.std() / own_disk.mean() > 0.04  # the lattice shows
+
+
+def test_smoothing_keeps_the_ice_off_land_and_conserves_it() -> None:
+    from floedem.plotting import land_cells, smoothed_per_area
+
+    grid = RegularGrid.covering(0.0, 20e3, 0.0, 10e3, 1000.0)
+    x, y = np.array([9.6e3, 3e3, np.nan, 50e3]), np.array([5e3, 5e3, 5e3, 5e3])
+    area = np.array([1e6, 2e6, 1e6, 1e6])  # a NaN particle and one outside the grid: left out
+    ring = np.array([[10e3, 0.0], [20e3, 0.0], [20e3, 10e3], [10e3, 10e3], [np.nan, np.nan]])
+    land = land_cells(grid, ring[:, 0], ring[:, 1])
+    assert land.sum() == 100  # the right half of the cells
+    out = smoothed_per_area(x, y, area, grid, 3000.0, sea=~land)[0]
+    assert not out[land].any()
+    assert (out * grid.cell_area).sum() == pytest.approx(3e6, rel=1e-12)
+    # the particle beside the coast keeps its whole area at sea, the other is unchanged
+    free = smoothed_per_area(x, y, area, grid, 3000.0)[0]
+    assert (free[land] > 0).any() and (free * grid.cell_area).sum() == pytest.approx(3e6)
+    left = grid.x < 7e3
+    np.testing.assert_allclose(out[:, left], free[:, left], rtol=1e-12)
+    with pytest.raises(InputError, match="radius"):
+        smoothed_per_area(x, y, area, grid, 0.0)
+    with pytest.raises(InputError, match="amounts"):
+        smoothed_per_area(x, y, area[:2], grid, 3000.0)
+    with pytest.raises(InputError, match="sea"):
+        smoothed_per_area(x, y, area, grid, 3000.0, sea=np.ones((2, 2), dtype=bool))

@@ -79,9 +79,13 @@ class FieldStyle:
 
 FIELD_STYLES: dict[str, FieldStyle] = {
     "thickness": FieldStyle("thickness", "m", 1.0, "viridis", lower=0.0),
-    "concentration": FieldStyle("concentration", "%", 100.0, "cividis", upper=1.0, lower=0.0),
-    "siconc": FieldStyle("ice area fraction", "%", 100.0, "cividis", upper=1.0, lower=0.0),
-    "area_fraction": FieldStyle("ice area fraction", "%", 100.0, "cividis", upper=1.0, lower=0.0),
+    "concentration": FieldStyle(
+        "floe concentration within the particle", "%", 100.0, "cividis", upper=1.0, lower=0.0
+    ),
+    "siconc": FieldStyle("sea-ice concentration", "%", 100.0, "cividis", upper=1.0, lower=0.0),
+    "area_fraction": FieldStyle(
+        "sea-ice concentration", "%", 100.0, "cividis", upper=1.0, lower=0.0
+    ),
     "sivol": FieldStyle("ice volume per unit area", "m", 1.0, "viridis", lower=0.0),
     "ice_volume_per_area": FieldStyle("ice volume per unit area", "m", 1.0, "viridis", lower=0.0),
     "sithick": FieldStyle("ice thickness where there is ice", "m", 1.0, "viridis", lower=0.0),
@@ -101,7 +105,21 @@ FIELD_STYLES: dict[str, FieldStyle] = {
     "bond_damage": FieldStyle("bonds broken", "%", 100.0, "magma", upper=1.0, lower=0.0),
     "bond_stress": FieldStyle("largest bond stress", "kPa", 1e-3, "RdBu_r"),
 }
-"""Default label, display units, scale factor from SI and colour map of each known field."""
+"""Default label, display units, scale factor from SI and colour map of each known field.
+
+A particle's ``concentration`` is N, the share of its own disk that floes cover ("floe
+concentration within the particle"); the sea-ice concentration of a grid cell, the ice area over
+the cell's area, is ``siconc``. The labels keep the two apart."""
+
+GRID_FIELD_STYLES: dict[str, FieldStyle] = {
+    "concentration": FieldStyle(
+        "floe concentration within the particles, kernel mean", "%", 100.0, "cividis",
+        upper=1.0, lower=0.0,
+    ),
+    "thickness": FieldStyle("floe thickness, kernel mean", "m", 1.0, "viridis", lower=0.0),
+}  # fmt: skip
+"""Styles of the gridded fields that share a particle variable's name: the kernel means of N
+and h (:func:`floedem.analysis.gridding.concentration_and_thickness`)."""
 
 _TIME_UNITS = {
     "": 1.0,
@@ -161,15 +179,19 @@ def _pretty_units(units: str) -> str:
     return {"m s-1": "m/s", "m s-2": "m/s²", "kg m-2": "kg/m²", "1": ""}.get(units, units)
 
 
-def field_style(field: str, attrs: dict[str, Any] | None = None) -> FieldStyle:
+def field_style(
+    field: str, attrs: dict[str, Any] | None = None, *, gridded: bool = False
+) -> FieldStyle:
     """The :class:`FieldStyle` of ``field``; for unknown fields built from its attributes.
 
-    Known fields (``FIELD_STYLES``) keep their display units where they rescale the SI values
+    Known fields (``FIELD_STYLES``, and with ``gridded`` the kernel means of
+    ``GRID_FIELD_STYLES``) keep their display units where they rescale the SI values
     (concentration in %, diameter in km) and otherwise show the dataset's ``units``; unknown
     fields are labelled with their ``long_name`` and ``units`` attributes.
     """
     attrs = attrs or {}
-    style = FIELD_STYLES.get(GRID_ALIASES.get(field, field))
+    name = GRID_ALIASES.get(field, field)
+    style = (GRID_FIELD_STYLES.get(name) if gridded else None) or FIELD_STYLES.get(name)
     if style is None:
         return FieldStyle(
             str(attrs.get("long_name", field)),
@@ -423,6 +445,189 @@ def map_projection_of(ds: xr.Dataset) -> Any:
         return None
 
 
+SCALE_BAR_FRACTION = 0.2
+"""A scale bar is the longest round length (1, 2 or 5 times a power of ten) of at most about this
+fraction of the map's width."""
+
+
+@dataclass(frozen=True)
+class ScaleBar:
+    """A scale bar drawn on a map: its true length on the ground and where it lies.
+
+    Attributes:
+        length: the length it stands for (m, on the WGS 84 ellipsoid), the ``label``.
+        start, end: its ends in the model plane (m); the geodesic distance between them is
+            ``length``, so on a projection that stretches distances the bar is longer or
+            shorter than ``length`` in plane metres.
+        label: the text drawn above it ("20 km").
+        artists: the patches and text drawn.
+    """
+
+    length: float
+    start: tuple[float, float]
+    end: tuple[float, float]
+    label: str
+    artists: tuple[Any, ...]
+
+
+def _round_below(value: float) -> float:
+    """The largest of 1, 2, 5 times a power of ten that is not above ``value`` (> 0)."""
+    power = 10.0 ** math.floor(math.log10(value))
+    for step in (5.0, 2.0, 1.0):
+        if step * power <= value * (1 + 1e-12):
+            return step * power
+    return power
+
+
+def _length_label(metres: float) -> str:
+    return f"{metres / 1000:g} km" if metres >= 1000 else f"{metres:g} m"
+
+
+def plot_scale_bar(
+    ax: Axes, projection: Any, extent: Sequence[float], *, fraction: float = SCALE_BAR_FRACTION
+) -> ScaleBar:
+    """Draw a scale bar near the lower left corner of a map of ``extent`` (x0, x1, y0, y1, m).
+
+    The bar's length is true on the ground where it lies: its ends, taken to lon/lat by
+    ``projection`` (a :class:`floedem.setup.projection.MapProjection`), are its ``length`` apart
+    along the WGS 84 ellipsoid (pyproj's geodesic), however the projection scales distances
+    there. Its label is that length, a round number of km (or m) of at most about ``fraction``
+    of the map's width. Elsewhere on a map the scale differs by the projection's scale factor
+    (under 0.1% over a sea the size of the Bohai on the default transverse Mercator).
+    """
+    from matplotlib import patheffects
+    from matplotlib.patches import Rectangle
+    from pyproj import Geod
+
+    x0, x1, y0, y1 = (float(v) for v in extent)
+    if not (x1 > x0 and y1 > y0):
+        raise InputError(f"extent: {extent!r}; expected (x_min, x_max, y_min, y_max) in m")
+    if not (0.0 < fraction <= 1.0):
+        raise InputError(f"fraction: {fraction!r}; allowed range (0, 1]")
+    geod = Geod(ellps="WGS84")
+    xa, ya = x0 + 0.05 * (x1 - x0), y0 + 0.05 * (y1 - y0)
+
+    def ground(plane_length: float) -> float:
+        lon, lat = projection.to_lonlat(np.array([xa, xa + plane_length]), np.array([ya, ya]))
+        return float(geod.inv(lon[0], lat[0], lon[1], lat[1])[2])
+
+    wanted = fraction * (x1 - x0)
+    true_wanted = ground(wanted)
+    if not (true_wanted > 0 and math.isfinite(true_wanted)):
+        raise InputError(f"scale bar: no finite length on the ground at x = {xa}, y = {ya} m")
+    length = _round_below(true_wanted)
+    plane = wanted * length / true_wanted
+    for _ in range(5):  # the scale changes along the bar: a few secant steps
+        plane *= length / ground(plane)
+    label = _length_label(length)
+    height = 0.012 * (y1 - y0)
+    halo = [patheffects.withStroke(linewidth=2.5, foreground="white")]
+    parts = []
+    for k, colour in enumerate(("black", "white")):
+        box = Rectangle(
+            ((xa + 0.5 * k * plane) * KM, ya * KM), 0.5 * plane * KM, height * KM,
+            facecolor=colour, edgecolor="black", linewidth=0.8, zorder=6,
+        )  # fmt: skip
+        box.set_gid("scale bar")
+        box.set_path_effects(halo)
+        ax.add_patch(box)
+        parts.append(box)
+    text = ax.text(
+        (xa + 0.5 * plane) * KM, (ya + 2.0 * height) * KM, label, ha="center", va="bottom",
+        fontsize="small", zorder=6, path_effects=halo, gid="scale bar",
+    )  # fmt: skip
+    return ScaleBar(length, (xa, ya), (xa + plane, ya), label, (*parts, text))
+
+
+def projection_label(source: xr.Dataset | Any) -> str | None:
+    """The map projection of an output file (its CF ``crs`` variable's ``crs_wkt``), in words:
+    the coordinate system's name and EPSG code where it has them ("WGS 84 / UTM zone 51N,
+    EPSG:32651"), the method and its origin, and the ellipsoid; None without a projection.
+
+    ``source`` is a dataset (particle or gridded output) or a ``MapProjection``.
+    """
+    import pyproj
+
+    if isinstance(source, xr.Dataset):
+        if "crs" not in source or not source["crs"].attrs.get("crs_wkt"):
+            return None
+        wkt = source["crs"].attrs["crs_wkt"]
+    elif hasattr(source, "wkt"):
+        wkt = source.wkt
+    else:
+        raise InputError(f"projection: {type(source).__name__}; expected a dataset or projection")
+    try:
+        crs = pyproj.CRS.from_wkt(wkt)
+    except pyproj.exceptions.CRSError:
+        return None
+    parts = []
+    if crs.name and crs.name.lower() != "unknown":
+        code = crs.to_epsg()
+        parts.append(crs.name + (f", EPSG:{code}" if code else ""))
+    operation = crs.coordinate_operation
+    if operation is not None:
+        details = []
+        for param in operation.params:
+            name = param.name.lower()
+            if param.unit_name == "degree":
+                north = "latitude" in name
+                text = _degrees(param.value, *("NS" if north else "EW"))
+                details.append(f"{name} {text}")
+            elif "scale factor" in name and param.value != 1.0:
+                details.append(f"{name} {param.value:g}")
+        method = operation.method_name
+        parts.append(f"{method} ({'; '.join(details)})" if details else method)
+    if crs.ellipsoid is not None:
+        parts.append(f"ellipsoid {crs.ellipsoid.name}")
+    return "map projection: " + ", ".join(parts)
+
+
+COAST_VARIABLES = ("wall_segments", "open_boundaries", "land_x", "land_y")
+"""What a particle file holds of the coast: walls, open boundaries and the land's rings."""
+
+
+def coast_of_grid(grid_ds: xr.Dataset) -> xr.Dataset | None:
+    """The coast of a gridded output file (``OUT_grid.nc``), read from its particle file
+    ``OUT.nc`` beside it (the gridded file holds no walls or land): a dataset of its
+    ``COAST_VARIABLES``, or None (with a :class:`~floedem.errors.FloedemWarning`) where the
+    particle file is missing or is from another run (its ``run_id`` differs)."""
+    source = grid_ds.encoding.get("source")
+    if not source:
+        return None
+    path = Path(source)
+    if not path.stem.endswith("_grid"):
+        return None
+    particles = path.with_name(path.stem[: -len("_grid")] + ".nc")
+    if not particles.exists():
+        warnings.warn(
+            f"coast: {particles.name}, the particle file of {path.name}, is not beside it; the "
+            "map has no coastline or land",
+            FloedemWarning,
+            stacklevel=3,
+        )
+        return None
+    try:
+        with xr.open_dataset(particles) as ds:
+            run_id, ours = ds.attrs.get("run_id"), grid_ds.attrs.get("run_id")
+            if run_id and ours and run_id != ours:
+                warnings.warn(
+                    f"coast: {particles.name} is from another run (run_id {run_id}, the grid's "
+                    f"is {ours}); the map has no coastline or land",
+                    FloedemWarning,
+                    stacklevel=3,
+                )
+                return None
+            names = [n for n in COAST_VARIABLES if n in ds.variables]
+            return ds[names].load()
+    except (OSError, ValueError, RuntimeError) as exc:
+        warnings.warn(
+            f"coast: {particles.name} cannot be read ({exc}); the map has no coastline or land",
+            FloedemWarning,
+            stacklevel=3,
+        )
+        return None
+
+
 def _segments(segments: np.ndarray, name: str) -> np.ndarray:
     seg = np.asarray(segments, dtype=np.float64)
     if seg.size == 0:
@@ -458,22 +663,34 @@ LAND_COLOUR = "0.82"
 """Grey of the land on maps."""
 
 
-def plot_land(ax: Axes, x: np.ndarray, y: np.ndarray) -> PolyCollection | None:
-    """Shade land: the outer rings (m) stored in the output's ``land_x``/``land_y``, each
-    ring ended by NaN; drawn in km below the ice, walls and arrows."""
+LAND_OVER_FIELDS = 2.0
+"""zorder of land over gridded fields: above the filled contours (1), whose smoothing reaches
+over the coast, below the graticule (3) and walls (4)."""
+
+
+def land_rings(x: np.ndarray, y: np.ndarray) -> list[np.ndarray]:
+    """The land's outer rings, (k, 2) arrays in m, from the output's ``land_x``/``land_y``
+    (rings ended by NaN)."""
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     ends = np.flatnonzero(~np.isfinite(x))
     starts = np.concatenate([[0], ends[:-1] + 1]) if ends.size else np.array([0])
     stops = ends if ends.size else np.array([len(x)])
-    rings = [
-        np.column_stack([x[a:b], y[a:b]]) * KM
-        for a, b in zip(starts, stops, strict=True)
-        if b - a > 2
+    return [
+        np.column_stack([x[a:b], y[a:b]]) for a, b in zip(starts, stops, strict=True) if b - a > 2
     ]
+
+
+def plot_land(
+    ax: Axes, x: np.ndarray, y: np.ndarray, *, zorder: float = 0.5
+) -> PolyCollection | None:
+    """Shade land: the outer rings (m) stored in the output's ``land_x``/``land_y``, each
+    ring ended by NaN; drawn in km, by default below the ice, walls and arrows (``zorder``
+    ``LAND_OVER_FIELDS`` draws it over gridded fields)."""
+    rings = [ring * KM for ring in land_rings(x, y)]
     if not rings:
         return None
-    shaded = PolyCollection(rings, facecolors=LAND_COLOUR, edgecolors="none", zorder=0.5)
+    shaded = PolyCollection(rings, facecolors=LAND_COLOUR, edgecolors="none", zorder=zorder)
     ax.add_collection(shaded, autolim=False)
     return shaded
 
@@ -620,6 +837,186 @@ def _empty_cells(grid_dataset: xr.Dataset) -> xr.DataArray | None:
     return None
 
 
+KERNEL_RADIUS_CELLS = 1.5
+"""The contours' kernel means reach at least this many cells (and one largest diameter)."""
+SMOOTHING_RADIUS_DIAMETERS = 2.5
+"""The contours' siconc, sivol and sithick are smoothed over at least this many largest
+particle diameters ..."""
+SMOOTHING_RADIUS_CELLS = 1.5
+"""... and at least this many cells of the contour grid (see :func:`default_smoothing_radius`)."""
+
+SMOOTHED_FIELDS = ("siconc", "sivol", "sithick")
+"""The conservative fields that :func:`contour_fields` smooths for the contours."""
+
+_CHUNK_WEIGHTS = 4_000_000
+"""Particle-cell weights :func:`smoothed_per_area` holds at once."""
+
+
+def default_kernel_radius(max_diameter: float, spacing: float) -> float:
+    """The default radius (m) of the contours' kernel means (concentration, thickness, u, v):
+    the larger of the largest particle diameter (the gridded output's radius, which reaches a
+    particle from every point of a lattice of touching disks) and ``KERNEL_RADIUS_CELLS``
+    grid spacings (so that on cells coarser than the particles a cell's value is a mean over
+    about the cell, not over the few particles nearest its centre)."""
+    return max(float(max_diameter), KERNEL_RADIUS_CELLS * spacing)
+
+
+def default_smoothing_radius(max_diameter: float, spacing: float) -> float:
+    """The default radius (m) of the kernel that spreads each particle's ice area and volume
+    for the contours of siconc, sivol and sithick: the larger of
+    ``SMOOTHING_RADIUS_DIAMETERS`` largest particle diameters and ``SMOOTHING_RADIUS_CELLS``
+    grid spacings.
+
+    At that radius a uniform cover of particles on a square or hexagonal lattice gives a
+    field uniform to about 1% (relative standard deviation over the cells, at the worst
+    placing of the cells on the lattice; ``tests/test_plotting.py`` checks 2%) on cells of
+    half a diameter and of 5/3 of one; at two diameters it was 2.3% on the square lattice.
+    With each particle's area spread over its own disk only (the gridded output's siconc), the
+    cells catch a varying share of the lattice and the map shows it: 14% on cells of half a
+    diameter, 4% on cells of 5/3 of one (square lattice). A ratio of kernel means (the
+    concentration) does not need the wider kernel: it is uniform for uniform particles.
+    """
+    return max(SMOOTHING_RADIUS_DIAMETERS * float(max_diameter), SMOOTHING_RADIUS_CELLS * spacing)
+
+
+def _wendland(q: np.ndarray) -> np.ndarray:
+    """Wendland C2, (1 - q)^4 (1 + 4 q) for q < 1, 0 beyond (as the gridding's kernel)."""
+    a = np.clip(1.0 - q, 0.0, None)
+    return a**4 * (1.0 + 4.0 * q)
+
+
+def land_cells(grid: RegularGrid, land_x: np.ndarray, land_y: np.ndarray) -> np.ndarray:
+    """Cells (ny, nx) whose centre is on land: inside one of the outer rings of the output's
+    ``land_x``/``land_y``."""
+    gx, gy = np.meshgrid(grid.x, grid.y)
+    centres = np.column_stack([gx.ravel(), gy.ravel()])
+    on_land = np.zeros(centres.shape[0], dtype=bool)
+    for ring in land_rings(land_x, land_y):
+        on_land |= MplPath(ring).contains_points(centres)
+    return on_land.reshape(grid.shape)
+
+
+def smoothed_per_area(
+    x: np.ndarray,
+    y: np.ndarray,
+    amounts: np.ndarray,
+    grid: RegularGrid,
+    radius: float,
+    sea: np.ndarray | None = None,
+) -> np.ndarray:
+    """Per-particle amounts spread over the cells by a smoothing kernel, per unit cell area.
+
+    Each particle whose centre lies in the grid's extent shares each of its amounts among the
+    cells whose centre is within ``radius`` (m) of it, in proportion to the Wendland C2 kernel
+    W(r / radius) at the cell centre, the shares normalised to add up to its whole amount:
+    ``(out[k] * grid.cell_area).sum()`` is the total of ``amounts[:, k]`` over those particles,
+    to round-off. With ``sea`` (ny, nx, bool), cells outside it (land) take no share; a
+    particle with no sea cell in reach puts its amount in its own cell.
+
+    Args:
+        x, y: particle centres (m); particles with a non-finite centre or amount are skipped.
+        amounts: (n,) or (n, k) amounts (ice area m^2, ice volume m^3).
+        grid: the grid.
+        radius: the kernel radius (m), > 0; at least a cell's half-diagonal reaches a cell.
+        sea: the cells that may take a share; default all.
+
+    Returns:
+        Array (k, ny, nx) of amount per cell area (a (n,) input gives k = 1).
+    """
+    ok = isinstance(radius, int | float | np.number) and not isinstance(radius, bool)
+    if not (ok and math.isfinite(radius) and radius > 0):
+        raise InputError(f"radius: {radius!r}; must be a finite number > 0 (m)")
+    x = np.asarray(x, dtype=np.float64).ravel()
+    y = np.asarray(y, dtype=np.float64).ravel()
+    q = np.asarray(amounts, dtype=np.float64)
+    q = q.reshape(-1, 1) if q.ndim == 1 else q
+    if q.shape[0] != x.size or y.size != x.size:
+        raise InputError(f"amounts: shape {q.shape}; expected ({x.size}, k), one row per particle")
+    if sea is not None and np.shape(sea) != grid.shape:
+        raise InputError(f"sea: shape {np.shape(sea)}; expected {grid.shape} (ny, nx)")
+    x_lo, _, y_lo, _ = grid.extent
+    with np.errstate(invalid="ignore"):
+        fi = np.floor((x - x_lo) / grid.dx)
+        fj = np.floor((y - y_lo) / grid.dy)
+    keep = np.isfinite(q).all(axis=1) & (fi >= 0) & (fi < grid.nx) & (fj >= 0) & (fj < grid.ny)
+    x, y, q = x[keep], y[keep], q[keep]
+    fi, fj = fi[keep].astype(np.int64), fj[keep].astype(np.int64)
+    mx, my = math.ceil(radius / grid.dx) + 1, math.ceil(radius / grid.dy) + 1
+    ox, oy = (a.ravel() for a in np.meshgrid(np.arange(-mx, mx + 1), np.arange(-my, my + 1)))
+    own = int(np.flatnonzero((ox == 0) & (oy == 0))[0])
+    out = np.zeros((q.shape[1], grid.ny * grid.nx))
+    chunk = max(1, _CHUNK_WEIGHTS // ox.size)
+    for a in range(0, x.size, chunk):
+        b = slice(a, a + chunk)
+        i = fi[b, None] + ox[None, :]
+        j = fj[b, None] + oy[None, :]
+        inside = (i >= 0) & (i < grid.nx) & (j >= 0) & (j < grid.ny)
+        i, j = np.clip(i, 0, grid.nx - 1), np.clip(j, 0, grid.ny - 1)
+        r = np.hypot(grid.x0 + i * grid.dx - x[b, None], grid.y0 + j * grid.dy - y[b, None])
+        w = _wendland(r / radius) * inside
+        if sea is not None:
+            w *= np.asarray(sea, dtype=bool)[j, i]
+        total = w.sum(axis=1)
+        alone = ~(total > 0)
+        w[alone] = 0.0
+        w[alone, own] = 1.0
+        total[alone] = 1.0
+        w /= total[:, None]
+        cells = (j * grid.nx + i).ravel()
+        for k in range(q.shape[1]):
+            out[k] += np.bincount(cells, (w * q[b, k, None]).ravel(), minlength=out.shape[1])
+    return out.reshape(q.shape[1], grid.ny, grid.nx) / grid.cell_area
+
+
+def contour_fields(
+    ds: xr.Dataset,
+    grid: RegularGrid,
+    kernel_radius: float,
+    smoothing: float,
+    *,
+    projection: Any = None,
+    land: np.ndarray | None = None,
+) -> xr.Dataset:
+    """The gridded fields that ``--contours`` draws.
+
+    :func:`floedem.analysis.gridding.grid_snapshot` with ``kernel_radius`` (m) gives the
+    kernel means (concentration, thickness, u, v and what comes from them); siconc, sivol and
+    sithick are remade by :func:`smoothed_per_area` over the radius ``smoothing`` (m): each
+    particle's ice area N pi D^2/4 and volume h N pi D^2/4 shared among the cells in its reach,
+    so that they are smooth on any grid and still hold the whole ice area and volume of the
+    particles in the grid, none of it on ``land`` (ny, nx, bool; default none). Their
+    ``comment`` says so. ``ds`` is particle output at one time or several.
+    """
+    from floedem.analysis.floes import particle_areas
+
+    gridded = grid_snapshot(ds, grid, kernel_radius=kernel_radius, projection=projection)
+    sea = None if land is None else ~np.asarray(land, dtype=bool)
+    has_time = "time" in ds["x"].dims
+    frames = [ds.isel(time=k) for k in range(ds.sizes["time"])] if has_time else [ds]
+    smoothed = []
+    for snap in frames:
+        area = particle_areas(snap["concentration"].values, snap["diameter"].values)
+        amounts = np.column_stack([area, area * snap["thickness"].values])
+        smoothed.append(
+            smoothed_per_area(snap["x"].values, snap["y"].values, amounts, grid, smoothing, sea)
+        )
+    stack = np.stack(smoothed)
+    ice, volume = stack[:, 0], stack[:, 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        thick = np.where(ice > 0, volume / ice, np.nan)
+    note = (
+        f"smoothed for the figure: each particle's ice shared among the cells within "
+        f"{smoothing:g} m in proportion to the Wendland C2 kernel, normalised per particle "
+        "(the ice area and volume are conserved)" + (", none on land" if land is not None else "")
+    )
+    for name, values in zip(SMOOTHED_FIELDS, (ice, volume, thick), strict=True):
+        if name in gridded:
+            attrs = dict(gridded[name].attrs, comment=note)
+            gridded[name] = (gridded[name].dims, values if has_time else values[0], attrs)
+    gridded.attrs["smoothing_radius"] = smoothing
+    return gridded
+
+
 def plot_contours(
     ax: Axes,
     grid_dataset: xr.Dataset,
@@ -656,7 +1053,7 @@ def plot_contours(
     """
     values = _one_time(_grid_field(grid_dataset, field), field)
     attrs = dict(grid_dataset[field].attrs) if field in grid_dataset else {}
-    style = field_style(field, attrs)
+    style = field_style(field, attrs, gridded=True)
     empty = _empty_cells(grid_dataset) if mask_empty else None
     if empty is not None:
         values = np.where(_one_time(empty, "mask") > 0, np.nan, values)
@@ -795,6 +1192,7 @@ class _Frame:
     edges: np.ndarray | None  # contour band edges, display units
     grid: RegularGrid | None
     kernel_radius: float | None
+    smoothing: float | None  # radius (m) of the smoothed conservative fields
     extent: tuple[float, float, float, float]
 
 
@@ -805,9 +1203,10 @@ def _draw_frame(
     mappable = None
     if fr.contours:
         if gridded is None:
-            gridded = grid_snapshot(
-                snap, fr.grid, kernel_radius=fr.kernel_radius, projection=map_projection_of(snap)
-            )
+            gridded = contour_fields(
+                snap, fr.grid, fr.kernel_radius, fr.smoothing, projection=map_projection_of(ds),
+                land=_land_of(ds, fr.grid),
+            )  # fmt: skip
         mappable = plot_contours(
             ax,
             gridded,
@@ -829,20 +1228,7 @@ def _draw_frame(
             vmax=fr.hi,
             colorbar=False,
         )
-    walls = _rows(ds, "wall_segments")
-    if fr.contours and mappable is not None and walls.size:
-        # the kernel reaches past the ice edge: keep the contours inside the walls' box
-        x0, x1 = np.min(walls[:, [0, 2]]) * KM, np.max(walls[:, [0, 2]]) * KM
-        y0, y1 = np.min(walls[:, [1, 3]]) * KM, np.max(walls[:, [1, 3]]) * KM
-        if x1 > x0 and y1 > y0:  # a path, not a Rectangle, to keep the clip to the axes too
-            box = MplPath([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], closed=True)
-            mappable.set_clip_path(box, ax.transData)
-    if "land_x" in ds and "land_y" in ds:
-        plot_land(ax, ds["land_x"].values, ds["land_y"].values)
-    lines = [plot_walls(ax, walls), plot_open_boundaries(ax, _rows(ds, "open_boundaries"))]
-    lines = [line for line in lines if line is not None]
-    if lines:
-        ax.legend(handles=lines, loc="lower right", fontsize="x-small", framealpha=0.8)
+    _draw_coast(ax, ds, mappable if fr.contours else None)
     if fr.velocity:
         plot_velocity(
             ax,
@@ -854,16 +1240,74 @@ def _draw_frame(
             scale=fr.quiver_scale,
             reference=fr.quiver_reference,
         )
-    ax.set_xlim(fr.extent[0] * KM, fr.extent[1] * KM)
-    ax.set_ylim(fr.extent[2] * KM, fr.extent[3] * KM)
-    _km_axes(ax)
-    projection = map_projection_of(ds)
-    if projection is not None:
-        plot_graticule(ax, projection, fr.extent)
+    _map_frame(ax, map_projection_of(ds), fr.extent)
     ax.set_title(figure_title(ds, fr.style, float(elapsed_seconds(snap))))
     if colorbar and mappable is not None:  # after the limits: they set its orientation
         _colorbar(ax, mappable, _label(fr.style))
     return mappable
+
+
+def _draw_coast(ax: Axes, coast: xr.Dataset | None, fields: Any = None) -> None:
+    """Land, walls and open boundaries of ``coast`` (a particle file, or what
+    :func:`coast_of_grid` read of one), with their legend. With ``fields`` (gridded fields'
+    contours), the land is drawn over them, and they are kept inside the walls' box."""
+    if coast is None:
+        return
+    walls = _rows(coast, "wall_segments")
+    if fields is not None and walls.size:
+        # the kernel reaches past the ice edge: keep the contours inside the walls' box
+        x0, x1 = np.min(walls[:, [0, 2]]) * KM, np.max(walls[:, [0, 2]]) * KM
+        y0, y1 = np.min(walls[:, [1, 3]]) * KM, np.max(walls[:, [1, 3]]) * KM
+        if x1 > x0 and y1 > y0:  # a path, not a Rectangle, to keep the clip to the axes too
+            box = MplPath([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], closed=True)
+            fields.set_clip_path(box, ax.transData)
+    if "land_x" in coast and "land_y" in coast:
+        zorder = LAND_OVER_FIELDS if fields is not None else 0.5
+        plot_land(ax, coast["land_x"].values, coast["land_y"].values, zorder=zorder)
+    lines = [plot_walls(ax, walls), plot_open_boundaries(ax, _rows(coast, "open_boundaries"))]
+    lines = [line for line in lines if line is not None]
+    if lines:
+        ax.legend(handles=lines, loc="lower right", fontsize="x-small", framealpha=0.8)
+
+
+def _map_frame(ax: Axes, projection: Any, extent: tuple[float, float, float, float]) -> None:
+    """The view ``extent`` (m) in km; on a map projection, the lon/lat graticule and a scale
+    bar."""
+    ax.set_xlim(extent[0] * KM, extent[1] * KM)
+    ax.set_ylim(extent[2] * KM, extent[3] * KM)
+    _km_axes(ax)
+    if projection is not None:
+        plot_graticule(ax, projection, extent)
+        plot_scale_bar(ax, projection, extent)
+
+
+def _land_of(coast: xr.Dataset | None, grid: RegularGrid) -> np.ndarray | None:
+    """The cells of ``grid`` on the land of ``coast`` (a particle file), or None."""
+    if coast is None or "land_x" not in coast or "land_y" not in coast:
+        return None
+    return land_cells(grid, coast["land_x"].values, coast["land_y"].values)
+
+
+def figure_notes(fig: Figure, notes: Sequence[str | None]) -> Any:
+    """Small print under a figure: the map projection, how the contours were gridded."""
+    lines = [n for n in notes if n]
+    if not lines:
+        return None
+    return fig.supxlabel("\n".join(lines), fontsize="x-small", color="0.25")
+
+
+def _contour_note(frame: _Frame) -> str | None:
+    """What the contours are: cells, kernel radius, smoothing radius."""
+    if not frame.contours or frame.grid is None:
+        return None
+    if frame.field in SMOOTHED_FIELDS or GRID_ALIASES.get(frame.field) in SMOOTHED_FIELDS:
+        how = (
+            f"each particle's ice spread over {_length_label(frame.smoothing)} (Wendland C2 "
+            "kernel radius), conserving the ice area and volume"
+        )
+    else:
+        how = f"kernel means within {_length_label(frame.kernel_radius)} (Wendland C2)"
+    return f"contours: particles gridded on {_length_label(frame.grid.dx)} cells, {how}"
 
 
 def figure_title(ds: xr.Dataset, style: FieldStyle, seconds: float) -> str:
@@ -891,21 +1335,27 @@ def _setup(
     vmin: float | None,
     vmax: float | None,
     kernel_radius: float | None,
+    smoothing: float | None = None,
 ) -> tuple[_Frame, xr.Dataset | None]:
     if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
         raise InputError(f"every: {every!r}; must be an integer >= 1")
     box = _check_extent(extent, _domain(ds, frames))
     attrs = dict(ds[field].attrs) if field in ds else {}
-    style = field_style(field, attrs)
+    style = field_style(field, attrs, gridded=contours)
     grid = None
     gridded = None
-    reach = kernel_radius if kernel_radius is not None else _max_diameter(ds)
+    reach = kernel_radius
     if contours:
         spacing = grid_spacing if grid_spacing is not None else 0.5 * _max_diameter(ds)
         grid = RegularGrid.covering(*box, spacing)
-        gridded = grid_snapshot(
-            ds.isel(time=list(frames)), grid, kernel_radius=reach, projection=map_projection_of(ds)
-        )
+        if reach is None:
+            reach = default_kernel_radius(_max_diameter(ds), spacing)
+        if smoothing is None:
+            smoothing = default_smoothing_radius(_max_diameter(ds), spacing)
+        gridded = contour_fields(
+            ds.isel(time=list(frames)), grid, reach, smoothing, projection=map_projection_of(ds),
+            land=_land_of(ds, grid),
+        )  # fmt: skip
         values = _grid_field(gridded, field).values
         empty = _empty_cells(gridded)
         if empty is not None:
@@ -944,6 +1394,7 @@ def _setup(
         edges=edges,
         grid=grid,
         kernel_radius=reach,
+        smoothing=smoothing,
         extent=box,
     )
     return frame, gridded
@@ -963,6 +1414,7 @@ def snapshot_figure(
     vmin: float | None = None,
     vmax: float | None = None,
     kernel_radius: float | None = None,
+    smoothing_radius: float | None = None,
     panels: int | None = None,
 ) -> Figure:
     """A map of the ice at the output time nearest ``time``, as in the paper's figures.
@@ -977,14 +1429,21 @@ def snapshot_figure(
             area_fraction and ice_volume_per_area name siconc and sivol).
         velocity: add velocity arrows, one per ``every`` particles, with a key in m/s.
         every: arrow spacing in particles.
-        contours: draw filled contours of the gridded field (see :mod:`floedem.analysis.gridding`)
-            instead of the particles.
+        contours: draw filled contours of the field gridded from the particles
+            (:func:`contour_fields`: the kernel means of :mod:`floedem.analysis.gridding` and
+            siconc, sivol, sithick spread by the same kernel, conserving the ice, none on land)
+            instead of the particles; the radius is named under the figure.
         grid_spacing: cell size (m) of the contour grid; default half the largest particle
             diameter.
         extent: (x_min, x_max, y_min, y_max) in m to show; default the walls and the ice.
         cmap: colour map; default the field's.
         vmin, vmax: colour limits in SI units (0.8 for 80%); default the data's.
-        kernel_radius: kernel radius (m) of the contour grid; default the largest diameter.
+        kernel_radius: radius (m) of the contours' kernel means (concentration, thickness,
+            u, v); default :func:`default_kernel_radius` (the largest diameter or 1.5 cells,
+            the larger).
+        smoothing_radius: radius (m) over which the contours' siconc, sivol and sithick
+            spread each particle's ice; default :func:`default_smoothing_radius` (2.5 largest
+            diameters or 1.5 cells, the larger).
         panels: split the view along x into this many stacked panels; default one, or for a
             view more than SPLIT_ASPECT times longer than wide (the paper's channel), enough
             panels that each is about PANEL_ASPECT times longer than wide. Such a default
@@ -993,14 +1452,15 @@ def snapshot_figure(
             the whole view with that stretch marked.
 
     Returns:
-        The figure (walls drawn from ``wall_segments``, open boundaries dashed).
+        The figure (walls drawn from ``wall_segments``, open boundaries dashed; on a map
+        projection a lon/lat graticule, a scale bar and the projection named under it).
     """
     ds = _dataset(ds)
     k = _nearest_index(ds, time)
     frame, gridded = _setup(
         ds, [k], field, velocity=velocity, every=every, contours=contours,
         grid_spacing=grid_spacing, extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
-        kernel_radius=kernel_radius,
+        kernel_radius=kernel_radius, smoothing=smoothing_radius,
     )  # fmt: skip
     follow = extent is None and panels is None and _is_long(frame.extent)
     span = _ice_span(ds, k, frame.extent) if follow else frame.extent
@@ -1008,8 +1468,10 @@ def snapshot_figure(
     if len(views) == 1 and span == frame.extent:
         fig = Figure(figsize=_figsize(frame.extent), layout="compressed")
         _draw_frame(fig.add_subplot(), ds, k, frame, colorbar=True, gridded=gridded)
-        return fig
-    return _split_figure(ds, k, frame, gridded, views, overview=span != frame.extent)
+    else:
+        fig = _split_figure(ds, k, frame, gridded, views, overview=span != frame.extent)
+    figure_notes(fig, [projection_label(ds), _contour_note(frame)])
+    return fig
 
 
 def _split_figure(
@@ -1120,8 +1582,61 @@ def _colorbar_for(fig: Figure, axes: list[Axes], mappable: Any, label: str) -> C
 
 
 def _grid_extent(ds: xr.Dataset) -> tuple[float, float, float, float]:
-    """(x0, x1, y0, y1) (m) of the cell centres of a gridded dataset."""
-    return (float(ds["x"].min()), float(ds["x"].max()), float(ds["y"].min()), float(ds["y"].max()))
+    """(x0, x1, y0, y1) (m) of the cell edges of a gridded dataset."""
+    edges = []
+    for name in ("x", "y"):
+        centres = np.asarray(ds[name].values, dtype=np.float64)
+        step = float(np.median(np.diff(centres))) if centres.size > 1 else 0.0
+        if not step > 0:
+            step = float(ds.attrs.get("grid_spacing", 0.0) or 0.0)
+        edges += [float(centres.min()) - 0.5 * step, float(centres.max()) + 0.5 * step]
+    if not (edges[1] > edges[0] and edges[3] > edges[2]):
+        edges = [edges[0], edges[0] + 1.0, edges[2], edges[2] + 1.0]
+    return (edges[0], edges[1], edges[2], edges[3])
+
+
+def _grid_coast(ds: xr.Dataset, coast: xr.Dataset | str | Path | None) -> xr.Dataset | None:
+    """The coast to draw on a map of gridded output: ``coast`` (a particle file or its path),
+    or by default the particle file beside the gridded one (:func:`coast_of_grid`)."""
+    if coast is None:
+        return coast_of_grid(ds) if map_projection_of(ds) is not None else None
+    if isinstance(coast, str | Path):
+        path = Path(coast)
+        if not path.exists():
+            raise InputError(f"coast: {str(path)!r} does not exist")
+        with xr.open_dataset(path) as opened:
+            names = [n for n in COAST_VARIABLES if n in opened.variables]
+            return opened[names].load()
+    if not isinstance(coast, xr.Dataset):
+        raise InputError(f"coast: {type(coast).__name__}; expected a particle file or its path")
+    return coast
+
+
+def _grid_note(ds: xr.Dataset) -> str | None:
+    """What the gridded file's fields are: cell size and kernel radius, from its attributes."""
+    spacing, radius = ds.attrs.get("grid_spacing"), ds.attrs.get("kernel_radius")
+    if spacing is None:
+        return None
+    note = f"gridded output: {_length_label(float(spacing))} cells"
+    if radius is not None:
+        note += f", kernel means within {_length_label(float(radius))}"
+    return note + " (the run's fields as written, not smoothed for the figure)"
+
+
+def _draw_grid_frame(
+    ax: Axes,
+    snap: xr.Dataset,
+    field: str,
+    coast: xr.Dataset | None,
+    extent: tuple[float, float, float, float],
+    projection: Any,
+    **contour_options: Any,
+) -> Any:
+    """One time of a gridded file on ``ax``: contours, land over them, walls, the map frame."""
+    filled = plot_contours(ax, snap, field, colorbar=False, **contour_options)
+    _draw_coast(ax, coast, filled)
+    _map_frame(ax, projection, extent)
+    return filled
 
 
 def grid_figure(
@@ -1132,17 +1647,35 @@ def grid_figure(
     cmap: str | Colormap | None = None,
     vmin: float | None = None,
     vmax: float | None = None,
+    coast: xr.Dataset | str | Path | None = None,
 ) -> Figure:
     """Filled contours of a field of floedem's gridded output (``_grid.nc``) at the output
-    time nearest ``time`` (seconds or a string, as :func:`snapshot_figure`)."""
+    time nearest ``time`` (seconds or a string, as :func:`snapshot_figure`).
+
+    On a map projection (the file's ``crs``) the map is drawn as the particle maps are: the
+    land shaded (over the field, which the gridding spreads past the coast), the walls and open
+    boundaries, a lon/lat graticule, a scale bar and the projection named under it. The
+    gridded file holds no coast, so ``coast`` is read from a particle file: by default
+    ``OUT.nc`` beside ``OUT_grid.nc`` (:func:`coast_of_grid`), or the particle file (or its
+    path) given.
+    """
     ds = _dataset(ds)
+    coast = _grid_coast(ds, coast)
     k = _nearest_index(ds, time)
     snap = ds.isel(time=k)
-    fig = Figure(figsize=_figsize(_grid_extent(ds)), layout="compressed")
+    extent = _grid_extent(ds)
+    projection = map_projection_of(ds)
+    fig = Figure(figsize=_figsize(extent), layout="compressed")
     ax = fig.add_subplot()
-    plot_contours(ax, snap, field, cmap=cmap, vmin=vmin, vmax=vmax)
+    filled = _draw_grid_frame(
+        ax, snap, field, coast, extent, projection, cmap=cmap, vmin=vmin, vmax=vmax
+    )
     attrs = dict(ds[field].attrs) if field in ds else {}
-    ax.set_title(figure_title(ds, field_style(field, attrs), float(elapsed_seconds(snap))))
+    style = field_style(field, attrs, gridded=True)
+    ax.set_title(figure_title(ds, style, float(elapsed_seconds(snap))))
+    if filled is not None:
+        _colorbar(ax, filled, _label(style))
+    figure_notes(fig, [projection_label(ds), _grid_note(ds)])
     return fig
 
 
@@ -1289,6 +1822,7 @@ def animate(
     vmin: float | None = None,
     vmax: float | None = None,
     kernel_radius: float | None = None,
+    smoothing_radius: float | None = None,
     dpi: float = 100,
 ) -> Path:
     """Write a film of the run, one frame per output time, and return the file written.
@@ -1303,7 +1837,7 @@ def animate(
         ds: floedem output (xarray Dataset or path).
         path: the file to write.
         field, velocity, every, contours, grid_spacing, extent, cmap, vmin, vmax,
-            kernel_radius: as for :func:`snapshot_figure`.
+            kernel_radius, smoothing_radius: as for :func:`snapshot_figure`.
         fps: frames per second.
         stride: use every ``stride``-th output time.
         max_frames: at most this many frames, evenly spaced over the run.
@@ -1317,13 +1851,14 @@ def animate(
     frame, gridded = _setup(
         ds, frames, field, velocity=velocity, every=every, contours=contours,
         grid_spacing=grid_spacing, extent=extent, cmap=cmap, vmin=vmin, vmax=vmax,
-        kernel_radius=kernel_radius,
+        kernel_radius=kernel_radius, smoothing=smoothing_radius,
     )  # fmt: skip
     path, writer = _movie_writer(path, fps)
     path.parent.mkdir(parents=True, exist_ok=True)
 
     fig = Figure(figsize=_figsize(frame.extent, dpi), dpi=dpi, layout="compressed")
     ax = fig.add_subplot()
+    figure_notes(fig, [projection_label(ds), _contour_note(frame)])
     # draw the first frame to fix the axes, then a colour bar that never changes
     _draw_frame(ax, ds, frames[0], frame, colorbar=False, gridded=_pick(gridded, 0))
     norm = Normalize(frame.lo * frame.style.factor, frame.hi * frame.style.factor)
@@ -1356,27 +1891,33 @@ def animate_grid(
     vmin: float | None = None,
     vmax: float | None = None,
     dpi: float = 100,
+    coast: xr.Dataset | str | Path | None = None,
 ) -> Path:
     """A film of a field of floedem's gridded output (``_grid.nc``): filled contours, one frame
-    per output time, with bands fixed over the run; MP4 or GIF as :func:`animate`."""
+    per output time, with bands fixed over the run, drawn as :func:`grid_figure` draws them
+    (``coast`` as there); MP4 or GIF as :func:`animate`."""
     ds = _dataset(ds)
     if not (isinstance(fps, int | float) and not isinstance(fps, bool) and fps > 0):
         raise InputError(f"fps: {fps!r}; must be a number > 0")
     frames = _frame_indices(ds.sizes["time"], stride, max_frames)
     attrs = dict(ds[field].attrs) if field in ds else {}
-    style = field_style(field, attrs)
+    style = field_style(field, attrs, gridded=True)
     values = _grid_field(ds.isel(time=frames), field).values
     lo, hi = _limits(values, vmin, vmax, style.upper)
     edges = _band_edges(lo * style.factor, hi * style.factor, 11, vmin is not None, style)
     path, writer = _movie_writer(Path(path), fps)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig = Figure(figsize=_figsize(_grid_extent(ds), dpi), dpi=dpi, layout="compressed")
+    coast = _grid_coast(ds, coast)
+    extent = _grid_extent(ds)
+    projection = map_projection_of(ds)
+    fig = Figure(figsize=_figsize(extent, dpi), dpi=dpi, layout="compressed")
     ax = fig.add_subplot()
+    figure_notes(fig, [projection_label(ds), _grid_note(ds)])
 
     def draw(k: int) -> Any:
         snap = ds.isel(time=k)
-        filled = plot_contours(
-            ax, snap, field, levels=edges / style.factor, cmap=cmap, colorbar=False
+        filled = _draw_grid_frame(
+            ax, snap, field, coast, extent, projection, levels=edges / style.factor, cmap=cmap
         )
         ax.set_title(figure_title(ds, style, float(elapsed_seconds(snap))))
         return filled
@@ -1401,16 +1942,28 @@ def _pick(gridded: xr.Dataset | None, n: int) -> xr.Dataset | None:
 
 __all__ = [
     "FIELD_STYLES",
+    "GRID_FIELD_STYLES",
     "FieldStyle",
+    "ScaleBar",
     "animate",
+    "animate_grid",
+    "coast_of_grid",
+    "contour_fields",
+    "default_kernel_radius",
+    "default_smoothing_radius",
     "field_style",
+    "grid_figure",
     "parse_time",
     "plot_contours",
     "plot_graticule",
+    "plot_land",
     "plot_open_boundaries",
     "plot_particles",
+    "plot_scale_bar",
     "plot_velocity",
     "plot_walls",
+    "projection_label",
+    "smoothed_per_area",
     "snapshot_figure",
     "time_series_figure",
 ]

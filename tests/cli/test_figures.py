@@ -129,6 +129,50 @@ def test_plot_contours(run_copy, tmp_path) -> None:
     assert is_png(out)
 
 
+def test_plot_contours_says_how_it_smooths(run_copy, tmp_path) -> None:
+    """--help states the kernel and the smoothing of --contours; both radii can be set, are
+    refused when not positive and are said to be ignored without --contours."""
+    shown = invoke("plot", "--help").output
+    for words in ("--kernel-radius", "--smoothing-radius", "Wendland C2", "conserved", "lattice"):
+        assert words in shown, words
+    out = tmp_path / "smooth.png"
+    r = invoke(
+        "plot", run_copy, "--contours", "--field", "siconc", "--grid-spacing", "500",
+        "--kernel-radius", "1200", "--smoothing-radius", "2500", "--out", out, "--dpi", "60",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert is_png(out) and "warning" not in r.output
+    r = invoke("plot", run_copy, "--smoothing-radius", "2500", "--out", tmp_path / "p.png")
+    assert r.exit_code == 0 and "--smoothing-radius is ignored without --contours" in r.output
+    r = invoke("plot", run_copy, "--contours", "--smoothing-radius", "0")
+    assert r.exit_code == 2 and "--smoothing-radius" in r.output
+
+
+def test_plot_of_a_gridded_map_draws_its_coast_or_says_why_not(tmp_path) -> None:
+    """``floedem plot OUT_grid.nc`` of a run on a map reads the coast from OUT.nc beside it;
+    a gridded file alone is drawn too, with a warning that the map has no coast."""
+    from floedem.output.gridded import GriddedWriter
+    from floedem.setup.projection import MapProjection
+
+    walls = Walls.box(-1e3, -1e3, 9e3, 5e3).add_polygon([(4e3, 1e3), (6e3, 1e3), (5e3, 3e3)])
+    pos = lattice_positions(0, 3e3, 0, 4e3, 1000.0)
+    model = Model(
+        ParticleState.from_floes(pos, 1000.0, 0.8, 0.2), walls=walls,
+        wind=UniformField(8.0, 0.0), projection=MapProjection(lon_0=121.0, lat_0=40.0),
+    )  # fmt: skip
+    sim = Simulation(model, stop_time=300.0)
+    sim.add_writer(NetCDFWriter(tmp_path / "sea.nc"), TimeInterval(300.0))
+    sim.add_writer(GriddedWriter(tmp_path / "sea_grid.nc", 1000.0), TimeInterval(300.0))
+    sim.run()
+    r = invoke("plot", tmp_path / "sea_grid.nc", "--field", "siconc", "--dpi", "60")
+    assert r.exit_code == 0, r.output
+    assert "warning" not in r.output and is_png(Path(r.output.split()[-1]))
+    shutil.copy(tmp_path / "sea_grid.nc", tmp_path / "lone_grid.nc")
+    r = invoke("plot", tmp_path / "lone_grid.nc", "--field", "siconc", "--dpi", "60")
+    assert r.exit_code == 0, r.output
+    assert "warning: coast: lone.nc" in r.output and "no coastline" in r.output
+
+
 def test_plot_series(run_copy) -> None:
     r = invoke("plot", run_copy, "--series", "--dpi", "60")
     assert r.exit_code == 0, r.output

@@ -287,9 +287,13 @@ def _map_options(dpi: int):
             click.option(
                 "--contours",
                 is_flag=True,
-                help="Filled contours of the field gridded as in the paper "
-                "(floedem.analysis.gridding) "
-                "instead of the particles.",
+                help="Filled contours of the field gridded from the particles instead of the "
+                "particles. Kernel means (concentration, thickness, u, v, ...) are taken "
+                "within --kernel-radius; siconc, sivol and sithick spread each particle's ice "
+                "area and volume over the cells within --smoothing-radius (Wendland C2 kernel, "
+                "normalised per particle: the ice is conserved and none goes on land), so that "
+                "a uniform cover of particles gives a uniform field, not the particles' "
+                "lattice. The figure states the cells and radii under it.",
             ),
             click.option(
                 "--grid-spacing",
@@ -297,6 +301,22 @@ def _map_options(dpi: int):
                 default=None,
                 metavar="METRES",
                 help="Cell size of the --contours grid [default: half the largest diameter].",
+            ),
+            click.option(
+                "--kernel-radius",
+                type=click.FloatRange(min=0, min_open=True),
+                default=None,
+                metavar="METRES",
+                help="Radius of the --contours kernel means [default: the largest diameter or "
+                "1.5 cells, the larger].",
+            ),
+            click.option(
+                "--smoothing-radius",
+                type=click.FloatRange(min=0, min_open=True),
+                default=None,
+                metavar="METRES",
+                help="Radius over which --contours spreads each particle's ice for siconc, "
+                "sivol and sithick [default: 2.5 largest diameters or 1.5 cells, the larger].",
             ),
             click.option(
                 "--extent",
@@ -336,6 +356,9 @@ def _map_options(dpi: int):
 
     return decorate
 
+
+_CONTOUR_OPTIONS = ("grid_spacing", "kernel_radius", "smoothing_radius")
+"""The options that only --contours reads."""
 
 _INPUT = click.argument(
     "output",
@@ -407,6 +430,8 @@ def plot(
     every: int,
     contours: bool,
     grid_spacing: float | None,
+    kernel_radius: float | None,
+    smoothing_radius: float | None,
     extent: tuple[float, float, float, float] | None,
     vmin: float | None,
     vmax: float | None,
@@ -429,13 +454,13 @@ def plot(
     """
     from floedem import plotting
 
-    if grid_spacing is not None and not contours and not series:
-        _note("warning: --grid-spacing is ignored without --contours")
+    if not contours and not series:
+        _ignored_without(ctx, _CONTOUR_OPTIONS, "without --contours")
     if series:
         _ignored_without(
             ctx,
-            ("time", "field", "velocity", "every", "contours", "grid_spacing", "extent", "vmin",
-             "vmax", "cmap"),
+            ("time", "field", "velocity", "every", "contours", *_CONTOUR_OPTIONS, "extent",
+             "vmin", "vmax", "cmap"),
             "with --series",
         )  # fmt: skip
     if out is not None:
@@ -468,6 +493,7 @@ def plot(
                 fig = plotting.snapshot_figure(
                     ds, drawn, field, velocity=velocity, every=every, contours=contours,
                     grid_spacing=grid_spacing, extent=extent, cmap=cmap, vmin=lo, vmax=hi,
+                    kernel_radius=kernel_radius, smoothing_radius=smoothing_radius,
                 )  # fmt: skip
         except FloedemError as exc:
             _fail(str(exc))
@@ -526,6 +552,8 @@ def animate(
     every: int,
     contours: bool,
     grid_spacing: float | None,
+    kernel_radius: float | None,
+    smoothing_radius: float | None,
     extent: tuple[float, float, float, float] | None,
     vmin: float | None,
     vmax: float | None,
@@ -544,8 +572,8 @@ def animate(
     """
     from floedem import plotting
 
-    if grid_spacing is not None and not contours:
-        _note("warning: --grid-spacing is ignored without --contours")
+    if not contours:
+        _ignored_without(click.get_current_context(), _CONTOUR_OPTIONS, "without --contours")
     if out is not None and out.suffix.lower() not in (*VIDEO_SUFFIXES, ".gif"):
         raise click.BadParameter(
             f"{str(out)!r}: unknown film format {out.suffix or '(no suffix)'!r}; use .mp4 or "
@@ -574,6 +602,7 @@ def animate(
                     ds, out, field, fps, velocity=velocity, every=every, contours=contours,
                     grid_spacing=grid_spacing, stride=stride, max_frames=max_frames,
                     extent=extent, cmap=cmap, vmin=lo, vmax=hi, dpi=dpi,
+                    kernel_radius=kernel_radius, smoothing_radius=smoothing_radius,
                 )  # fmt: skip
         except FloedemError as exc:
             _fail(str(exc))

@@ -15,7 +15,8 @@ PARTICLE_VARIABLES: dict[str, tuple[str, str, str | None]] = {
     "v": ("ice velocity, y component", "m s-1", "sea_ice_y_velocity"),
     "diameter": ("particle diameter", "m", None),
     "concentration": (
-        "floe coverage of the particle: fraction N of its disk covered by floes",
+        "floe concentration within the particle (floe coverage: fraction N of its disk "
+        "covered by floes; not the sea-ice area fraction of a grid cell)",
         "1",
         None,
     ),
@@ -211,7 +212,8 @@ GRID_VARIABLES: dict[str, dict[str, str]] = {
         ),
     },
     "concentration": {
-        "long_name": "kernel mean of the particle floe coverage N (the paper's concentration)",
+        "long_name": "kernel mean of the floe concentration N within the particles (the "
+        "paper's concentration; the sea-ice area fraction is siconc)",
         "units": "1",
         "comment": (
             f"sum W N A / sum W A, A = pi D^2/4, {_KERNEL}; the particle concentration as "
