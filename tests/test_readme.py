@@ -59,3 +59,8 @@ def test_readme_python_examples_run(tmp_path, monkeypatch) -> None:
     with xr.open_dataset(tmp_path / "box.nc") as ds:
         assert ds.sizes["time"] == 7  # 0 to 6 h, hourly
     assert namespace["model"].wind.describe()["type"] != "uniform"  # the gridded example ran
+    times = [t for t, _ in namespace["peaks"]]  # the callback example: every 10 min
+    sim = namespace["drift"]
+    assert times[0] == 0.0 and np.allclose(np.diff(times), 600.0)
+    assert 2 * 3600.0 - times[-1] < 600.0 or namespace["at_rest"](sim)  # to 2 h, or at rest
+    assert times[-1] <= sim.clock.time < times[-1] + 600.0
