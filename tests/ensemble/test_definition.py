@@ -223,3 +223,77 @@ def test_an_edited_member_configuration_is_refused(tmp_path) -> None:
     with pytest.raises(ConfigError, match=r"member-001/config\.toml: differs"):
         write_member_configs(e)
     assert path.read_text() == edited  # left as the user wrote it
+
+
+JAM_DIAMETER = 1000.0
+"""The jam scenario's particle diameter (m), as tiny() leaves it."""
+
+
+def test_members_are_refused_for_initial_overlaps_before_anything_runs(tmp_path) -> None:
+    """The start-up overlap check of floedem run is part of the validation: a jitter past the
+    bound is refused for every member it breaks, each named with its seed, and nothing is
+    written; with clear_overlaps the members are valid and the definition records it."""
+    from floedem.safety import PAIR_OVERLAP_TOLERANCE
+
+    jitter = 2 * PAIR_OVERLAP_TOLERANCE * JAM_DIAMETER / 4  # twice the bound of domain.jitter
+    folder = tmp_path / "e"
+    settings = [f"domain.jitter={jitter}"]
+    with pytest.raises(ConfigError) as info:
+        define(tiny(tmp_path), folder, members=3, seed=1, settings=settings)
+    lines = info.value.problems
+    assert lines and all("initial overlap" in line for line in lines)
+    assert all("--clear-overlaps" in line for line in lines)
+    named = {line.split(" ")[0] for line in lines}
+    assert named <= {"member-000", "member-001", "member-002"} and named
+    assert all("domain.seed=" in line for line in lines)
+    assert not folder.exists()
+    cleared = define(
+        tiny(tmp_path), folder, members=3, seed=1, settings=settings, clear_overlaps=True
+    )
+    assert cleared.clear_overlaps and cleared.definition["how"]["clear_overlaps"] is True
+    # the CLI says the same, with exit status 2 and no traceback
+    r = invoke("ensemble", tiny(tmp_path), "--members", "3", "--seed", "1", "--set",
+               f"domain.jitter={jitter}", "--out", str(folder))  # fmt: skip
+    assert r.exit_code == 2, r.output
+    assert "initial overlap" in r.output and "Traceback" not in r.output
+    assert not folder.exists()
+
+
+def test_clear_overlaps_is_part_of_the_definition(tmp_path) -> None:
+    folder = tmp_path / "e"
+    settings = ["domain.jitter=20"]
+    with_clearing = define(
+        tiny(tmp_path), folder, members=2, settings=settings, clear_overlaps=True
+    )
+    check_manifest(with_clearing)
+    without = define(tiny(tmp_path), folder, members=2, settings=settings)
+    assert without.definition != with_clearing.definition
+    with pytest.raises(ConfigError, match=r"--clear-overlaps: True -> False"):
+        check_manifest(without)
+    # an ensemble without clearing keeps the definition it had before the option existed
+    assert "clear_overlaps" not in without.definition["how"]
+
+
+def test_jitter_help_states_the_start_up_bound(tmp_path) -> None:
+    """domain.jitter's description gives the bound of safety's pair check, and the bound is
+    right: just below it every seed passes the start-up check, at twice it some are refused."""
+    from floedem.config import load_config
+    from floedem.errors import InputError
+    from floedem.safety import PAIR_OVERLAP_TOLERANCE, check_initial_overlaps
+    from floedem.scenarios.common import IceCover
+
+    text = IceCover.model_fields["jitter"].description
+    assert f"D/{4 / PAIR_OVERLAP_TOLERANCE:g}" in text
+    assert f"{PAIR_OVERLAP_TOLERANCE * 1000 / 4:g} m for D = 1000 m" in text
+    assert "--clear-overlaps" in text and "PAIR_OVERLAP_TOLERANCE" in text
+    bound = PAIR_OVERLAP_TOLERANCE * JAM_DIAMETER / 4
+    refused = 0
+    for seed in range(6):
+        for jitter, must_pass in ((0.99 * bound, True), (2 * bound, False)):
+            config = load_config(tiny(tmp_path), [f"domain.jitter={jitter}", f"domain.seed={seed}"])
+            try:
+                check_initial_overlaps(config.build().model)
+            except InputError:
+                assert not must_pass, (seed, jitter)
+                refused += 1
+    assert refused > 0

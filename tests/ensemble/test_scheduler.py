@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -18,68 +17,21 @@ import xarray as xr
 from floedem.ensemble.definition import MEMBER_CONFIG, MEMBER_OUTPUT
 from floedem.ensemble.members import read_progress, read_result
 
-from .conftest import invoke, tiny
+from .conftest import dask_cluster, invoke, tiny
 
 FIELDS = ("x", "y", "u", "v", "diameter", "concentration", "thickness", "mass")
 DAYS = 0.2
 START_SECONDS = 300
 """The longest the scheduler, the workers and the members may take to start (an upper
 bound: they take seconds)."""
-STOP_SECONDS = 10
-"""How long the scheduler may take to stop."""
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture
 def scheduler():
     """A ``dask scheduler`` and two one-thread ``dask worker`` processes; their address and
     the worker processes, all stopped afterwards."""
-    from distributed import Client
-
-    address = f"tcp://127.0.0.1:{_free_port()}"
-    dask = [sys.executable, "-m", "dask"]
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    procs = [subprocess.Popen([*dask, "scheduler", "--host", "127.0.0.1", "--port",
-                               address.rsplit(":", 1)[1], "--no-dashboard"], **quiet)]  # fmt: skip
-    workers = [
-        subprocess.Popen(
-            [
-                *dask,
-                "worker",
-                address,
-                "--nthreads",
-                "1",
-                "--no-nanny",
-                "--no-dashboard",
-                "--name",
-                f"w{k}",
-            ],
-            **quiet,
-        )
-        for k in range(2)
-    ]
-    procs += workers
-    try:
-        with Client(address, timeout=START_SECONDS) as c:
-            c.wait_for_workers(2, timeout=START_SECONDS)
-        yield address, workers
-    finally:  # the workers are killed (nothing of theirs is kept), then the scheduler stopped
-        for p in workers:
-            if p.poll() is None:
-                p.kill()
-        if procs[0].poll() is None:
-            procs[0].terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=STOP_SECONDS)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+    with dask_cluster(2) as running:
+        yield running
 
 
 def test_ensemble_through_a_scheduler_survives_a_killed_worker(tmp_path, scheduler) -> None:

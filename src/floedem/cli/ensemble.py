@@ -10,6 +10,7 @@ import contextlib
 import json
 import signal
 import sys
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -23,6 +24,8 @@ from floedem.signals import STOP_SIGNALS
 EXIT_INPUT = 2
 EXIT_MEMBERS_FAILED = 3
 """Some members failed (the others finished and were collected)."""
+DRY_RUN_LISTED = 50
+"""Most members ``floedem ensemble --dry-run`` lists."""
 
 
 class _Stopped(KeyboardInterrupt):
@@ -64,6 +67,30 @@ def _fail(problems: str | list[str]) -> None:
     for line in [problems] if isinstance(problems, str) else problems:
         console.print(f"[red]error:[/red] {escape(line)}", highlight=False)
     sys.exit(EXIT_INPUT)
+
+
+@contextlib.contextmanager
+def _collection_warnings() -> Iterator[list[str]]:
+    """Collect the collection's warnings (a member's missing grid, ...), to say them as
+    ``warning:`` lines after the progress display."""
+    from floedem.ensemble.collection import CollectionWarning
+
+    said: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CollectionWarning)
+        try:
+            yield said
+        finally:
+            said += [str(w.message) for w in caught if issubclass(w.category, CollectionWarning)]
+            for w in caught:  # the others as Python would have shown them
+                if not issubclass(w.category, CollectionWarning):
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
+def _warn(lines: list[str]) -> None:
+    console = _console()
+    for line in lines:
+        console.print(f"[yellow]warning:[/yellow] {escape(line)}", highlight=False)
 
 
 def _command_line() -> str:
@@ -159,6 +186,19 @@ def _base_settings(settings: tuple[str, ...], days: float | None) -> list[str]:
     help="The ensemble's folder: its manifest, member-XXX/ folders and ensemble.nc.",
 )
 @_with_cluster_options
+@click.option(
+    "--clear-overlaps",
+    is_flag=True,
+    help="Push each member's ice that starts overlapping walls or other particles clear, as "
+    "floedem run --clear-overlaps does, instead of refusing the member (e.g. with a "
+    "domain.jitter above D/40). Part of the ensemble's definition: a rerun must give it too.",
+)
+@click.option(
+    "--dry-run",
+    is_flag=True,
+    help="Validate every member (configuration and start), the folder and the cluster options, "
+    "list the members, and stop: nothing is run or written, no scheduler contacted.",
+)
 @click.option("--quiet", is_flag=True, help="No progress bars (each member's end is still said).")
 def ensemble(
     target: str,
@@ -172,11 +212,14 @@ def ensemble(
     scheduler: str | None,
     workers: int | None,
     threads: int | None,
+    clear_overlaps: bool,
+    dry_run: bool,
     quiet: bool,
 ) -> None:
     """Run an ensemble of TARGET (a scenario or a TOML file) on Dask.
 
-    Every member is validated first; each is an ordinary run in OUT/member-XXX/ (NetCDF,
+    Every member is validated first (its configuration, and its start: the initial-overlap
+    check of floedem run); each is an ordinary run in OUT/member-XXX/ (NetCDF,
     checkpoints, config.toml). Rerun the same command to resume: finished members are kept,
     interrupted ones go on from their checkpoints. At the end the members are collected into
     OUT/ensemble.nc (floedem ensemble-collect).
@@ -185,14 +228,17 @@ def ensemble(
     Examples:
       floedem ensemble channel --days 2 --vary drag.air_drag_coefficient=0.001:0.015:5 --out sweep
       floedem ensemble jam --vary contact.restitution=0.2,0.5,0.8 --members 4 \
-        --set domain.jitter=50 --out e
+        --set domain.jitter=20 --out e
     """
     from floedem.ensemble import define
+    from floedem.ensemble.cluster import check_address
     from floedem.ensemble.display import MemberProgress
     from floedem.ensemble.driver import execute
 
     console = _console()
     try:
+        if scheduler is not None:
+            check_address(scheduler)  # before the members are built: a typo is said at once
         definition = define(
             target,
             out,
@@ -202,6 +248,7 @@ def ensemble(
             sample,
             _base_settings(settings, days),
             _command_line(),
+            clear_overlaps,
         )
     except ConfigError as exc:
         _fail(exc.problems)
@@ -213,11 +260,15 @@ def ensemble(
         + f"; folder {out}",
         highlight=False,
     )
+    if dry_run:
+        _dry_run(definition, scheduler, workers, threads)
+        return
     try:
-        with _stop_signals(), MemberProgress(definition, console, live=not quiet) as display:
-            outcome = execute(
-                definition, None, scheduler, workers, threads, display.start, display.update
-            )
+        with _collection_warnings() as said:
+            with _stop_signals(), MemberProgress(definition, console, live=not quiet) as display:
+                outcome = execute(
+                    definition, None, scheduler, workers, threads, display.start, display.update
+                )
     except KeyboardInterrupt as exc:
         console.print(
             f"[yellow]interrupted[/yellow]; finished members are kept in {out}; rerun the same "
@@ -228,8 +279,43 @@ def ensemble(
     except ConfigError as exc:
         _fail(exc.problems)
     except FloedemError as exc:
+        _warn(said)
         _fail(str(exc))
+    _warn(said)
     _report(outcome, out)
+
+
+def _dry_run(definition, scheduler: str | None, workers: int | None, threads: int | None) -> None:
+    """``floedem ensemble --dry-run``: the checks that need no cluster, and the members."""
+    from floedem.ensemble.cluster import check_address
+    from floedem.ensemble.definition import check_folder
+
+    console = _console()
+    problems = [
+        f"{option} {value}: must be >= 1"
+        for option, value in (("--workers", workers), ("--threads-per-member", threads))
+        if value is not None and value < 1
+    ]
+    try:
+        if scheduler is not None:
+            check_address(scheduler)
+        existing = check_folder(definition)
+    except ConfigError as exc:
+        problems += exc.problems
+    except FloedemError as exc:
+        problems.append(str(exc))
+    if problems:
+        _fail(problems)
+    for m in definition.members[:DRY_RUN_LISTED]:
+        values = ", ".join(f"{k}={v!r}" for k, v in m.values.items())
+        console.print(f"  {m.name}" + (f": {values}" if values else ""), highlight=False)
+    if len(definition.members) > DRY_RUN_LISTED:
+        console.print(f"  ... and {len(definition.members) - DRY_RUN_LISTED} more", highlight=False)
+    where = "a rerun of the ensemble there" if existing is not None else "a new ensemble"
+    console.print(
+        f"dry run: {len(definition.members)} members valid, {where}; nothing was run or written",
+        highlight=False,
+    )
 
 
 def _report(outcome, out: Path) -> None:
@@ -267,11 +353,14 @@ def ensemble_collect(folder: Path, out: Path | None, overwrite: bool) -> None:
     from floedem.ensemble import collect
 
     try:
-        path = collect(folder, out, overwrite)
+        with _collection_warnings() as said:
+            path = collect(folder, out, overwrite)
     except ConfigError as exc:
         _fail(exc.problems)
     except FloedemError as exc:
+        _warn(said)
         _fail(str(exc))
+    _warn(said)
     click.echo(str(path))
 
 
@@ -401,6 +490,12 @@ def ensemble_plot(
     help="Most misfit evaluations (runs) [default: 60].",
 )
 @_with_cluster_options
+@click.option(
+    "--dry-run",
+    is_flag=True,
+    help="Check the configuration, the keys and the observations, and stop: nothing is run or "
+    "written, no scheduler contacted.",
+)
 def calibrate(
     target: str,
     more_keys: tuple[str, ...],
@@ -413,6 +508,7 @@ def calibrate(
     scheduler: str | None,
     workers: int | None,
     threads: int | None,
+    dry_run: bool,
 ) -> None:
     """Fit configuration keys of TARGET to observed drift (buoy tracks).
 
@@ -438,6 +534,11 @@ def calibrate(
             highlight=False,
         )
 
+    if dry_run:
+        _calibration_dry_run(
+            target, observations, wanted, _base_settings(settings, days), scheduler
+        )
+        return
     try:
         with _stop_signals():
             result = fit(
@@ -472,6 +573,30 @@ def calibrate(
         highlight=False,
     )
     click.echo(str(out / "calibration.json"))
+
+
+def _calibration_dry_run(
+    target: str, observations: Path, keys: list[str], settings: list[str], scheduler: str | None
+) -> None:
+    """``floedem calibrate --dry-run``: the inputs checked, what would be fitted said."""
+    from floedem.ensemble.calibration import check_calibration
+    from floedem.ensemble.cluster import check_address
+
+    try:
+        if scheduler is not None:
+            check_address(scheduler)
+        plan = check_calibration(target, observations, keys, settings)
+    except ConfigError as exc:
+        _fail(exc.problems)
+    except FloedemError as exc:
+        _fail(str(exc))
+    obs = plan.observations
+    starts = ", ".join(f"{k} = {v:.6g}" for k, v in zip(plan.keys, plan.start, strict=True))
+    _console().print(
+        f"dry run: {obs.time.size} observations of {len(obs.buoys())} buoys; would fit {starts}; "
+        "nothing was run or written",
+        highlight=False,
+    )
 
 
 COMMANDS = (ensemble, ensemble_collect, ensemble_plot, calibrate)

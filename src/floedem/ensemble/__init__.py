@@ -35,6 +35,7 @@ def run(
     workers: int | None = None,
     threads: int | None = None,
     progress: bool = True,
+    clear_overlaps: bool = False,
 ) -> xr.Dataset:
     """Run an ensemble and return its dataset (lazy, along ``member``, with summaries).
 
@@ -45,14 +46,19 @@ def run(
     members are kept, interrupted ones go on from their checkpoints. ``progress``: a progress
     display per member (rich, in a terminal or a notebook). Members that failed are listed in
     the dataset's ``members_missing`` attribute (a :class:`floedem.errors.InputError` if none
-    finished).
+    finished). ``clear_overlaps``: for a list of configurations, each member pushes ice that
+    starts overlapping clear instead of being refused (an :class:`Ensemble` says it itself:
+    :func:`define`'s ``clear_overlaps``).
     """
     import xarray as xr
 
     from floedem.ensemble.driver import execute
     from floedem.errors import InputError
 
-    ensemble = configs if isinstance(configs, Ensemble) else from_configs(configs, out)
+    if isinstance(configs, Ensemble):
+        ensemble = configs
+    else:
+        ensemble = from_configs(configs, out, clear_overlaps)
     if progress:
         from floedem.ensemble.display import MemberProgress
 

@@ -98,8 +98,17 @@ def _table(path: Path) -> dict[str, np.ndarray]:
     if path.suffix.lower() in (".nc", ".nc4", ".cdf"):
         import xarray as xr
 
-        with xr.open_dataset(path, decode_times=True) as ds:
-            return {str(k).lower(): np.asarray(v.values).ravel() for k, v in ds.variables.items()}
+        try:
+            with xr.open_dataset(path, decode_times=True) as ds:
+                return {
+                    str(k).lower(): np.asarray(v.values).ravel() for k, v in ds.variables.items()
+                }
+        except (OSError, ValueError, RuntimeError, KeyError) as exc:
+            first = str(exc).split(". ")[0].strip() or type(exc).__name__
+            raise InputError(
+                f"--observations {path}: cannot be read as NetCDF ({first}); give a NetCDF "
+                "file, or a CSV file named .csv"
+            ) from None
     import pandas as pd
 
     try:
@@ -109,6 +118,29 @@ def _table(path: Path) -> dict[str, np.ndarray]:
     return {str(k).strip().lower(): frame[k].to_numpy() for k in frame.columns}
 
 
+def _row(k: int) -> str:
+    """Row ``k`` (from 0) of a table, as a message names it (from 1, after a CSV's header)."""
+    return f"row {k + 1} (after the header)"
+
+
+def _floats(values: np.ndarray, column: str, path: Path) -> np.ndarray:
+    """A column as floats; a cell that is not a number is named (row, column, value). Empty
+    cells become NaN (refused later as rows with no finite position)."""
+    if np.issubdtype(values.dtype, np.number):
+        return values.astype(float)
+    out = np.full(values.shape, np.nan)
+    for k, value in enumerate(values):
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            continue
+        try:
+            out[k] = float(value)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"--observations {path}: {_row(k)}, column {column!r}: {value!r} is not a number"
+            ) from None
+    return out
+
+
 def _column(table: dict, names: Sequence[str]) -> np.ndarray | None:
     for name in names:
         if name in table:
@@ -116,15 +148,31 @@ def _column(table: dict, names: Sequence[str]) -> np.ndarray | None:
     return None
 
 
-def _seconds(values: np.ndarray, origin: str, path: Path) -> np.ndarray:
+def _seconds(values: np.ndarray, origin: str, path: Path, column: str = "time") -> np.ndarray:
+    """Times as seconds since ``origin``: numbers are seconds already, else dates; a cell that
+    is neither is named (row, column, value)."""
     if np.issubdtype(values.dtype, np.number):
         return values.astype(float)
+    if not np.issubdtype(values.dtype, np.datetime64):
+        try:
+            return _floats(values, column, path)
+        except InputError:
+            pass  # dates, then
     try:
         stamps = np.array(values, dtype="datetime64[ns]")
-    except ValueError:
+    except (ValueError, TypeError):
+        for k, value in enumerate(values):
+            try:
+                np.datetime64(value, "ns")
+            except (ValueError, TypeError):
+                raise InputError(
+                    f"--observations {path}: {_row(k)}, column {column!r}: {value!r} is neither "
+                    "seconds since the model's start nor a date (e.g. 2026-01-10T06:00); the "
+                    "column holds one or the other"
+                ) from None
         raise InputError(
-            f"--observations {path}: time must be seconds since the model's start or dates "
-            f"(e.g. 2026-01-10T06:00); got {values[0]!r}"
+            f"--observations {path}: column {column!r}: neither seconds since the model's start "
+            f"nor dates (e.g. 2026-01-10T06:00); got {values[0]!r}"
         ) from None
     return (stamps - np.datetime64(origin, "ns")) / np.timedelta64(1, "s")
 
@@ -136,12 +184,27 @@ def read_observations(path: str | Path, config: Config) -> Observations:
     path = Path(path)
     table = _table(path)
     ids = _column(table, ID_NAMES)
+    time_name = next((name for name in TIME_NAMES if name in table), "time")
     times = _column(table, TIME_NAMES)
     missing = [what for what, col in (("id", ids), ("time", times)) if col is None]
-    pair = next(((table[a], table[b]) for a, b in XY_NAMES if a in table and b in table), None)
-    lonlat = next(
-        ((table[a], table[b]) for a, b in LONLAT_NAMES if a in table and b in table), None
+    pair = next(
+        (
+            (_floats(table[a], a, path), _floats(table[b], b, path))
+            for a, b in XY_NAMES
+            if a in table and b in table
+        ),
+        None,
     )
+    lonlat = None
+    if pair is None:
+        lonlat = next(
+            (
+                (_floats(table[a], a, path), _floats(table[b], b, path))
+                for a, b in LONLAT_NAMES
+                if a in table and b in table
+            ),
+            None,
+        )
     if pair is None and lonlat is None:
         missing.append("x and y, or lon and lat")
     if missing:
@@ -159,7 +222,7 @@ def read_observations(path: str | Path, config: Config) -> Observations:
             )
         pair = projection.to_plane(lonlat[0], lonlat[1])
     x, y = (np.asarray(a, dtype=float) for a in pair)
-    seconds = _seconds(np.asarray(times), origin, path)
+    seconds = _seconds(np.asarray(times), origin, path, time_name)
     bad = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(seconds))
     if bad.any():
         raise InputError(
@@ -366,27 +429,27 @@ def _check_definition(folder: Path, definition: dict) -> None:
     path.write_text(json.dumps(definition, indent=1))
 
 
-def calibrate(
+@dataclass(frozen=True)
+class CalibrationPlan:
+    """A calibration's inputs, checked: the base configuration, the keys and their start values,
+    and the observations on the model's plane."""
+
+    source: str | Path | dict
+    base: Config
+    keys: list[str]
+    start: list[float]
+    observations: Observations
+
+
+def check_calibration(
     target: str | Path | dict,
     observations: str | Path,
     keys: Sequence[str],
-    out: str | Path,
     settings: Sequence[str] = (),
-    client=None,
-    scheduler: str | None = None,
-    workers: int | None = None,
-    threads: int | None = None,
-    max_evaluations: int = MAX_EVALUATIONS,
-    on_iteration: Callable[[dict], None] | None = None,
-    command: str = "",
-) -> CalibrationResult:
-    """Fit ``keys`` of the configuration ``target`` (with ``settings`` overrides) to the buoy
-    tracks in ``observations``; see the module docstring. Start values are the configuration's.
-    ``on_iteration`` is called with each iteration's record (values, RMS misfit)."""
-    from floedem.ensemble.cluster import open_client
-    from floedem.ensemble.driver import folder_lock
-
-    folder = Path(out)
+) -> CalibrationPlan:
+    """Check a calibration's inputs before anything runs (``floedem calibrate --dry-run`` stops
+    here): the configuration, the keys to fit (numbers, not 0) and the observations (readable,
+    within the run). Raises :class:`ConfigError` or :class:`InputError` naming the problem."""
     source = _target_source(target)
     base = load_config(source, list(settings))
     keys = list(dict.fromkeys(keys))
@@ -417,6 +480,33 @@ def calibrate(
     if problems:
         raise ConfigError(problems)
     obs = read_observations(observations, base)
+    return CalibrationPlan(source, base, keys, start, obs)
+
+
+def calibrate(
+    target: str | Path | dict,
+    observations: str | Path,
+    keys: Sequence[str],
+    out: str | Path,
+    settings: Sequence[str] = (),
+    client=None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    threads: int | None = None,
+    max_evaluations: int = MAX_EVALUATIONS,
+    on_iteration: Callable[[dict], None] | None = None,
+    command: str = "",
+) -> CalibrationResult:
+    """Fit ``keys`` of the configuration ``target`` (with ``settings`` overrides) to the buoy
+    tracks in ``observations``; see the module docstring. Start values are the configuration's.
+    ``on_iteration`` is called with each iteration's record (values, RMS misfit)."""
+    from floedem.ensemble.cluster import open_client
+    from floedem.ensemble.driver import folder_lock
+
+    folder = Path(out)
+    plan = check_calibration(target, observations, keys, settings)
+    source, base, keys, start = plan.source, plan.base, plan.keys, plan.start
+    obs = plan.observations
     bounds = [key_bounds(k, base.run.scenario) for k in keys]
     scaled = [
         (lo / s, hi / s) if s > 0 else (hi / s, lo / s)

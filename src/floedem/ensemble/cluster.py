@@ -36,8 +36,9 @@ from floedem.ensemble.members import (
 
 POLL_SECONDS = 0.5
 """How often the driver looks at the members' progress files."""
-CONNECT_SECONDS = 30
-"""How long to wait for a scheduler to answer."""
+CONNECT_SECONDS = 10
+"""How long to wait for a scheduler to answer (Dask's own default is 30 s: a command given a
+wrong address should say so soon)."""
 STOP_SECONDS = 30
 """After an interruption, how long the driver waits for its running members to stop cleanly
 (each at the end of its batch, with a checkpoint)."""
@@ -69,6 +70,67 @@ def _dashboard(client) -> str | None:
     return getattr(client, "dashboard_link", None)
 
 
+ADDRESS_EXAMPLE = "e.g. tcp://10.0.0.5:8786 (host and port, as dask scheduler prints it)"
+
+
+def check_address(address: str) -> None:
+    """Raise :class:`~floedem.errors.InputError` unless ``address`` reads as a Dask scheduler's
+    address (a known scheme; a host and a port for tcp, tls, ws, wss); nothing is contacted."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    from floedem.errors import InputError
+
+    try:
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            parse_host_port(location)
+        else:
+            from distributed.comm.registry import get_backend
+
+            get_backend(scheme)
+    except (ValueError, TypeError) as exc:
+        raise InputError(
+            f"--scheduler {address!r}: not a scheduler address ({exc}); {ADDRESS_EXAMPLE}"
+        ) from None
+
+
+def check_scheduler(address: str, timeout: float = CONNECT_SECONDS) -> None:
+    """Raise :class:`~floedem.errors.InputError` unless a Dask scheduler answers at ``address``
+    within ``timeout`` seconds: an address that is not one (``localhost`` has no port, ``not a
+    url``) is named at once; one where nothing answers after ``timeout``.
+
+    The probe is a bare connection with Dask's handshake, in a thread of its own (so that it
+    works beside a running event loop, as in a notebook), not a :class:`distributed.Client`:
+    a Client that fails to connect leaves an object whose finaliser waits and prints a
+    traceback when it is collected."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from distributed.comm import connect
+
+    from floedem.errors import InputError
+
+    check_address(address)
+
+    async def probe() -> None:
+        comm = await connect(address, timeout=timeout)
+        await comm.close()
+
+    try:
+        with ThreadPoolExecutor(1, thread_name_prefix="floedem-scheduler-probe") as pool:
+            pool.submit(asyncio.run, probe()).result()
+    except ValueError as exc:  # an unknown scheme, a bad location
+        raise InputError(
+            f"--scheduler {address!r}: not a scheduler address ({exc}); {ADDRESS_EXAMPLE}"
+        ) from None
+    except (OSError, TimeoutError) as exc:
+        raise InputError(
+            f"--scheduler {address}: could not connect to a Dask scheduler at that address "
+            f"within {timeout:g} s ({exc}); is `dask scheduler` running there, and is the port "
+            "right?"
+        ) from None
+
+
 @contextlib.contextmanager
 def open_client(
     client=None,
@@ -96,10 +158,14 @@ def open_client(
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
+        check_scheduler(scheduler)
         try:
             own = Client(scheduler, timeout=CONNECT_SECONDS)
-        except (OSError, TimeoutError) as exc:
-            raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(
+                f"--scheduler {scheduler}: could not connect to a Dask scheduler at that "
+                f"address ({exc})"
+            ) from None
         try:
             n = len(own.scheduler_info().get("workers", {}))
             yield Cluster(
@@ -172,6 +238,7 @@ def run_members(
             threads=cluster.member_threads,
             metadata=(*metadata, ("ensemble_member", m.name)),
             stop_event=stop.name,
+            clear_overlaps=ensemble.clear_overlaps,
         )
         key = f"floedem-member-{manifest['ensemble_id'][:8]}-{m.name}-{time.time_ns()}"
         futures[client.submit(run_member, task, key=key, pure=False)] = m

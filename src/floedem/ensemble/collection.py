@@ -4,9 +4,13 @@ summaries.
 :func:`open_ensemble` opens every finished member's particle output (and gridded output, if
 the members wrote one) lazily with xarray and dask, and puts them along ``member``, with each
 varied key as a coordinate on it (``drag.air_drag_coefficient`` is the coordinate
-``drag_air_drag_coefficient``; its attribute ``config_key`` names the key). Gridded fields are
-renamed ``grid_NAME`` on the dimensions ``grid_y``, ``grid_x`` (the particle output has its own
-``x``, ``y``). It adds per member:
+``drag_air_drag_coefficient``; its attribute ``config_key`` names the key). Every variable of
+the gridded output is renamed ``grid_NAME`` on the dimensions ``grid_y``, ``grid_x`` (the
+particle output has its own ``x``, ``y``, and on a map its own ``lon``, ``lat`` per particle,
+so the grid's cell-centre ``lon``, ``lat`` are the coordinates ``grid_lon``, ``grid_lat`` and
+its grid mapping ``grid_crs``). A member whose configuration asks for a grid
+(``output.grid_spacing``) but whose grid file is missing is named in the attribute
+``members_without_grid`` and in a :class:`CollectionWarning`. It adds per member:
 
 - time series ``mean_thickness``, ``max_thickness`` (m), ``ice_area`` (the floes' area,
   sum of N pi D^2 / 4, m^2) and ``ice_extent`` (the area of the particles whose
@@ -17,7 +21,9 @@ renamed ``grid_NAME`` on the dimensions ``grid_y``, ``grid_x`` (the particle out
 
 and the summaries over the members of every gridded field and of those diagnostics:
 ``NAME_mean``, ``NAME_std`` (the spread) and ``NAME_quantile`` on a ``quantile`` dimension
-(``QUANTILES``). :func:`collect` writes it all to ``ensemble.nc`` in the ensemble's folder.
+(``QUANTILES``). :func:`collect` writes it all to ``ensemble.nc`` in the ensemble's folder;
+it never replaces a collection of this ensemble with one that lacks some of its members
+(unless told to).
 """
 
 from __future__ import annotations
@@ -25,14 +31,16 @@ from __future__ import annotations
 import json
 import math
 import os
+import tomllib
 import warnings
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
+from filelock import FileLock, Timeout
 
 from floedem.config import section_models
-from floedem.ensemble.definition import MANIFEST, MEMBER_OUTPUT, read_manifest
+from floedem.ensemble.definition import MANIFEST, MEMBER_CONFIG, MEMBER_OUTPUT, read_manifest
 from floedem.ensemble.members import is_finished, read_result
 from floedem.errors import InputError
 
@@ -44,6 +52,14 @@ EXTENT_CONCENTRATION = 0.15
 DROPPED = ("wall_segments", "open_boundaries")
 """Member variables not carried into the ensemble (the geometry, the same for every member)."""
 GRID_PREFIX = "grid_"
+GRID_DIMS = {"x": "grid_x", "y": "grid_y"}
+"""The gridded output's dimensions in the ensemble (the particles have their own x, y)."""
+
+
+class CollectionWarning(UserWarning):
+    """Something the collection left out that the members' configurations ask for."""
+
+
 TIME_SERIES = ("mean_thickness", "max_thickness", "ice_area", "ice_extent")
 CHANNEL_DIAGNOSTICS = ("front_bell_time", "front_boom_time", "jam_thickness")
 
@@ -62,13 +78,36 @@ def _key_attributes(key: str, scenario: str) -> dict:
     return attrs
 
 
+def grid_path(folder: Path) -> Path:
+    """A member's gridded output (``member_grid.nc``), as ``floedem run`` names it."""
+    return folder / (Path(MEMBER_OUTPUT).stem + "_grid.nc")
+
+
+def asks_for_grid(folder: Path, fallback: dict) -> bool:
+    """Whether the member in ``folder`` writes gridded output: ``output.grid_spacing`` of its
+    ``config.toml`` (of ``fallback``, the definition's base, where that cannot be read)."""
+    try:
+        data = tomllib.loads((folder / MEMBER_CONFIG).read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        data = fallback
+    return data.get("output", {}).get("grid_spacing") is not None
+
+
 def _grid_of(folder: Path) -> xr.Dataset | None:
-    path = folder / (Path(MEMBER_OUTPUT).stem + "_grid.nc")
+    """A member's gridded output, every variable ``grid_NAME`` on ``grid_y``, ``grid_x``
+    (its lon/lat coordinates and grid mapping too, and the attributes that name them)."""
+    path = grid_path(folder)
     if not path.exists():
         return None
-    grid = xr.open_dataset(path, chunks={})
-    grid = grid.rename({name: GRID_PREFIX + str(name) for name in grid.data_vars})
-    return grid.rename({"x": "grid_x", "y": "grid_y"})
+    grid = xr.open_dataset(path, chunks={}).reset_coords()
+    names = {str(n): GRID_PREFIX + str(n) for n in grid.data_vars}
+    grid = grid.rename({**names, **{k: v for k, v in GRID_DIMS.items() if k in grid.dims}})
+    for variable in grid.variables.values():
+        variable.encoding.pop("coordinates", None)  # written again from the coordinates
+        mapping = variable.attrs.get("grid_mapping")
+        if mapping in names:
+            variable.attrs["grid_mapping"] = names[mapping]
+    return grid.set_coords([GRID_PREFIX + c for c in ("lon", "lat") if c in names])
 
 
 def member_diagnostics(ds: xr.Dataset) -> xr.Dataset:
@@ -114,27 +153,56 @@ def _open_member(folder: Path) -> xr.Dataset:
     return ds
 
 
+def _grid_mappings(ds: xr.Dataset) -> list[str]:
+    """The grid-mapping variables (``crs``, ``grid_crs``): the same for every member, so not
+    put along ``member``."""
+    named = {v.attrs.get("grid_mapping") for v in ds.variables.values()}
+    return sorted(str(n) for n in ds.data_vars if n in named and not ds[n].dims)
+
+
 def open_ensemble(folder: str | Path) -> xr.Dataset:
-    """The finished members of the ensemble in ``folder``, lazily, along ``member``."""
+    """The finished members of the ensemble in ``folder``, lazily, along ``member``.
+
+    Members whose configuration asks for a grid that is missing are named in the attribute
+    ``members_without_grid`` and a :class:`CollectionWarning`."""
     folder = Path(folder)
     manifest = read_manifest(folder)
     if manifest is None:
         raise InputError(f"{folder}: not an ensemble folder (it has no {MANIFEST})")
     definition = manifest["definition"]
     scenario = definition["base"]["run"]["scenario"]
-    names, parts, failed = [], [], {}
+    names, parts, failed, without_grid = [], [], {}, []
     for entry in definition["members"]:
         member_folder = folder / entry["name"]
         if is_finished(member_folder):
             names.append(entry["name"])
             parts.append(_open_member(member_folder))
+            if not grid_path(member_folder).exists() and asks_for_grid(
+                member_folder, definition["base"]
+            ):
+                without_grid.append(entry["name"])
         else:
             result = read_result(member_folder) or {}
             failed[entry["name"]] = result.get("error", result.get("status", "not run yet"))
     if not parts:
         raise InputError(f"{folder}: no member has finished yet; nothing to collect")
+    if without_grid:
+        warnings.warn(
+            CollectionWarning(
+                f"{folder}: {len(without_grid)} of {len(names)} finished members have no gridded "
+                f"output although their configuration sets output.grid_spacing (missing: "
+                f"{', '.join(str(grid_path(folder / n)) for n in without_grid)}); their grid_ "
+                "fields are left out of the collection (NaN), and the attribute "
+                "members_without_grid names them"
+            ),
+            stacklevel=2,
+        )
+    mappings = {n: parts[0][n] for n in _grid_mappings(parts[0])}
     ds = xr.concat(
-        [p.expand_dims(member=[n]) for p, n in zip(parts, names, strict=True)],
+        [
+            p.drop_vars(list(mappings), errors="ignore").expand_dims(member=[n])
+            for p, n in zip(parts, names, strict=True)
+        ],
         dim="member",
         join="outer",
         data_vars="all",
@@ -142,6 +210,7 @@ def open_ensemble(folder: str | Path) -> xr.Dataset:
         compat="override",
         combine_attrs="override",
     )
+    ds = ds.assign(mappings)
     values = {e["name"]: e["values"] for e in definition["members"]}
     for key in definition["parameters"]:
         column = [values[n].get(key) for n in names]
@@ -156,6 +225,7 @@ def open_ensemble(folder: str | Path) -> xr.Dataset:
         "members": len(definition["members"]),
         "members_collected": len(names),
         "members_missing": json.dumps(failed),
+        "members_without_grid": json.dumps(without_grid),
         "floedem_version": manifest.get("floedem_version", ""),
     }
     return ds
@@ -177,7 +247,8 @@ def summarise(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) -> xr.Da
         str(n)
         for n, v in ds.data_vars.items()
         if "member" in v.dims
-        and (str(n).startswith(GRID_PREFIX) or str(n) in TIME_SERIES or str(n).startswith("final_")
+        and ((str(n).startswith(GRID_PREFIX) and set(GRID_DIMS.values()) <= set(v.dims))
+             or str(n) in TIME_SERIES or str(n).startswith("final_")
              or str(n) in CHANNEL_DIAGNOSTICS)
         and np.issubdtype(v.dtype, np.number)
     ]  # fmt: skip
@@ -197,33 +268,69 @@ def summarise(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) -> xr.Da
     return out
 
 
+def _check_replace(path: Path, ds: xr.Dataset, folder: Path) -> None:
+    """Refuse to replace ``path`` unless it is this ensemble's collection and ``ds`` holds
+    every member it holds (a collection is never replaced by one with fewer members)."""
+    try:
+        with xr.open_dataset(path) as old:
+            own = old.attrs.get("ensemble_id") == ds.attrs["ensemble_id"]
+            held = [str(m) for m in old["member"].values] if "member" in old.variables else []
+    except (OSError, ValueError):
+        own, held = False, []
+    if not own:
+        raise InputError(
+            f"{path}: exists and is not this ensemble's collection; give another --out or "
+            "--overwrite"
+        )
+    now = {str(m) for m in ds["member"].values}
+    lost = [m for m in held if m not in now]
+    if lost:
+        raise InputError(
+            f"{path}: holds {len(held)} members of this ensemble, and the members finished now "
+            f"are {len(now)}: {', '.join(lost)} would be lost (not finished now: "
+            f"{ds.attrs['members_missing']}); the collection is left as it is. "
+            f"`floedem ensemble-collect {folder} --overwrite` replaces it anyway, "
+            "`--out OTHER.nc` writes the smaller collection beside it"
+        )
+
+
 def collect(folder: str | Path, out: str | Path | None = None, overwrite: bool = False) -> Path:
-    """Write the ensemble's dataset with its summaries (default ``FOLDER/ensemble.nc``); a
-    file that exists already is replaced only if it is this ensemble's own collection, or with
-    ``overwrite``. Returns its path."""
+    """Write the ensemble's dataset with its summaries (default ``FOLDER/ensemble.nc``).
+
+    A file that exists already is replaced only if it is this ensemble's own collection and the
+    new one holds all of its members (a collection is never replaced by a smaller one: a
+    member's files lost, or a command on an older copy), or with ``overwrite``. One collection
+    of a file at a time (``FILE.lock`` beside it). Returns its path."""
     import dask
 
     folder = Path(folder)
     path = Path(out) if out is not None else folder / COLLECTED
     ds = summarise(open_ensemble(folder))
-    if path.exists() and not overwrite:
-        try:
-            with xr.open_dataset(path) as old:
-                own = old.attrs.get("ensemble_id") == ds.attrs["ensemble_id"]
-        except (OSError, ValueError):
-            own = False
-        if not own:
-            raise InputError(
-                f"{path}: exists and is not this ensemble's collection; give another --out or "
-                "--overwrite"
-            )
-    tmp = path.with_name(path.name + ".tmp")
-    with dask.config.set(scheduler="threads"), warnings.catch_warnings():
-        # statistics of cells without ice in some members are NaN, as they should be
-        warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
-        warnings.filterwarnings("ignore", "All-NaN slice encountered", RuntimeWarning)
-        warnings.filterwarnings("ignore", "Degrees of freedom <= 0", RuntimeWarning)
-        ds.to_netcdf(tmp)
-    ds.close()
-    os.replace(tmp, path)
+    real = path.resolve()
+    lock = FileLock(real.with_name(real.name + ".lock"), timeout=0)
+    try:
+        lock.acquire()
+    except Timeout:
+        ds.close()
+        raise InputError(
+            f"{path}: another collection is being written to it now; wait for it to end"
+        ) from None
+    tmp = real.with_name(f"{real.name}.{os.getpid()}.tmp")
+    try:
+        if path.exists() and not overwrite:
+            _check_replace(path, ds, folder)
+        with dask.config.set(scheduler="threads"), warnings.catch_warnings():
+            # statistics of cells without ice in some members are NaN, as they should be
+            warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
+            warnings.filterwarnings("ignore", "All-NaN slice encountered", RuntimeWarning)
+            warnings.filterwarnings("ignore", "Degrees of freedom <= 0", RuntimeWarning)
+            ds.to_netcdf(tmp)
+        ds.close()
+        os.replace(tmp, real)
+    except BaseException:
+        ds.close()
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        lock.release()
     return path

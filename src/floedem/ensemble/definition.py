@@ -95,6 +95,9 @@ class Ensemble:
     definition: dict
     """What the manifest records and a rerun must match (JSON-serialisable)."""
     command: str = ""
+    clear_overlaps: bool = False
+    """Each member pushes ice that starts overlapping clear (``floedem run --clear-overlaps``)
+    instead of being refused; recorded in the definition, so a rerun must say the same."""
 
     def member(self, name: str) -> Member:
         """The member called ``name``."""
@@ -335,19 +338,53 @@ def _member_overrides(folder: Path, name: str) -> list[str]:
     ]
 
 
+CLEAR_HINT = (
+    "(an ensemble: give floedem ensemble --clear-overlaps, or clear_overlaps=True in Python, or "
+    "a smaller domain.jitter)"
+)
+"""How an ensemble's member refused for its initial overlaps is mended (after safety's hint)."""
+
+
+def check_start(config: Config, clear_overlaps: bool = False) -> None:
+    """Build ``config``'s model and check its start as ``floedem run`` does: the initial
+    overlaps of the ice with the walls and with itself
+    (:func:`floedem.safety.check_initial_overlaps`, the check a run makes before its first
+    step), or, with ``clear_overlaps``, that :func:`floedem.safety.clear_initial_overlaps`
+    can push the ice clear (what the run then does). Raises :class:`ConfigError` for the
+    configuration and :class:`~floedem.errors.InputError` for the start."""
+    from floedem.safety import check_initial_overlaps, clear_initial_overlaps
+
+    case = config.build()
+    if clear_overlaps:
+        clear_initial_overlaps(case.model)
+    else:
+        check_initial_overlaps(case.model)
+
+
 def _validate(
-    source: str | Path | dict, base: Sequence[str], planned: list[tuple[str, dict]], folder: Path
+    source: str | Path | dict,
+    base: Sequence[str],
+    planned: list[tuple[str, dict]],
+    folder: Path,
+    clear_overlaps: bool = False,
 ) -> list[Member]:
-    """Each planned member's configuration, loaded and built; every problem of every member
-    in one ConfigError (a problem all members share is named once)."""
+    """Each planned member's configuration, loaded and built, and its start checked
+    (:func:`check_start`); every problem of every member in one ConfigError (a problem all
+    members share is named once)."""
+    from floedem.errors import InputError
+
     members, problems = [], {}
     for name, values in planned:
         overrides = [*base, *(f"{k}={_value_text(v)}" for k, v in values.items())]
         try:
             config = load_config(source, [*overrides, *_member_overrides(folder, name)])
-            config.build()
+            check_start(config, clear_overlaps)
         except ConfigError as exc:
             problems[name] = (values, exc.problems)
+            continue
+        except InputError as exc:
+            hint = "" if clear_overlaps else f" {CLEAR_HINT}"
+            problems[name] = (values, [f"{exc}{hint}"])
             continue
         members.append(Member(name, values, config))
     if not problems:
@@ -371,13 +408,17 @@ def define(
     sample: str | None = None,
     settings: Sequence[str] = (),
     command: str = "",
+    clear_overlaps: bool = False,
 ) -> Ensemble:
     """The ensemble of ``floedem ensemble TARGET --vary ... --out FOLDER``, every member
-    validated (a :class:`ConfigError` lists all problems of all members at once).
+    validated, its start included (a :class:`ConfigError` lists all problems of all members
+    at once).
 
     ``target``: a scenario name, a TOML file or a configuration dict; ``settings``:
     ``section.key=value`` overrides of the base (``--set``); ``vary``: ``KEY=VALUES`` texts;
-    ``members``: members per point, differing in ``domain.seed``; ``sample``: ``"lhs:N"``.
+    ``members``: members per point, differing in ``domain.seed``; ``sample``: ``"lhs:N"``;
+    ``clear_overlaps``: each member pushes ice that starts overlapping clear instead of being
+    refused (``--clear-overlaps``).
     """
     folder = Path(folder)
     source = _target_source(target)
@@ -429,29 +470,49 @@ def define(
         {**point, **({SEED_KEY: s} if s is not None else {})} for point in points for s in seeds
     ]
     planned = [(member_name(k, len(planned_values)), v) for k, v in enumerate(planned_values)]
-    validated = _validate(source, settings, planned, folder)
+    validated = _validate(source, settings, planned, folder, clear_overlaps)
     parameters = (*keys, *((SEED_KEY,) if members > 1 else ()))
+    how = {
+        "vary": [v.text for v in variations],
+        "sample": sample,
+        "members_per_point": members,
+        "seed": seed,
+        "settings": list(settings),
+        **_clearing(clear_overlaps),
+    }
     definition = {
         "base": definition_of(validated[0].config),
         "parameters": list(parameters),
-        "how": {
-            "vary": [v.text for v in variations],
-            "sample": sample,
-            "members_per_point": members,
-            "seed": seed,
-            "settings": list(settings),
-        },
+        "how": how,
         "members": [{"name": m.name, "values": m.values} for m in validated],
     }
     return Ensemble(
-        folder, tuple(validated), parameters, json.loads(json.dumps(definition)), command
+        folder,
+        tuple(validated),
+        parameters,
+        json.loads(json.dumps(definition)),
+        command,
+        clear_overlaps,
     )
 
 
-def from_configs(configs: Sequence[Config | dict | str | Path], folder: str | Path) -> Ensemble:
+def _clearing(clear_overlaps: bool) -> dict:
+    """What the definition records of --clear-overlaps: only that it was given (so that the
+    manifests of ensembles without it stay as they were)."""
+    return {"clear_overlaps": True} if clear_overlaps else {}
+
+
+def from_configs(
+    configs: Sequence[Config | dict | str | Path],
+    folder: str | Path,
+    clear_overlaps: bool = False,
+) -> Ensemble:
     """An ensemble of the given configurations (the Python API's members): each runs in
     ``FOLDER/member-XXX/`` whatever its own output path; the keys whose values differ between
-    them are the ensemble's parameters."""
+    them are the ensemble's parameters. Each is validated, its start included
+    (:func:`check_start`; ``clear_overlaps`` as in :func:`define`)."""
+    from floedem.errors import InputError
+
     folder = Path(folder)
     if not configs:
         raise ConfigError(["an ensemble needs at least one configuration"])
@@ -468,10 +529,12 @@ def from_configs(configs: Sequence[Config | dict | str | Path], folder: str | Pa
     for name, data in zip(names, dicts, strict=True):
         try:
             config = load_config(data, _member_overrides(folder, name))
-            config.build()
+            check_start(config, clear_overlaps)
             members.append(Member(name, {}, config))
         except ConfigError as exc:
             problems += [f"{name}: {line}" for line in exc.problems]
+        except InputError as exc:
+            problems.append(f"{name}: {exc}" + ("" if clear_overlaps else f" {CLEAR_HINT}"))
     if problems:
         raise ConfigError(problems)
     flat = [_flatten(definition_of(m.config)) for m in members]
@@ -484,12 +547,18 @@ def from_configs(configs: Sequence[Config | dict | str | Path], folder: str | Pa
     definition = {
         "base": definition_of(members[0].config),
         "parameters": keys,
-        "how": {"configurations": len(members)},
+        "how": {"configurations": len(members), **_clearing(clear_overlaps)},
         "members": [
             {"name": m.name, "values": m.values, "config": definition_of(m.config)} for m in members
         ],
     }
-    return Ensemble(folder, tuple(members), tuple(keys), json.loads(json.dumps(definition)))
+    return Ensemble(
+        folder,
+        tuple(members),
+        tuple(keys),
+        json.loads(json.dumps(definition)),
+        clear_overlaps=clear_overlaps,
+    )
 
 
 def _flatten(data: dict, prefix: str = "") -> dict:
@@ -526,6 +595,17 @@ def read_manifest(folder: str | Path) -> dict | None:
     return data
 
 
+_HOW_NAMES = {
+    "vary": "--vary",
+    "sample": "--sample",
+    "members_per_point": "--members",
+    "seed": "--seed",
+    "settings": "--set",
+    "clear_overlaps": "--clear-overlaps",
+}
+"""How the differences name the entries of a definition's ``how`` (its command's options)."""
+
+
 def differences(old: dict, new: dict, limit: int = 6) -> list[str]:
     """What differs between two definitions, in words (at most ``limit`` lines)."""
     lines = []
@@ -536,6 +616,13 @@ def differences(old: dict, new: dict, limit: int = 6) -> list[str]:
     for a, b in zip(old["members"], new["members"], strict=False):
         if a != b:
             lines.append(f"{a['name']}: {a['values']} -> {b['values']}")
+    how_old = {"clear_overlaps": False, **_flatten(old.get("how", {}))}
+    how_new = {"clear_overlaps": False, **_flatten(new.get("how", {}))}
+    for key in sorted(set(how_old) | set(how_new)):
+        if how_old.get(key) != how_new.get(key):
+            lines.append(
+                f"{_HOW_NAMES.get(key, key)}: {how_old.get(key)!r} -> {how_new.get(key)!r}"
+            )
     flat_old, flat_new = _flatten(old["base"]), _flatten(new["base"])
     for key in sorted(set(flat_old) | set(flat_new)):
         if flat_old.get(key) != flat_new.get(key):
@@ -545,10 +632,9 @@ def differences(old: dict, new: dict, limit: int = 6) -> list[str]:
     return lines
 
 
-def check_manifest(ensemble: Ensemble) -> dict:
-    """The folder's manifest if it defines this ensemble; a new one, written, if the folder is
-    new or empty. Another ensemble's folder, or a folder of other files, is refused (nothing in
-    it is touched)."""
+def check_folder(ensemble: Ensemble) -> dict | None:
+    """The folder's manifest if it defines this ensemble (a rerun), None if the folder is new or
+    empty; another ensemble's folder, or a folder of other files, is refused. Writes nothing."""
     folder = ensemble.folder
     existing = read_manifest(folder)
     if existing is not None:
@@ -571,6 +657,17 @@ def check_manifest(ensemble: Ensemble) -> dict:
             [f"--out {folder}: the folder holds other files and no {MANIFEST}; an ensemble "
              "is written to a new or empty folder"]
         )  # fmt: skip
+    return None
+
+
+def check_manifest(ensemble: Ensemble) -> dict:
+    """The folder's manifest if it defines this ensemble; a new one, written, if the folder is
+    new or empty. Another ensemble's folder, or a folder of other files, is refused (nothing in
+    it is touched): :func:`check_folder`."""
+    existing = check_folder(ensemble)
+    if existing is not None:
+        return existing
+    folder = ensemble.folder
     import floedem
 
     manifest = {

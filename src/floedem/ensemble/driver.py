@@ -15,7 +15,7 @@ from pathlib import Path
 
 from filelock import FileLock, Timeout
 
-from floedem.ensemble.cluster import ProgressCallback, open_client, run_members
+from floedem.ensemble.cluster import ProgressCallback, check_scheduler, open_client, run_members
 from floedem.ensemble.collection import collect
 from floedem.ensemble.definition import Ensemble, check_manifest, write_member_configs
 from floedem.ensemble.members import FAILED, FINISHED, is_finished
@@ -45,17 +45,29 @@ class Outcome:
         }
 
 
+def lock_path(folder: Path) -> Path:
+    """The lock of an ensemble folder: ``FOLDER.lock`` beside the folder the path leads to
+    (symbolic links resolved, so that ``real/`` and ``link -> real`` share one lock)."""
+    real = Path(folder).resolve()
+    return real.with_name(real.name + LOCK_SUFFIX)
+
+
 @contextlib.contextmanager
 def folder_lock(folder: Path) -> Iterator[None]:
-    """Hold the ensemble folder's lock (``FOLDER.lock`` beside it): one command at a time."""
-    lock_path = folder.with_name(folder.name + LOCK_SUFFIX)
-    lock = FileLock(lock_path, timeout=0)
+    """Hold the ensemble folder's lock (:func:`lock_path`): one command at a time."""
+    path = lock_path(folder)
+    lock = FileLock(path, timeout=0)
     try:
         lock.acquire()
     except Timeout:
+        shown = (
+            str(folder)
+            if Path(folder).resolve() == Path(folder).absolute()
+            else (f"{folder} (that is {Path(folder).resolve()})")
+        )
         raise InputError(
-            f"{folder}: another ensemble command is running on this folder (it holds "
-            f"{lock_path}); wait for it to end"
+            f"{shown}: another ensemble command is running on this folder (it holds "
+            f"{path}); wait for it to end"
         ) from None
     try:
         yield
@@ -79,6 +91,8 @@ def execute(
     where the members run and the dashboard's address there).
     """
     folder = ensemble.folder
+    if client is None and scheduler is not None:
+        check_scheduler(scheduler)  # a wrong address before anything is written
     folder.parent.mkdir(parents=True, exist_ok=True)
     with folder_lock(folder):
         manifest = check_manifest(ensemble)
@@ -100,4 +114,4 @@ def execute(
     return outcome
 
 
-__all__ = ["FAILED", "FINISHED", "Outcome", "execute", "folder_lock"]
+__all__ = ["FAILED", "FINISHED", "Outcome", "execute", "folder_lock", "lock_path"]

@@ -56,6 +56,9 @@ class MemberTask:
     """Extra global attributes of the member's output (ensemble id, member name, command)."""
     stop_event: str | None = None
     """The Dask event that stops the member cleanly (checkpoint written) when it is set."""
+    clear_overlaps: bool = False
+    """A member that starts afresh pushes overlapping ice clear (``floedem run
+    --clear-overlaps``); a resumed one goes on from its checkpoint as it was."""
 
 
 class DriverStop:
@@ -202,9 +205,10 @@ def _start_state(config):
     return data, False
 
 
-def _build(config, metadata: dict, checkpoint):
+def _build(config, metadata: dict, checkpoint, clear_overlaps: bool = False):
     """The simulation, resumed from ``checkpoint`` if it can be; else started afresh with
-    the member's own partial files removed."""
+    the member's own partial files removed (and, with ``clear_overlaps``, its ice pushed clear
+    of overlaps, as ``floedem run --clear-overlaps`` does)."""
     from floedem.output.files import OutputError
     from floedem.runner import build_simulation
 
@@ -217,7 +221,7 @@ def _build(config, metadata: dict, checkpoint):
                 raise
     for path in _stale_files(config):
         path.unlink()
-    sim, _ = build_simulation(config, metadata)
+    sim, _ = build_simulation(config, metadata, clear_overlaps=clear_overlaps)
     return sim, 0.0
 
 
@@ -256,7 +260,7 @@ def run_member(task: MemberTask) -> dict:
             if done:
                 result.update(status=FINISHED, resumed_from=float(checkpoint["clock"][0]))
             else:
-                sim, resumed = _build(config, dict(task.metadata), checkpoint)
+                sim, resumed = _build(config, dict(task.metadata), checkpoint, task.clear_overlaps)
                 if task.stop_event is not None:
                     sim.add_stop(DriverStop(task.stop_event))
                 progress = _Progress(folder, config.time.days * DAY, worker, threads)

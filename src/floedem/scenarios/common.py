@@ -19,6 +19,7 @@ from floedem.errors import InputError
 from floedem.forcing.fields import SurfaceTilt, coriolis_parameter
 from floedem.model import Model
 from floedem.parameters import ModelParameters, Settings
+from floedem.safety import PAIR_OVERLAP_TOLERANCE
 from floedem.setup.initial_ice import lattice_positions
 from floedem.state import ParticleState
 
@@ -136,8 +137,14 @@ class IceCover(Settings):
     jitter: float = Field(
         0.0,
         ge=0,
-        description="Random displacement of each particle, at most this (m); the lattice "
-        "spacing is one diameter, so jitter makes neighbours overlap (and yield) at the start.",
+        description="Random displacement of each particle in x and in y, at most this (m). The "
+        "lattice spacing is one diameter D, so two neighbours may start up to 2 jitter closer "
+        "than touching (hexagonal lattice: up to 2.7 jitter): above "
+        f"{PAIR_OVERLAP_TOLERANCE:g} D/4 = D/{4 / PAIR_OVERLAP_TOLERANCE:g} "
+        f"({PAIR_OVERLAP_TOLERANCE * 1000.0 / 4:g} m for D = 1000 m) a pair may overlap by "
+        f"more than the start-up check allows ({100 * PAIR_OVERLAP_TOLERANCE:g}% of the smaller "
+        "radius, floedem.safety.PAIR_OVERLAP_TOLERANCE), and the run is refused unless "
+        "--clear-overlaps pushes the ice clear. It must be below D/4.",
     )
     seed: int = Field(0, description="Seed of the random jitter.")
     extra_walls: list[WallSpec] = Field(
