@@ -226,3 +226,101 @@ def test_a_stop_condition_of_ones_own() -> None:
     assert sim.state is RunState.FINISHED
     assert model.state.position[:, 0].min() > 600.0
     assert sim.clock.time < 1e7
+
+
+# ------------------------------------------------------------- schedules and the time step --
+def test_a_schedule_shorter_than_the_time_step_is_refused_before_anything_is_written(
+    tmp_path,
+) -> None:
+    """Every scheduled time ends a step there, so an interval below dt would cut every step to
+    it (the issue's 1e-9 h checkpoint interval: 3.6e-6 s steps, days of running). A fresh run
+    refuses it, naming the schedule, before a step or a file."""
+    model = drifting_model()
+    sim = Simulation(model, stop_time=1000.0)
+    dt = sim.current_time_step()
+    sim.add_writer(NetCDFWriter(tmp_path / "out.nc"), TimeInterval(300.0))
+    sim.add_writer(
+        NetCDFWriter(tmp_path / "often.nc"),
+        TimeInterval(dt / 10, name="output.checkpoint_interval_hours"),
+    )
+    with pytest.raises(floedem.InputError) as refused:
+        sim.run()
+    text = str(refused.value)
+    assert "output.checkpoint_interval_hours" in text and "shorter than the time step" in text
+    assert f"{dt:.4g} s" in text  # the shortest interval it takes
+    assert "output.interval_hours" not in text  # only the bad one is named
+    assert sim.clock.iteration == 0
+    assert not (tmp_path / "out.nc").exists() and not (tmp_path / "often.nc").exists()
+
+
+def test_an_interval_of_at_least_dt_still_lands_exactly_and_halves_no_step_further(
+    tmp_path,
+) -> None:
+    """The bound is dt itself: an interval of 1.01 dt runs, lands on every scheduled time, and
+    no step is cut below half of dt (two steps per interval)."""
+    model = drifting_model()
+    sim = Simulation(model, stop_time=1000.0)
+    dt = sim.current_time_step()
+    every = 1.01 * dt
+    sim.add_writer(NetCDFWriter(tmp_path / "out.nc"), TimeInterval(every))
+    stop = 20 * every
+    sim.stop_time = stop
+    stats = sim.run()
+    assert stats.dt_min >= 0.5 * dt * (1 - 1e-9)
+    assert stats.steps <= 2 * 20
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        times = elapsed_seconds(ds)
+    np.testing.assert_allclose(times, every * np.arange(21), rtol=1e-12, atol=1e-9)
+
+
+def test_particles_gone_are_counted_by_how(tmp_path) -> None:
+    """Particles that leave through an open boundary, are crushed into a neighbour or are
+    removed by an operation (as the thermodynamics removes melted ones) are counted apart, in
+    the statistics and in every record of the output."""
+    walls = Walls().add_polyline([(-1e5, -10.0), (20e3, -10.0)])
+    walls.add_polyline([(-1e5, 5010.0), (20e3, 5010.0)])
+    exit_ = OpenBoundary(start=(12e3, -10.0), end=(12e3, 5010.0), outward=(1.0, 0.0))
+    model = drifting_model(walls=walls, open_boundaries=[exit_])
+    melted = 0  # the particle farthest from the exit, so it cannot leave first
+
+    class Melt:
+        name = "melt"
+
+        def apply(self, sim: Simulation) -> None:
+            if sim.clock.time >= 3600.0 and sim.model.state.active[melted]:
+                sim.model.state.mass[melted] = 0.0
+                sim.model.state.active[melted] = False
+
+    sim = Simulation(model, stop_time=4 * 3600.0)
+    sim.add_operation(Melt(), TimeInterval(1800.0))
+    sim.add_writer(NetCDFWriter(tmp_path / "out.nc"), TimeInterval(1800.0))
+    sim.run()
+    s = model.state
+    past_exit = int(np.count_nonzero(s.position[:, 0] > 12e3))  # where the leavers stopped
+    assert past_exit > 0
+    assert sim.statistics.particles_left == past_exit
+    assert sim.statistics.particles_removed == 1
+    assert sim.statistics.particles_merged == 0
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        assert int(ds.particles_left[-1]) == past_exit
+        assert int(ds.particles_removed[-1]) == 1
+        assert int(ds.particles_merged[-1]) == 0
+        gone = (~np.isfinite(ds.x.values)).sum(axis=1)
+        counted = ds.particles_left + ds.particles_removed + ds.particles_merged
+        np.testing.assert_array_equal(counted.values, gone)  # at every record
+
+
+def test_particles_crushed_in_a_box_are_counted_as_merged_not_left(tmp_path) -> None:
+    """In a closed box nothing can leave: every particle that is gone was crushed into a
+    neighbour, and the output counts it so."""
+    pos = lattice_positions(0, 10e3, 0, 10e3, 1000.0)
+    state = ParticleState.from_floes(pos, 1000.0, 0.8, 0.2)
+    model = Model(state, walls=Walls.box(0, 0, 10e3, 10e3), wind=UniformField(15.0, 5.0))
+    sim = Simulation(model, stop_time=3 * 3600.0)
+    sim.add_writer(NetCDFWriter(tmp_path / "out.nc"), TimeInterval(3600.0))
+    sim.run()
+    gone = int(np.count_nonzero(~model.state.active))
+    assert gone > 0  # the wind crushes some
+    assert sim.statistics.particles_merged == gone and sim.statistics.particles_left == 0
+    with xr.open_dataset(tmp_path / "out.nc") as ds:
+        assert int(ds.particles_merged[-1]) == gone and int(ds.particles_left[-1]) == 0

@@ -369,6 +369,9 @@ def release_files(sim: Simulation) -> None:
             writer.release()
 
 
+ROLE_WORDS = {"output": "output", "grid": "gridded output", "checkpoint": "checkpoint"}
+"""The writers' roles in the words of a failure report."""
+
 FULL_DISK_BYTES = 1 << 20
 """Free space (bytes) below which a failed write is put down to a full disk."""
 
@@ -377,7 +380,6 @@ def _why(exc: BaseException, path: Path) -> str:
     """A failed write's cause in words: the error, and what the disk and the process's
     file-size limit say about it (each only where it holds)."""
     import errno
-    import resource
     import shutil
 
     why = str(getattr(exc, "strerror", None) or exc)
@@ -387,13 +389,22 @@ def _why(exc: BaseException, path: Path) -> str:
     except OSError:
         free = None
     if free is not None and (free < FULL_DISK_BYTES or getattr(exc, "errno", None) == errno.ENOSPC):
-        why += f"; the disk holding {folder} is full ({free:,} bytes free)"
+        why += f"; the disk holding {folder} filled up ({free:,} bytes free now)"
+    return why + file_size_limit_note(exc, path)
+
+
+def file_size_limit_note(exc: BaseException, path: Path | None = None) -> str:
+    """``"; this process may write files of at most N bytes (ulimit -f)"`` where a file-size
+    limit is set and the error is EFBIG (or ``path`` has reached the limit); else ""."""
+    import errno
+    import resource
+
     limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
-    if limit != resource.RLIM_INFINITY and (
-        getattr(exc, "errno", None) == errno.EFBIG or _size(path) >= limit
-    ):
-        why += f"; this process may write files of at most {limit:,} bytes (ulimit -f)"
-    return why
+    if limit == resource.RLIM_INFINITY:
+        return ""
+    if getattr(exc, "errno", None) != errno.EFBIG and (path is None or _size(path) < limit):
+        return ""
+    return f"; this process may write files of at most {limit:,} bytes (ulimit -f)"
 
 
 def _size(path: Path) -> int:
@@ -404,21 +415,34 @@ def _size(path: Path) -> int:
 
 
 def _netcdf_state(role: str, path: Path) -> str:
-    """What an output holds, read back from the file itself."""
+    """What an output holds, read back from the file itself: its records, and whether the
+    last one is whole where the file can tell (every (time,) series of the particle file is
+    written in each record; the gridded file's fields cannot be told from empty sea)."""
     import netCDF4
 
     from floedem.units import DAY
 
     try:
         with netCDF4.Dataset(path) as ds:
-            times = np.asarray(ds["time"][:], dtype=np.float64)
+            times = np.ma.filled(np.ma.asarray(ds["time"][:], dtype=np.float64), np.nan)
+            series = [
+                v for k, v in ds.variables.items() if k != "time" and v.dimensions == ("time",)
+            ]
+            whole = times.size == 0 or all(not np.ma.is_masked(v[times.size - 1]) for v in series)
     except (OSError, RuntimeError, KeyError, IndexError) as exc:
         return f"the {role} {path} could not be read back ({exc})"
     if times.size == 0:
         return f"the {role} {path} holds no records"
+    span = f"t = {times[0] / DAY:.4g} to {times[-1] / DAY:.4g} d"
+    if not series:
+        return f"the {role} {path} holds {times.size:,} records, {span}"
+    if whole:
+        return f"the {role} {path} is intact: {times.size:,} records, {span}"
+    kept = times[:-1]
+    before = f" (t = {kept[0] / DAY:.4g} to {kept[-1] / DAY:.4g} d)" if kept.size else ""
     return (
-        f"the {role} {path} is intact: {times.size:,} records, t = {times[0] / DAY:.4g} to "
-        f"{times[-1] / DAY:.4g} d"
+        f"the {role} {path} holds {kept.size:,} complete records{before}; its last, at "
+        f"t = {times[-1] / DAY:.4g} d, was cut short by the failure"
     )
 
 
@@ -456,11 +480,11 @@ def write_failure_report(sim: Simulation, config: Config, exc: BaseException) ->
     else:
         writer, error = first
         path = Path(writer.path)
-        lines = [f"writing the {OUTPUT_ROLES[writer.role]} {path} failed ({_why(error, path)})"]
+        lines = [f"writing the {ROLE_WORDS[writer.role]} {path} failed ({_why(error, path)})"]
         others = sorted(failed_roles - {writer.role})
         if others:
             lines.append(
-                "writing failed for the " + ", ".join(OUTPUT_ROLES[r] for r in others) + " too"
+                "writing failed for the " + ", ".join(ROLE_WORDS[r] for r in others) + " too"
             )
     finished = sim.state is RunState.FINISHED
     t = sim.clock.time / DAY
@@ -470,6 +494,6 @@ def write_failure_report(sim: Simulation, config: Config, exc: BaseException) ->
     paths = output_paths(config)
     for role in ("output", "grid"):
         if role in paths:
-            lines.append(_netcdf_state(OUTPUT_ROLES[role], paths[role]))
+            lines.append(_netcdf_state(ROLE_WORDS[role], paths[role]))
     lines.append(_checkpoint_state(config, "checkpoint" in failed_roles))
     return lines

@@ -3,7 +3,11 @@ checkpoints that cannot be mistaken, escaped paths, runaway runs, clear messages
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
+import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -40,6 +44,44 @@ def _wait_for(path, proc: subprocess.Popen, seconds: float = 120.0) -> None:
     while not path.exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.1)
     assert path.exists(), proc.communicate(timeout=60)[0].decode()
+
+
+def _run_cli(
+    tmp_path, *args: str, timeout: float = 300.0, preexec_fn=None
+) -> subprocess.CompletedProcess:
+    """``floedem ARGS`` as its own process, killed after ``timeout`` s (a runaway fails the
+    test instead of hanging it)."""
+    return subprocess.run(
+        [sys.executable, "-m", "floedem.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        env={**os.environ, "PYTHONUNBUFFERED": "1", "COLUMNS": "400"},
+        cwd=tmp_path,
+        timeout=timeout,
+        preexec_fn=preexec_fn,
+        text=True,
+    )
+
+
+@contextlib.contextmanager
+def _small_disk(path: Path, size: int):
+    """A real file system of ``size`` bytes (a tmpfs) mounted at ``path``; skips where mounting
+    is not permitted."""
+    path.mkdir()
+    if shutil.which("mount") is None:
+        pytest.skip("no mount command")
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+        capture_output=True,
+        text=True,
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"a small tmpfs cannot be mounted here: {mounted.stderr.strip()}")
+    try:
+        yield path
+    finally:
+        if subprocess.run(["umount", str(path)], capture_output=True).returncode != 0:
+            subprocess.run(["umount", "-l", str(path)], capture_output=True)
 
 
 def _records(path) -> int:
@@ -307,7 +349,7 @@ def test_a_config_with_a_byte_order_mark_runs(tmp_path) -> None:
 @pytest.mark.parametrize(
     "args, words",
     [
-        (["--output-interval", "1e-9"], "GB"),
+        (["--output-interval", "0.001", "--days", "1000"], "GB"),
         (["--dt", "1e-9"], "time steps"),
         (["--set", "contact.elastic_modulus=1e300"], "time steps"),
     ],
@@ -392,3 +434,158 @@ def test_a_start_up_signal_lost_in_a_finaliser_still_stops_the_run(tmp_path, mon
     assert not (tmp_path / "lost.nc").exists()
     monkeypatch.setattr(floedem.runner, "build_simulation", build)
     assert invoke("run", cfg, "--quiet").exit_code == 0  # the locks were released
+
+
+# ------------------------------------------------------ schedules that would cut the step --
+@pytest.mark.parametrize(
+    "tiny_interval, key",
+    [
+        (("--set", "output.checkpoint_interval_hours=1e-9"), "output.checkpoint_interval_hours"),
+        (("--output-interval", "1e-9"), "output.interval_hours"),
+    ],
+)
+def test_an_interval_below_the_time_step_is_refused_naming_the_key(
+    tmp_path, tiny_interval, key
+) -> None:
+    """The issue's runaway: a 1e-9 h checkpoint interval cut every step to 3.6e-6 s and wrote a
+    checkpoint each step, silently. It is refused before the run, --force or not."""
+    cfg = tiny(tmp_path, days=1.0)
+    r = _run_cli(tmp_path, "run", cfg, "--quiet", *tiny_interval, timeout=240)
+    assert r.returncode == 2, r.stdout
+    assert key in r.stdout and "shorter than the time step" in r.stdout
+    assert not any(tmp_path.glob("tiny*.nc*")) and not any(tmp_path.glob("tiny*.npz*"))
+    forced = invoke("run", cfg, "--quiet", "--force", *tiny_interval)
+    assert forced.exit_code == 2 and key in forced.output
+
+
+def test_the_runaway_estimate_counts_every_checkpoint_written(tmp_path) -> None:
+    """A checkpoint every 3.6 s (allowed: above dt) for 10 days writes 240,000 checkpoints;
+    each replaces the last, but their bytes count against the 10 GB bound."""
+    cfg = tiny(tmp_path, "many", days=10.0)
+    assert invoke("run", cfg, "--quiet", "--days", "0.01").exit_code == 0
+    size = (tmp_path / "many.checkpoint.npz").stat().st_size  # a real checkpoint of this run
+    for path in tmp_path.glob("many*.n*"):
+        path.unlink()
+    every = 0.001  # h
+    r = _run_cli(
+        tmp_path, "run", cfg, "--quiet", "--set", f"output.checkpoint_interval_hours={every}",
+        timeout=240,
+    )  # fmt: skip
+    assert r.returncode == 2, r.stdout
+    assert "--force" in r.stdout and "output.checkpoint_interval_hours" in r.stdout
+    found = re.search(r"([0-9.e+]+) GB in ([0-9.e+]+) checkpoints", r.stdout)
+    assert found, r.stdout
+    count = 10 * 24 / every + 1
+    assert float(found[2]) == pytest.approx(count, rel=0.01)
+    assert float(found[1]) == pytest.approx(count * size / 1e9, rel=0.1)
+    assert not (tmp_path / "many.nc").exists()
+
+
+def test_a_resumed_run_counts_the_steps_its_schedules_force(tmp_path) -> None:
+    """A resumed run is not refused for a short interval (its dt may have grown since it
+    started), so the runaway estimate counts a step for every scheduled time."""
+    from floedem.runner import build_simulation, config_from_checkpoint, release_files, run_size
+
+    cfg = tiny(tmp_path, "forced", days=1.0)
+    assert invoke("run", cfg, "--quiet", "--days", "0.02").exit_code == 0
+    config, data = config_from_checkpoint(
+        tmp_path / "forced.checkpoint.npz",
+        ["time.days=1.0", "output.checkpoint_interval_hours=1e-9"],
+    )
+    sim, _ = build_simulation(config, checkpoint=data)
+    try:
+        size = run_size(sim, config)
+    finally:
+        release_files(sim)
+    remaining = (1.0 - 0.02) * DAY
+    assert size.steps >= remaining / (1e-9 * 3600.0)
+    assert any(
+        "time steps" in p and "output.checkpoint_interval_hours" in p for p in size.problems()
+    )
+
+
+# -------------------------------------------------------------- a full disk, a size limit --
+def test_a_checkpoint_that_fills_the_disk_leaves_no_partial_file_and_is_named(tmp_path) -> None:
+    """The checkpoint on a small disk of its own: the first fits, the second fills the disk.
+    Its partial temporary file is removed (the disk is not left full), the message names the
+    checkpoint, not the output, and says what is true: the output's records are intact and
+    the checkpoint before resumes the run (which the test then does)."""
+    cfg = tiny(tmp_path, "full", days=0.1)  # checkpoints at 1 h and 2 h
+    assert invoke("run", cfg, "--quiet", "--days", "0.01").exit_code == 0
+    size = (tmp_path / "full.checkpoint.npz").stat().st_size  # a real checkpoint of this run
+    for path in tmp_path.glob("full*.n*"):
+        path.unlink()
+    with _small_disk(tmp_path / "disk", int(1.6 * size)) as disk:
+        ck = disk / "full.checkpoint.npz"
+        r = _run_cli(
+            tmp_path, "run", cfg, "--quiet", "--set", f'output.checkpoint_path="{ck}"',
+            timeout=300,
+        )  # fmt: skip
+        assert r.returncode == 3, r.stdout
+        assert not ck.with_name(ck.name + ".tmp").exists()
+        assert shutil.disk_usage(disk).free > size / 2  # not left full
+        first = next(line for line in r.stdout.splitlines() if line.startswith("error:"))
+        assert str(ck) in first and "No space left on device" in first
+        assert "the output failed" not in r.stdout and "writing the output" not in r.stdout
+        assert "writing the checkpoint" in first
+        records = _records(tmp_path / "full.nc")
+        line = next(line for line in r.stdout.splitlines() if str(tmp_path / "full.nc") in line)
+        assert "intact" in line and f"{records:,} records" in line
+        kept = float(read_checkpoint(ck)["clock"][0])
+        assert kept == pytest.approx(3600.0)
+        assert f"t = {kept / DAY:.4g} d" in r.stdout and f"floedem resume {ck}" in r.stdout
+        new = tmp_path / "new.nc"
+        resumed = invoke("resume", str(ck), "--quiet", "--out", str(new))
+        assert resumed.exit_code == 0, resumed.output
+    with xr.open_dataset(new) as ds:
+        assert float(elapsed_seconds(ds)[-1]) == pytest.approx(0.1 * DAY)
+
+
+NO_GRID = """
+[run]
+scenario = "jam"
+[time]
+days = 0.02
+[domain]
+width = 6000.0
+loose_length = 96000.0
+[forcing]
+current_speed = 0.3
+[output]
+path = "{out}"
+interval_hours = 1.0
+checkpoint_interval_hours = 0.25
+"""
+
+
+def test_under_a_file_size_limit_the_message_claims_no_checkpoint_that_is_not_there(
+    tmp_path,
+) -> None:
+    """RLIMIT_FSIZE (ulimit -f) between the output's size and a checkpoint's: every write of
+    the output succeeds and the first checkpoint fails with EFBIG. The message names the
+    checkpoint and the limit, says the output is intact, and, as no checkpoint exists, promises
+    none."""
+    cfg = tmp_path / "limit.toml"
+    cfg.write_text(NO_GRID.format(out=tmp_path / "limit.nc"))
+    assert invoke("run", str(cfg), "--quiet").exit_code == 0  # the sizes the files reach
+    output = (tmp_path / "limit.nc").stat().st_size
+    checkpoint = (tmp_path / "limit.checkpoint.npz").stat().st_size
+    assert output < checkpoint, (output, checkpoint)
+    limit = (output + checkpoint) // 2
+    for path in tmp_path.glob("limit*.n*"):
+        path.unlink()
+
+    def limited() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    r = _run_cli(tmp_path, "run", str(cfg), "--quiet", preexec_fn=limited, timeout=300)
+    assert r.returncode == 3, r.stdout
+    ck = tmp_path / "limit.checkpoint.npz"
+    assert not ck.exists() and not ck.with_name(ck.name + ".tmp").exists()
+    first = next(line for line in r.stdout.splitlines() if line.startswith("error:"))
+    assert str(ck) in first and "File too large" in first and f"{limit:,} bytes" in first
+    assert "floedem resume" not in r.stdout and "can resume" not in r.stdout
+    assert "no checkpoint" in r.stdout
+    records = _records(tmp_path / "limit.nc")
+    line = next(line for line in r.stdout.splitlines() if str(tmp_path / "limit.nc") in line)
+    assert "intact" in line and f"{records:,} records" in line

@@ -57,6 +57,83 @@ def particles_inside(ds: xr.Dataset) -> np.ndarray:
     return np.isfinite(np.asarray(ds["x"].values, dtype=np.float64)).sum(axis=1)
 
 
+FATE_VARIABLES = ("particles_left", "particles_merged", "particles_removed")
+"""The output's counts of particles gone, by how (:mod:`floedem.output.schema`)."""
+
+
+def _last_count(ds: xr.Dataset, name: str) -> int | None:
+    if name not in ds or ds[name].dims != ("time",):
+        return None
+    value = float(np.asarray(ds[name].values, dtype=np.float64)[-1])
+    return int(value) if math.isfinite(value) else None
+
+
+def particle_fates(ds: xr.Dataset) -> dict[str, int | None]:
+    """What became of the particles of an output file, counted from the file.
+
+    ``slots``: particles the file has room for; ``at_start``, ``at_last``: in the model at the
+    first and last output; ``formed``: in the model at some output but not the first (new ice
+    frozen in open water); ``never``: at no output (empty slots for new ice, particles cleared
+    before the start); ``left``, ``merged``, ``removed``: gone through open boundaries, crushed
+    into a neighbour (which took their mass, so no mass left the model) and melted away by the
+    thermodynamics. Files that count these (``particles_left`` and so on) give them; for older
+    files they are told apart only where the mass says so: with no mass gone through open
+    boundaries (``mass_left`` 0) every particle gone was merged (or, with thermodynamics,
+    merged or melted: ``merged_or_removed``); otherwise ``gone`` says how many went and the
+    split is None.
+    """
+    inside = np.isfinite(np.asarray(ds["x"].values, dtype=np.float64))
+    ever = inside.any(axis=0)
+    fates: dict[str, int | None] = {
+        "slots": int(ds.sizes["particle"]),
+        "at_start": int(inside[0].sum()),
+        "at_last": int(inside[-1].sum()),
+        "formed": int((ever & ~inside[0]).sum()),
+        "never": int((~ever).sum()),
+        "gone": int((ever & ~inside[-1]).sum()),
+    }
+    counts = {name: _last_count(ds, name) for name in FATE_VARIABLES}
+    if all(v is not None for v in counts.values()):
+        fates.update(left=counts["particles_left"], merged=counts["particles_merged"])
+        fates.update(removed=counts["particles_removed"], merged_or_removed=None)
+        return fates
+    _, mass_left = mass_budget(ds)
+    nothing_left = "mass_left" in ds and not mass_left[-1] > 0
+    thermodynamic = "ice_removed" in ds
+    fates.update(left=None, merged=None, removed=None, merged_or_removed=None)
+    if nothing_left and thermodynamic:
+        fates.update(left=0, merged_or_removed=fates["gone"])
+    elif nothing_left:
+        fates.update(left=0, merged=fates["gone"], removed=0)
+    return fates
+
+
+def _particles_text(f: dict[str, int | None]) -> str:
+    """The ``particles`` line of ``floedem info`` from :func:`particle_fates`."""
+    n = f["slots"]
+    if f["at_last"] == n and f["at_start"] == n:
+        return f"{n:,} (all still in the model at the last output)"
+    parts = []
+    for key, words in (
+        ("formed", "formed in open water"),
+        ("left", "have left"),  # through open boundaries: the mass line says how much
+        ("merged", "merged into neighbours, which took their mass"),
+        ("removed", "melted away"),
+        ("merged_or_removed", "merged into neighbours or melted away"),
+    ):
+        if f[key]:
+            parts.append(f"{f[key]:,} {words}")
+    if f["left"] is None and f["merged_or_removed"] is None and f["gone"]:
+        parts.append(
+            f"{f['gone']:,} gone through open boundaries or merged into neighbours, not told "
+            "apart in this file"
+        )
+    if f["never"]:
+        parts.append(f"{f['never']:,} never in the model")
+    inside = f"{f['at_last']:,} still in the model at the last output"
+    return f"{n:,} ({', '.join([inside, *parts])})"
+
+
 def run_status(attrs: dict[str, Any], path: Path | str | None) -> str:
     """The ``run_status`` attribute, and whether a run that says "running" still is: its
     output's lock (:mod:`floedem.output.files`) is held only while the run's process lives."""
@@ -89,15 +166,7 @@ def _run_rows(ds: xr.Dataset, path: Path | str | None) -> Rows:
         rows.append(("model time 0", text))
     if "command" in attrs:
         rows.append(("command", str(attrs["command"])))
-    n = int(ds.sizes["particle"])
-    last_in = int(particles_inside(ds)[-1])
-    if last_in == n:
-        rows.append(("particles", f"{n:,} (all still in the model at the last output)"))
-    else:
-        rows.append(
-            ("particles", f"{n:,} ({last_in:,} still in the model at the last output, "
-                          f"{n - last_in:,} have left)")
-        )  # fmt: skip
+    rows.append(("particles", _particles_text(particle_fates(ds))))
     return rows
 
 

@@ -147,7 +147,10 @@ def _errors_reported() -> Iterator[None]:
     except FloedemError as exc:
         _fail(str(exc))
     except OSError as exc:
-        _fail(f"{exc.filename or 'output'}: {exc.strerror or exc}")
+        from floedem.runner import file_size_limit_note
+
+        what = exc.filename or "a file could not be written or read"
+        _fail(f"{what}: {exc.strerror or exc}{file_size_limit_note(exc)}")
     finally:
         _starting[0].clear()
         sys.unraisablehook = previous_hook
