@@ -446,8 +446,8 @@ def _netcdf_state(role: str, path: Path) -> str:
     )
 
 
-def _checkpoint_state(config: Config, failed: bool) -> str:
-    """Whether a checkpoint can resume the run, from the checkpoint file itself."""
+def _checkpoint_state(config: Config, failed: bool, run_id: str) -> str:
+    """Whether a checkpoint can resume the run (``run_id``), from the checkpoint file itself."""
     from floedem.units import DAY
 
     if config.output.checkpoint_interval_hours is None:
@@ -459,6 +459,11 @@ def _checkpoint_state(config: Config, failed: bool) -> str:
         data = read_checkpoint(path)
     except FloedemError as exc:
         return f"the checkpoint cannot resume it: {exc}"
+    if run_id and checkpoint_run_id(data) != run_id:
+        return (
+            f"no checkpoint of this run was written ({path} is another run's), so it cannot be "
+            "resumed"
+        )
     before = "the checkpoint written before, " if failed else "the checkpoint "
     return (
         f"{before}{path} (t = {float(data['clock'][0]) / DAY:.4g} d), is intact and resumes the "
@@ -495,5 +500,6 @@ def write_failure_report(sim: Simulation, config: Config, exc: BaseException) ->
     for role in ("output", "grid"):
         if role in paths:
             lines.append(_netcdf_state(ROLE_WORDS[role], paths[role]))
-    lines.append(_checkpoint_state(config, "checkpoint" in failed_roles))
+    run_id = next((w.run_id for w, _ in sim.writers if isinstance(w, CheckpointWriter)), "")
+    lines.append(_checkpoint_state(config, "checkpoint" in failed_roles, run_id))
     return lines
