@@ -680,7 +680,8 @@ def test_contours_of_a_uniform_cover_are_uniform_not_the_lattice(kind, monkeypat
 
 
 def test_smoothing_keeps_the_ice_off_land_and_conserves_it() -> None:
-    from floedem.plotting import land_cells, smoothed_per_area
+    from floedem.analysis.gridding import smoothed_per_area
+    from floedem.plotting import land_cells
 
     grid = RegularGrid.covering(0.0, 20e3, 0.0, 10e3, 1000.0)
     x, y = np.array([9.6e3, 3e3, np.nan, 50e3]), np.array([5e3, 5e3, 5e3, 5e3])

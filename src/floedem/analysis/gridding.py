@@ -336,6 +336,89 @@ def _kernel_sums(x, y, weights, x0, y0, dx, dy, nx, ny, reach, out):
 # array functions
 
 
+# ------------------------------------------------- amounts spread by a smoothing kernel --
+_CHUNK_WEIGHTS = 4_000_000
+"""Particle-cell weights :func:`smoothed_per_area` holds at once."""
+
+
+def _wendland(q: np.ndarray) -> np.ndarray:
+    """Wendland C2, (1 - q)^4 (1 + 4 q) for q < 1, 0 beyond, over arrays (as _wendland_c2)."""
+    a = np.clip(1.0 - q, 0.0, None)
+    return a**4 * (1.0 + 4.0 * q)
+
+
+def smoothed_per_area(
+    x: np.ndarray,
+    y: np.ndarray,
+    amounts: np.ndarray,
+    grid: RegularGrid,
+    radius: float,
+    sea: np.ndarray | None = None,
+) -> np.ndarray:
+    """Per-particle amounts spread over the cells by a smoothing kernel, per unit cell area.
+
+    Each particle whose centre lies in the grid's extent shares each of its amounts among the
+    cells whose centre is within ``radius`` (m) of it, in proportion to the Wendland C2 kernel
+    W(r / radius) at the cell centre, the shares normalised to add up to its whole amount:
+    ``(out[k] * grid.cell_area).sum()`` is the total of ``amounts[:, k]`` over those particles,
+    to round-off. With ``sea`` (ny, nx, bool), cells outside it (land) take no share; a
+    particle with no sea cell in reach puts its amount in its own cell.
+
+    Args:
+        x, y: particle centres (m); particles with a non-finite centre or amount are skipped.
+        amounts: (n,) or (n, k) amounts (ice area m^2, ice volume m^3).
+        grid: the grid.
+        radius: the kernel radius (m), > 0; at least a cell's half-diagonal reaches a cell.
+        sea: the cells that may take a share; default all.
+
+    Returns:
+        Array (k, ny, nx) of amount per cell area (a (n,) input gives k = 1).
+    """
+    ok = isinstance(radius, int | float | np.number) and not isinstance(radius, bool)
+    if not (ok and math.isfinite(radius) and radius > 0):
+        raise InputError(f"radius: {radius!r}; must be a finite number > 0 (m)")
+    x = np.asarray(x, dtype=np.float64).ravel()
+    y = np.asarray(y, dtype=np.float64).ravel()
+    q = np.asarray(amounts, dtype=np.float64)
+    q = q.reshape(-1, 1) if q.ndim == 1 else q
+    if q.shape[0] != x.size or y.size != x.size:
+        raise InputError(f"amounts: shape {q.shape}; expected ({x.size}, k), one row per particle")
+    if sea is not None and np.shape(sea) != grid.shape:
+        raise InputError(f"sea: shape {np.shape(sea)}; expected {grid.shape} (ny, nx)")
+    x_lo, _, y_lo, _ = grid.extent
+    with np.errstate(invalid="ignore"):
+        fi = np.floor((x - x_lo) / grid.dx)
+        fj = np.floor((y - y_lo) / grid.dy)
+    keep = np.isfinite(q).all(axis=1) & (fi >= 0) & (fi < grid.nx) & (fj >= 0) & (fj < grid.ny)
+    x, y, q = x[keep], y[keep], q[keep]
+    fi, fj = fi[keep].astype(np.int64), fj[keep].astype(np.int64)
+    mx, my = math.ceil(radius / grid.dx) + 1, math.ceil(radius / grid.dy) + 1
+    ox, oy = (a.ravel() for a in np.meshgrid(np.arange(-mx, mx + 1), np.arange(-my, my + 1)))
+    own = int(np.flatnonzero((ox == 0) & (oy == 0))[0])
+    out = np.zeros((q.shape[1], grid.ny * grid.nx))
+    chunk = max(1, _CHUNK_WEIGHTS // ox.size)
+    for a in range(0, x.size, chunk):
+        b = slice(a, a + chunk)
+        i = fi[b, None] + ox[None, :]
+        j = fj[b, None] + oy[None, :]
+        inside = (i >= 0) & (i < grid.nx) & (j >= 0) & (j < grid.ny)
+        i, j = np.clip(i, 0, grid.nx - 1), np.clip(j, 0, grid.ny - 1)
+        r = np.hypot(grid.x0 + i * grid.dx - x[b, None], grid.y0 + j * grid.dy - y[b, None])
+        w = _wendland(r / radius) * inside
+        if sea is not None:
+            w *= np.asarray(sea, dtype=bool)[j, i]
+        total = w.sum(axis=1)
+        alone = ~(total > 0)
+        w[alone] = 0.0
+        w[alone, own] = 1.0
+        total[alone] = 1.0
+        w /= total[:, None]
+        cells = (j * grid.nx + i).ravel()
+        for k in range(q.shape[1]):
+            out[k] += np.bincount(cells, (w * q[b, k, None]).ravel(), minlength=out.shape[1])
+    return out.reshape(q.shape[1], grid.ny, grid.nx) / grid.cell_area
+
+
 def _particle_arrays(**arrays: Any) -> dict[str, np.ndarray]:
     """1-D float arrays of one length; a single number is used for every particle."""
     out = {name: np.asarray(values, dtype=np.float64) for name, values in arrays.items()}
