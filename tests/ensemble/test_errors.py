@@ -97,3 +97,49 @@ def test_unreadable_observations_are_named(tmp_path, name: str, text: str, words
         flat = " ".join(r.output.split())
         assert str(path) in flat and all(w in flat for w in words), r.output
         assert not (tmp_path / "fit").exists()
+
+
+def test_calibrate_with_a_bad_scheduler_address_writes_nothing(tmp_path, monkeypatch) -> None:
+    import floedem.ensemble.cluster
+
+    monkeypatch.setattr(floedem.ensemble.cluster, "CONNECT_SECONDS", 1)  # in-process: short
+    cfg = tmp_path / "vortex.toml"
+    cfg.write_text(VORTEX.format(out=tmp_path / "v.nc"))
+    tracks = tmp_path / "tracks.csv"
+    tracks.write_text(TRACKS.format(x="30100"))
+    for address, words in (
+        ("localhost", "not a scheduler address"),
+        (f"tcp://127.0.0.1:{free_port()}", "could not connect"),
+    ):
+        r = invoke("calibrate", str(cfg), "--observations", str(tracks), "--fit",
+                   "drag.air_drag_coefficient", "--scheduler", address, "--out",
+                   str(tmp_path / "fit"))  # fmt: skip
+        assert r.exit_code == 2, r.output
+        assert isinstance(r.exception, SystemExit)
+        flat = " ".join(r.output.split())
+        assert address in flat and words in flat, r.output
+        assert not (tmp_path / "fit").exists()
+
+
+HELPER = """
+import warnings
+from floedem.cli.ensemble import _collection_warnings
+from floedem.ensemble.collection import CollectionWarning
+
+with warnings.catch_warnings(record=True) as shown:
+    warnings.simplefilter("always")
+    with _collection_warnings() as said:
+        warnings.warn(CollectionWarning("member-001 has no grid"))
+        warnings.warn(UserWarning("something else"))
+assert said == ["member-001 has no grid"], said
+assert [str(w.message) for w in shown] == ["something else"], shown
+print("ok")
+"""
+
+
+def test_collection_warnings_are_said_and_others_passed_on() -> None:
+    """The commands say the collection's warnings as warning: lines and pass the others on,
+    once (in a process of its own, with a time limit: passing them on inside the recording
+    once looped for ever)."""
+    done = subprocess.run([sys.executable, "-c", HELPER], capture_output=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.decode().strip() == "ok", done.stderr.decode()

@@ -154,3 +154,28 @@ def test_interrupted_command_resumes_on_rerun(tmp_path, client) -> None:
         assert np.array_equal(a.time.values, b.time.values)
         for name in FIELDS:
             assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+
+
+def test_clear_overlaps_reaches_the_members(tmp_path, client) -> None:
+    """With clear_overlaps (--clear-overlaps) a jitter the start-up check refuses runs: each
+    member's ice is pushed clear before its first step, and its output says so."""
+    from floedem.safety import PAIR_OVERLAP_TOLERANCE
+
+    jitter = 2 * PAIR_OVERLAP_TOLERANCE * 1000.0 / 4  # twice the bound for the jam's 1000 m
+    folder = tmp_path / "e"
+    args = dict(members=2, settings=[f"domain.jitter={jitter}", "time.days=0.02"])
+    e = define(tiny(tmp_path), folder, clear_overlaps=True, **args)
+    with floedem.ensemble.run(e, client=client, progress=False) as ds:
+        assert ds.attrs["members_collected"] == 2
+    for name in ("member-000", "member-001"):
+        assert read_result(folder / name)["status"] == "finished"
+        with xr.open_dataset(folder / name / MEMBER_OUTPUT) as out:
+            assert "particles moved" in out.attrs["initial_overlaps_cleared"]
+    # the CLI: the same ensemble again, without --clear-overlaps, is not run
+    cli = ["ensemble", tiny(tmp_path), "--members", "2", "--set", f"domain.jitter={jitter}",
+           "--days", "0.02", "--out", str(folder), "--dry-run"]  # fmt: skip
+    r = invoke(*cli)
+    assert r.exit_code == 2 and "--clear-overlaps" in r.output
+    r = invoke(*cli, "--clear-overlaps")
+    assert r.exit_code == 0, r.output
+    assert "a rerun of the ensemble there" in " ".join(r.output.split())

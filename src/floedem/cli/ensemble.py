@@ -76,15 +76,16 @@ def _collection_warnings() -> Iterator[list[str]]:
     from floedem.ensemble.collection import CollectionWarning
 
     said: list[str] = []
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", CollectionWarning)
-        try:
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CollectionWarning)
             yield said
-        finally:
-            said += [str(w.message) for w in caught if issubclass(w.category, CollectionWarning)]
-            for w in caught:  # the others as Python would have shown them
-                if not issubclass(w.category, CollectionWarning):
-                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    finally:
+        said += [str(w.message) for w in caught if issubclass(w.category, CollectionWarning)]
+        for w in caught:  # the others as Python would have shown them (once recording ended)
+            if not issubclass(w.category, CollectionWarning):
+                warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
 
 def _warn(lines: list[str]) -> None:
@@ -520,6 +521,7 @@ def calibrate(
     """
     from floedem.ensemble.calibration import MAX_EVALUATIONS
     from floedem.ensemble.calibration import calibrate as fit
+    from floedem.ensemble.cluster import check_address
 
     console = _console()
     if more_keys and not keys:
@@ -540,6 +542,8 @@ def calibrate(
         )
         return
     try:
+        if scheduler is not None:
+            check_address(scheduler)  # before the inputs are read: a typo is said at once
         with _stop_signals():
             result = fit(
                 target, observations, wanted, out, _base_settings(settings, days),

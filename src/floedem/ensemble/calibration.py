@@ -500,7 +500,7 @@ def calibrate(
     """Fit ``keys`` of the configuration ``target`` (with ``settings`` overrides) to the buoy
     tracks in ``observations``; see the module docstring. Start values are the configuration's.
     ``on_iteration`` is called with each iteration's record (values, RMS misfit)."""
-    from floedem.ensemble.cluster import open_client
+    from floedem.ensemble.cluster import check_scheduler, open_client
     from floedem.ensemble.driver import folder_lock
 
     folder = Path(out)
@@ -520,6 +520,8 @@ def calibrate(
         "settings": list(settings),
         "observations": obs.digest(),
     }
+    if client is None and scheduler is not None:
+        check_scheduler(scheduler)  # a wrong address before anything is written
     folder.parent.mkdir(parents=True, exist_ok=True)
     with folder_lock(folder):
         _check_definition(folder, definition)

@@ -94,10 +94,11 @@ def check_address(address: str) -> None:
         ) from None
 
 
-def check_scheduler(address: str, timeout: float = CONNECT_SECONDS) -> None:
+def check_scheduler(address: str, timeout: float | None = None) -> None:
     """Raise :class:`~floedem.errors.InputError` unless a Dask scheduler answers at ``address``
-    within ``timeout`` seconds: an address that is not one (``localhost`` has no port, ``not a
-    url``) is named at once; one where nothing answers after ``timeout``.
+    within ``timeout`` seconds (default CONNECT_SECONDS): an address that is not one
+    (``localhost`` has no port, ``not a url``) is named at once; one where nothing answers
+    after ``timeout``.
 
     The probe is a bare connection with Dask's handshake, in a thread of its own (so that it
     works beside a running event loop, as in a notebook), not a :class:`distributed.Client`:
@@ -111,6 +112,7 @@ def check_scheduler(address: str, timeout: float = CONNECT_SECONDS) -> None:
     from floedem.errors import InputError
 
     check_address(address)
+    timeout = CONNECT_SECONDS if timeout is None else timeout
 
     async def probe() -> None:
         comm = await connect(address, timeout=timeout)

@@ -28,11 +28,13 @@ it never replaces a collection of this ensemble with one that lacks some of its 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import tomllib
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -268,6 +270,18 @@ def summarise(ds: xr.Dataset, quantiles: tuple[float, ...] = QUANTILES) -> xr.Da
     return out
 
 
+@contextlib.contextmanager
+def _nan_statistics() -> Iterator[None]:
+    """Quiet numpy's warnings about statistics of cells without ice in some members (or
+    diagnostics that are NaN, such as a front that has not left yet): NaN is their value."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
+        warnings.filterwarnings("ignore", "All-NaN slice encountered", RuntimeWarning)
+        warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
+        warnings.filterwarnings("ignore", "Degrees of freedom <= 0", RuntimeWarning)
+        yield
+
+
 def _check_replace(path: Path, ds: xr.Dataset, folder: Path) -> None:
     """Refuse to replace ``path`` unless it is this ensemble's collection and ``ds`` holds
     every member it holds (a collection is never replaced by one with fewer members)."""
@@ -305,7 +319,8 @@ def collect(folder: str | Path, out: str | Path | None = None, overwrite: bool =
 
     folder = Path(folder)
     path = Path(out) if out is not None else folder / COLLECTED
-    ds = summarise(open_ensemble(folder))
+    with _nan_statistics():
+        ds = summarise(open_ensemble(folder))
     real = path.resolve()
     lock = FileLock(real.with_name(real.name + ".lock"), timeout=0)
     try:
@@ -319,11 +334,7 @@ def collect(folder: str | Path, out: str | Path | None = None, overwrite: bool =
     try:
         if path.exists() and not overwrite:
             _check_replace(path, ds, folder)
-        with dask.config.set(scheduler="threads"), warnings.catch_warnings():
-            # statistics of cells without ice in some members are NaN, as they should be
-            warnings.filterwarnings("ignore", "invalid value encountered", RuntimeWarning)
-            warnings.filterwarnings("ignore", "All-NaN slice encountered", RuntimeWarning)
-            warnings.filterwarnings("ignore", "Degrees of freedom <= 0", RuntimeWarning)
+        with dask.config.set(scheduler="threads"), _nan_statistics():
             ds.to_netcdf(tmp)
         ds.close()
         os.replace(tmp, real)

@@ -60,11 +60,8 @@ def folder_lock(folder: Path) -> Iterator[None]:
     try:
         lock.acquire()
     except Timeout:
-        shown = (
-            str(folder)
-            if Path(folder).resolve() == Path(folder).absolute()
-            else (f"{folder} (that is {Path(folder).resolve()})")
-        )
+        real = Path(folder).resolve()
+        shown = f"{folder}" if real == Path(folder).absolute() else f"{folder} (that is {real})"
         raise InputError(
             f"{shown}: another ensemble command is running on this folder (it holds "
             f"{path}); wait for it to end"
