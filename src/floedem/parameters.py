@@ -30,8 +30,6 @@ Sea, about 41), and the end of the range the freezing-point formula is fitted ov
 MAX_STRENGTH_RATIO = 10.0
 """Highest bond strength ratio accepted (sigma_t / sigma_f, tau / sigma_f): measured ratios of
 sea ice lie between about 0.3 and 2 (Timco & Weeks 2010)."""
-MAX_FLEXURAL_STRENGTH = 1.0e7
-"""Highest bond flexural strength accepted (Pa): ten times that of cold fresh-water ice."""
 
 
 class Settings(BaseModel):
@@ -292,7 +290,6 @@ class BondParameters(Settings):
     flexural_strength: float | None = Field(
         None,
         gt=0,
-        le=MAX_FLEXURAL_STRENGTH,
         description="sigma_f at the reference size (Pa); None: Timco & O'Brien (1994) from "
         "the brine volume (0.46 MPa at the defaults).",
     )

@@ -22,7 +22,6 @@ from .conftest import invoke, tiny
         ("bonds.tensile_strength_ratio=1e300", ["bonds.tensile_strength_ratio", "less than"]),
         ("bonds.shear_strength_ratio=50", ["bonds.shear_strength_ratio", "less than"]),
         ("bonds.salinity=100", ["bonds.salinity = 100", "less than or equal to 45"]),
-        ("bonds.flexural_strength=1e12", ["bonds.flexural_strength", "less than"]),
     ],
 )
 def test_absurd_values_are_refused(tmp_path, override: str, words: list[str]) -> None:
