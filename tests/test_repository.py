@@ -16,6 +16,7 @@ LEFT_BY_RUNS = [
     "channel.checkpoint.npz",
     "channel.checkpoint.npz.lock",
     "channel.checkpoint.npz.tmp",  # a checkpoint being written
+    "sweep/ensemble.nc.1234.tmp",  # a collection being written
     ".coverage",
     "htmlcov/index.html",
     "channel.nc",

@@ -185,3 +185,24 @@ def test_examples_run(document: str, tmp_path, monkeypatch) -> None:
     collected = [p / "ensemble.nc" for p in tmp_path.iterdir() if (p / "ensemble.json").exists()]
     assert collected and all(p.exists() for p in collected)
     assert np.all([p.stat().st_size > 0 for p in collected])
+
+
+PYTHON_BLOCK = re.compile(r"```python\n(.*?)```", re.S)
+
+
+@pytest.mark.slow
+def test_python_example_runs(tmp_path, monkeypatch) -> None:
+    """The Python block of docs/ensembles.md as written, its members shortened to DAYS and its
+    ``Client()`` pointed at a scheduler on 127.0.0.1 (a notebook's local cluster)."""
+    (code,) = PYTHON_BLOCK.findall(DOCS.read_text())
+    assert "Client()" in code and "time.days=0.5" in code
+    monkeypatch.chdir(tmp_path)
+    with dask_cluster(2) as (scheduler, _):
+        code = code.replace("Client()", f"Client({scheduler!r})")
+        code = code.replace("time.days=0.5", f"time.days={DAYS}")
+        namespace: dict = {}
+        exec(compile(code, str(DOCS), "exec"), namespace)
+        namespace["client"].close()
+    final = namespace["ds"].final_max_thickness.values
+    assert final.shape == (4,) and np.all(np.isfinite(final)) and np.all(final > 0)
+    assert (tmp_path / "jam-sweep" / "ensemble.nc").exists()
