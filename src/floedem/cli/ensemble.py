@@ -231,30 +231,12 @@ def ensemble(
       floedem ensemble jam --vary contact.restitution=0.2,0.5,0.8 --members 4 \
         --set domain.jitter=20 --out e
     """
-    from floedem.ensemble import define
-    from floedem.ensemble.cluster import check_address
     from floedem.ensemble.display import MemberProgress
     from floedem.ensemble.driver import execute
 
     console = _console()
-    try:
-        if scheduler is not None:
-            check_address(scheduler)  # before the members are built: a typo is said at once
-        definition = define(
-            target,
-            out,
-            vary,
-            members,
-            seed,
-            sample,
-            _base_settings(settings, days),
-            _command_line(),
-            clear_overlaps,
-        )
-    except ConfigError as exc:
-        _fail(exc.problems)
-    except FloedemError as exc:
-        _fail(str(exc))
+    how = (vary, members, seed, sample, _base_settings(settings, days))
+    definition = _defined(target, out, how, scheduler, clear_overlaps)
     console.print(
         f"{len(definition.members)} members of {definition.members[0].config.run.scenario}"
         + (f", varying {', '.join(definition.parameters)}" if definition.parameters else "")
@@ -284,6 +266,24 @@ def ensemble(
         _fail(str(exc))
     _warn(said)
     _report(outcome, out)
+
+
+def _defined(target: str, out: Path, how: tuple, scheduler: str | None, clear_overlaps: bool):
+    """The ensemble the command line describes (``how``: vary, members, seed, sample and the
+    base settings, in :func:`floedem.ensemble.define`'s order), every member validated; the
+    scheduler's address checked first, so that a typo is said before the members are built.
+    Exits with the problems."""
+    from floedem.ensemble import define
+    from floedem.ensemble.cluster import check_address
+
+    try:
+        if scheduler is not None:
+            check_address(scheduler)
+        return define(target, out, *how, _command_line(), clear_overlaps)
+    except ConfigError as exc:
+        _fail(exc.problems)
+    except FloedemError as exc:
+        _fail(str(exc))
 
 
 def _dry_run(definition, scheduler: str | None, workers: int | None, threads: int | None) -> None:

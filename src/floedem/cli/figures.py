@@ -254,103 +254,111 @@ def _ignored_without(ctx: click.Context, names: tuple[str, ...], flag: str) -> N
 # options shared by plot and animate
 
 
+def _contour_length(name: str, help: str):
+    """An optional length (m, > 0) of the --contours grid: its cells or a kernel's radius."""
+    return click.option(
+        name, type=click.FloatRange(min=0, min_open=True), default=None, metavar="METRES", help=help
+    )
+
+
+def _field_option_list() -> list:
+    """Options of what a map draws: the field, arrows, contours and their grid."""
+    return [
+        click.option(
+            "--field",
+            default="thickness",
+            show_default=True,
+            help="Colour field: thickness, concentration, diameter, mass, u, v, speed or "
+            "any other particle variable of the file (floe_id, bond_count, bond_damage, "
+            "bond_stress with bonds); "
+            "with --contours: siconc, sithick, sivol, concentration, thickness, u, v, "
+            "siu, siv (with a map), sidivvel, sishevel or speed (area_fraction and "
+            "ice_volume_per_area: old names of siconc and sivol).",
+        ),
+        click.option(
+            "--velocity/--no-velocity",
+            default=False,
+            show_default=True,
+            help="Velocity arrows, with a key in m/s.",
+        ),
+        click.option(
+            "--every",
+            type=click.IntRange(min=1),
+            default=4,
+            show_default=True,
+            metavar="K",
+            help="An arrow for every K-th particle.",
+        ),
+        click.option(
+            "--contours",
+            is_flag=True,
+            help="Filled contours of the field gridded from the particles instead of the "
+            "particles. Kernel means (concentration, thickness, u, v, ...) are taken "
+            "within --kernel-radius; siconc, sivol and sithick spread each particle's ice "
+            "area and volume over the cells within --smoothing-radius (Wendland C2 kernel, "
+            "normalised per particle: the ice is conserved and none goes on land), so that "
+            "a uniform cover of particles gives a uniform field, not the particles' "
+            "lattice. The figure states the cells and radii under it.",
+        ),
+        _contour_length(
+            "--grid-spacing",
+            "Cell size of the --contours grid [default: half the largest diameter].",
+        ),
+        _contour_length(
+            "--kernel-radius",
+            "Radius of the --contours kernel means [default: the largest diameter or "
+            "1.5 cells, the larger].",
+        ),
+        _contour_length(
+            "--smoothing-radius",
+            "Radius over which --contours spreads each particle's ice for siconc, "
+            "sivol and sithick [default: 2.5 largest diameters or 1.5 cells, the larger].",
+        ),
+    ]
+
+
+def _view_option_list(dpi: int) -> list:
+    """Options of a map's view: extent, colour limits and map, resolution."""
+    return [
+        click.option(
+            "--extent",
+            callback=_extent_callback,
+            metavar="X0,X1,Y0,Y1",
+            help="Region to show, in km [default: the walls and the ice].",
+        ),
+        click.option(
+            "--vmin",
+            type=float,
+            callback=_finite_callback,
+            help="Lower colour limit, in the colour bar's units (% for concentration, km "
+            "for diameter) [default: the data's].",
+        ),
+        click.option(
+            "--vmax",
+            type=float,
+            callback=_finite_callback,
+            help="Upper colour limit, in the colour bar's units [default: the data's].",
+        ),
+        click.option(
+            "--cmap",
+            callback=_cmap_callback,
+            help="matplotlib colour map [default: the field's].",
+        ),
+        click.option(
+            "--dpi",
+            type=click.IntRange(min=10, max=1200),
+            default=dpi,
+            show_default=True,
+            help="Resolution in dots per inch.",
+        ),
+    ]
+
+
 def _map_options(dpi: int):
-    """Options of a map: field, arrows, contours, extent, colours and resolution."""
+    """Decorator adding the options of a map (what it draws, its view) to a command."""
 
     def decorate(f):
-        options = [
-            click.option(
-                "--field",
-                default="thickness",
-                show_default=True,
-                help="Colour field: thickness, concentration, diameter, mass, u, v, speed or "
-                "any other particle variable of the file (floe_id, bond_count, bond_damage, "
-                "bond_stress with bonds); "
-                "with --contours: siconc, sithick, sivol, concentration, thickness, u, v, "
-                "siu, siv (with a map), sidivvel, sishevel or speed (area_fraction and "
-                "ice_volume_per_area: old names of siconc and sivol).",
-            ),
-            click.option(
-                "--velocity/--no-velocity",
-                default=False,
-                show_default=True,
-                help="Velocity arrows, with a key in m/s.",
-            ),
-            click.option(
-                "--every",
-                type=click.IntRange(min=1),
-                default=4,
-                show_default=True,
-                metavar="K",
-                help="An arrow for every K-th particle.",
-            ),
-            click.option(
-                "--contours",
-                is_flag=True,
-                help="Filled contours of the field gridded from the particles instead of the "
-                "particles. Kernel means (concentration, thickness, u, v, ...) are taken "
-                "within --kernel-radius; siconc, sivol and sithick spread each particle's ice "
-                "area and volume over the cells within --smoothing-radius (Wendland C2 kernel, "
-                "normalised per particle: the ice is conserved and none goes on land), so that "
-                "a uniform cover of particles gives a uniform field, not the particles' "
-                "lattice. The figure states the cells and radii under it.",
-            ),
-            click.option(
-                "--grid-spacing",
-                type=click.FloatRange(min=0, min_open=True),
-                default=None,
-                metavar="METRES",
-                help="Cell size of the --contours grid [default: half the largest diameter].",
-            ),
-            click.option(
-                "--kernel-radius",
-                type=click.FloatRange(min=0, min_open=True),
-                default=None,
-                metavar="METRES",
-                help="Radius of the --contours kernel means [default: the largest diameter or "
-                "1.5 cells, the larger].",
-            ),
-            click.option(
-                "--smoothing-radius",
-                type=click.FloatRange(min=0, min_open=True),
-                default=None,
-                metavar="METRES",
-                help="Radius over which --contours spreads each particle's ice for siconc, "
-                "sivol and sithick [default: 2.5 largest diameters or 1.5 cells, the larger].",
-            ),
-            click.option(
-                "--extent",
-                callback=_extent_callback,
-                metavar="X0,X1,Y0,Y1",
-                help="Region to show, in km [default: the walls and the ice].",
-            ),
-            click.option(
-                "--vmin",
-                type=float,
-                callback=_finite_callback,
-                help="Lower colour limit, in the colour bar's units (% for concentration, km "
-                "for diameter) [default: the data's].",
-            ),
-            click.option(
-                "--vmax",
-                type=float,
-                callback=_finite_callback,
-                help="Upper colour limit, in the colour bar's units [default: the data's].",
-            ),
-            click.option(
-                "--cmap",
-                callback=_cmap_callback,
-                help="matplotlib colour map [default: the field's].",
-            ),
-            click.option(
-                "--dpi",
-                type=click.IntRange(min=10, max=1200),
-                default=dpi,
-                show_default=True,
-                help="Resolution in dots per inch.",
-            ),
-        ]
-        for option in reversed(options):
+        for option in reversed([*_field_option_list(), *_view_option_list(dpi)]):
             f = option(f)
         return f
 
@@ -383,11 +391,23 @@ def _grid_plot(ds, output: Path, time, out, field: str, cmap, vmin, vmax):
     from floedem import plotting
 
     _check_grid_field(ds, output, field)
-    times = output_times(ds)
-    k = int(np.argmin(np.abs(times - (times[-1] if time is None else time))))
-    drawn = float(times[k])
+    drawn = _nearest_output_time(output_times(ds), time)
     out = out or output.with_name(f"{output.stem}_{field}_{format_time(drawn)}.png")
     return out, plotting.grid_figure(ds, drawn, field, cmap=cmap, vmin=vmin, vmax=vmax)
+
+
+def _nearest_output_time(times: np.ndarray, time: float | None) -> float:
+    """The output time drawn for ``--time`` (the last without it): the nearest, with a note
+    when it is not the one asked for."""
+    wanted = times[-1] if time is None else time
+    drawn = float(times[int(np.argmin(np.abs(times - wanted)))])
+    if time is not None and not math.isclose(drawn, time, rel_tol=1e-9, abs_tol=1e-6):
+        first, last = format_time(times[0]), format_time(times[-1])
+        _note(
+            f"note: no output at {format_time(time)} (outputs {first} to {last}); "
+            f"drawing the nearest, t = {format_time(drawn)} ({drawn / DAY:.4g} d)"
+        )
+    return drawn
 
 
 @click.command("plot")
@@ -480,15 +500,7 @@ def plot(
             else:
                 _check_field(ds, field, contours)
                 lo, hi = _colour_limits(ds, field, vmin, vmax)
-                wanted = times[-1] if time is None else time
-                k = int(np.argmin(np.abs(times - wanted)))
-                drawn = float(times[k])
-                if time is not None and not math.isclose(drawn, time, rel_tol=1e-9, abs_tol=1e-6):
-                    first, last = format_time(times[0]), format_time(times[-1])
-                    _note(
-                        f"note: no output at {format_time(time)} (outputs {first} to {last}); "
-                        f"drawing the nearest, t = {format_time(drawn)} ({drawn / DAY:.4g} d)"
-                    )
+                drawn = _nearest_output_time(times, time)
                 out = out or output.with_name(f"{output.stem}_{field}_{format_time(drawn)}.png")
                 fig = plotting.snapshot_figure(
                     ds, drawn, field, velocity=velocity, every=every, contours=contours,

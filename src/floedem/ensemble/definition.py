@@ -399,6 +399,46 @@ def _validate(
     raise ConfigError(out)
 
 
+def _parsed_variations(vary: Sequence[str]) -> tuple[list, list[str]]:
+    """The ``--vary`` texts parsed, and the problems: unreadable texts, a key given twice."""
+    problems: list[str] = []
+    variations = []
+    for text in vary:
+        try:
+            variations.append(parse_variation(text))
+        except ConfigError as exc:
+            problems += exc.problems
+    keys = [v.key for v in variations]
+    repeated = sorted({k for k in keys if keys.count(k) > 1})
+    problems += [
+        f"--vary {k}: given more than once; list all its values in one --vary" for k in repeated
+    ]
+    return variations, problems
+
+
+def _random_member_problems(
+    members: int, keys: list[str], base: Config | None, scenario: str
+) -> list[str]:
+    """What keeps ``--members`` from giving members that differ (in ``domain.seed``)."""
+    if members <= 1:
+        return []
+    if SEED_KEY in keys:
+        return [f"--members {members} draws {SEED_KEY} itself; do not --vary it too"]
+    if "seed" not in section_models(scenario)["domain"].model_fields:
+        return [f"--members {members}: the {scenario} scenario has no {SEED_KEY}"]
+    if (
+        base is not None
+        and getattr(base.domain, "jitter", 1.0) == 0.0
+        and ("domain.jitter" not in keys)
+    ):
+        return [
+            f"--members {members}: the members would differ only in {SEED_KEY}, which moves "
+            "the initial ice only when domain.jitter > 0, and it is 0; give e.g. "
+            "--set domain.jitter=20 (m), or --members 1"
+        ]
+    return []
+
+
 def define(
     target: str | Path | dict,
     folder: str | Path,
@@ -424,39 +464,15 @@ def define(
     source = _target_source(target)
     if members < 1:
         raise ConfigError([f"--members {members}: must be >= 1"])
-    problems: list[str] = []
-    variations = []
-    for text in vary:
-        try:
-            variations.append(parse_variation(text))
-        except ConfigError as exc:
-            problems += exc.problems
+    variations, problems = _parsed_variations(vary)
     keys = [v.key for v in variations]
-    repeated = sorted({k for k in keys if keys.count(k) > 1})
-    problems += [
-        f"--vary {k}: given more than once; list all its values in one --vary" for k in repeated
-    ]
     try:
         base: Config | None = load_config(source, list(settings))
         scenario = base.run.scenario
     except ConfigError as exc:  # the members may mend it (a varied key); they are checked below
         base, scenario = None, _scenario_of(source, settings, exc)
     problems += check_keys(scenario, keys)
-    if members > 1:
-        if SEED_KEY in keys:
-            problems.append(f"--members {members} draws {SEED_KEY} itself; do not --vary it too")
-        elif "seed" not in section_models(scenario)["domain"].model_fields:
-            problems.append(f"--members {members}: the {scenario} scenario has no {SEED_KEY}")
-        elif (
-            base is not None
-            and getattr(base.domain, "jitter", 1.0) == 0.0
-            and ("domain.jitter" not in keys)
-        ):
-            problems.append(
-                f"--members {members}: the members would differ only in {SEED_KEY}, which moves "
-                "the initial ice only when domain.jitter > 0, and it is 0; give e.g. "
-                "--set domain.jitter=50 (m), or --members 1"
-            )
+    problems += _random_member_problems(members, keys, base, scenario)
     try:
         lhs = parse_sample(sample)
     except ConfigError as exc:
